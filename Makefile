@@ -1,0 +1,40 @@
+# Thin wrappers: every target builds what it needs from nothing.
+PYTHON ?= python3
+VENV   ?= .venv
+PY      = $(VENV)/bin/python
+COSIM   = $(VENV)/bin/cosim
+STAMP   = $(VENV)/.installed
+
+.PHONY: all venv fmus test lint demo bench clean
+
+all: fmus
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[mission,dev]'
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+# Build every fmus_src/<name>/ into build/fmus/<name>.fmu and pack scenarios/<name>.ssp.
+fmus: $(STAMP)
+	$(COSIM) build
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check cosim fmus_src tests tools
+	$(VENV)/bin/mypy
+
+test: fmus
+	$(VENV)/bin/ruff check cosim fmus_src tests tools
+	$(VENV)/bin/mypy
+	$(PY) -m pytest -q
+
+demo: fmus
+	$(PY) tools/demo.py
+
+bench: fmus
+	$(PY) tools/bench/engine.py
+
+clean:
+	rm -rf build runs scenarios/*.ssp .pytest_cache .mypy_cache .ruff_cache

@@ -1,0 +1,65 @@
+"""The ``cosim`` command: one module per subcommand, each a thin layer over the API."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Sequence
+
+from .. import __version__
+from ..errors import CosimError
+
+__all__ = ["main"]
+
+
+def _parser() -> argparse.ArgumentParser:
+    from . import build, inspect, run, validate
+
+    p = argparse.ArgumentParser(
+        prog="cosim",
+        description="Run, inspect and validate FMI/SSP co-simulations.",
+        epilog="Exit codes: 0 ok, 1 the simulation or validation found a problem, 2 bad usage "
+        "or unreadable input, 3 an FMU cannot be loaded on this machine.",
+    )
+    p.add_argument("--version", action="version", version=f"cosim {__version__}")
+    p.add_argument("--debug", action="store_true", help="show tracebacks and FMU debug logging")
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress bar, warnings only")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for mod in (run, validate, inspect, build):
+        mod.register(sub)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``cosim`` console script; returns the exit code."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    level = logging.DEBUG if args.debug else logging.WARNING
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    if not args.debug:
+        logging.getLogger("cosim.fmu").setLevel(logging.ERROR)
+    try:
+        code: int = args.func(args)
+        return code
+    except CosimError as e:
+        if args.debug:
+            raise
+        print(f"cosim: error: {e}", file=sys.stderr)
+        return e.exit_code
+    except KeyboardInterrupt:
+        print("cosim: interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:  # an internal error: say so, and how to see more
+        if args.debug:
+            raise
+        print(
+            f"cosim: internal error: {type(e).__name__}: {e}. This is a bug in cosim; rerun "
+            "with --debug for the traceback and report it.",
+            file=sys.stderr,
+        )
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,129 @@
+"""The error hierarchy of cosim, rooted in :class:`CosimError`.
+
+Every error carries the exit code the command line uses for it, and a message written
+as one readable paragraph: what went wrong, where (file, component, variable) and what
+to do about it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+__all__ = [
+    "CosimError",
+    "UsageError",
+    "InputError",
+    "ArchiveError",
+    "SspError",
+    "ModelDescriptionError",
+    "FmuLoadError",
+    "SimulationError",
+    "FmiError",
+    "SignalError",
+    "ValidationError",
+]
+
+
+class CosimError(Exception):
+    """Base of every error cosim raises on purpose."""
+
+    exit_code: int = 1
+
+
+class UsageError(CosimError):
+    """The command line or API call was malformed (exit code 2)."""
+
+    exit_code = 2
+
+
+class InputError(CosimError):
+    """An input file could not be read or makes no sense (exit code 2)."""
+
+    exit_code = 2
+
+
+class ArchiveError(InputError):
+    """An .ssp or .fmu archive is unsafe or unreadable."""
+
+
+class SspError(InputError):
+    """An SSD, SSV or SSM file is malformed or inconsistent."""
+
+
+class ModelDescriptionError(InputError):
+    """An FMU's modelDescription.xml is malformed."""
+
+
+class FmuLoadError(CosimError):
+    """An FMU cannot be loaded on this machine (exit code 3).
+
+    A missing platform binary, or a shared library that fails to load.
+    """
+
+    exit_code = 3
+
+
+class SimulationError(CosimError):
+    """The simulation itself failed (exit code 1)."""
+
+    exit_code = 1
+
+
+class FmiError(SimulationError):
+    """An FMI function returned a status worse than the caller accepts.
+
+    Parameters
+    ----------
+    instance
+        The FMU instance (component) name.
+    function
+        The FMI function that failed, e.g. ``fmi2DoStep``.
+    status
+        The status name: ``Discard``, ``Error``, ``Fatal``, ``Pending``.
+    messages
+        The FMU's last log messages, oldest first.
+    time
+        Simulation time of the failure in seconds, if known.
+    """
+
+    def __init__(
+        self,
+        instance: str,
+        function: str,
+        status: str,
+        messages: Sequence[str] = (),
+        time: float | None = None,
+    ) -> None:
+        self.instance = instance
+        self.function = function
+        self.status = status
+        self.messages = list(messages)
+        self.time = time
+        at = f" at t = {time:g} s" if time is not None else ""
+        text = f"Component '{instance}': {function} returned {status}{at}."
+        if self.messages:
+            text += " The FMU said: " + " | ".join(m.strip() for m in self.messages[-5:])
+        else:
+            text += " The FMU logged nothing; run with --debug to enable FMU debug logging."
+        super().__init__(text)
+
+
+class SignalError(SimulationError):
+    """A signal took a value that is not allowed (NaN, Inf, out of range)."""
+
+    def __init__(self, component: str, variable: str, value: float, time: float) -> None:
+        self.component = component
+        self.variable = variable
+        self.value = value
+        self.time = time
+        super().__init__(
+            f"Component '{component}', variable '{variable}' became {value!r} at "
+            f"t = {time:g} s. The run was stopped there; the recording up to this time is "
+            "kept. Check the inputs and parameters of that component."
+        )
+
+
+class ValidationError(CosimError):
+    """Static validation found problems (exit code 1)."""
+
+    exit_code = 1

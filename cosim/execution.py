@@ -1,0 +1,377 @@
+"""Execution: owns the slaves, the algorithm and the observers of one run.
+
+Lifecycle: ``with Execution(structure, ...) as ex: result = ex.run()``. Entering
+instantiates every slave; :meth:`Execution.run` initializes, steps to the stop
+condition and tells the observers; leaving terminates and frees every slave, also
+when something failed. A failure is raised after the observers have closed their
+recordings, so a run that fails at time t leaves a valid recording up to t.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time as _time
+import zlib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .algorithm import FixedStepAlgorithm
+from .errors import CosimError, InputError, UsageError
+from .fmi import Slave
+from .system import Port, SystemStructure
+from .time import TimeGrid, common_base_step, decimation
+
+__all__ = ["RunOptions", "RunResult", "Observer", "Execution", "parse_value"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class RunOptions:
+    """How to run a system; None means "from the SSD, the FMU, or the default"."""
+
+    start_time: float | None = None
+    stop_time: float | None = None
+    step_size: float | None = None
+    algorithm: str | None = None
+    params: Mapping[str, Any] = field(default_factory=dict)
+    stop_when: str | None = None
+    seed: int | None = None
+    component_steps: Mapping[str, float] = field(default_factory=dict)
+    inputs: Mapping[str, tuple[NDArray[Any], NDArray[Any]]] = field(default_factory=dict)
+    check_finite: bool = True
+    debug_logging: bool = False
+    progress: Callable[[float, float], None] | None = None
+
+
+@dataclass
+class RunResult:
+    """What a run achieved."""
+
+    success: bool
+    stop_reason: str
+    start_time: float
+    end_time: float
+    steps: int
+    wall_time: float
+    failure: str | None = None
+    error: CosimError | None = None
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated seconds per wall-clock second."""
+        return (self.end_time - self.start_time) / self.wall_time if self.wall_time > 0 else math.inf
+
+
+class Observer(Protocol):
+    """Read-only watcher of a run (recorders, progress). Called in this order."""
+
+    def start(self, execution: Execution) -> None:
+        """Called once after initialization, before the first step (time = start)."""
+
+    def sample(self, tick: int, time: float) -> None:
+        """Called after every base step with the state at ``time``."""
+
+    def finish(self, result: RunResult) -> None:
+        """Called once at the end, also after a failure."""
+
+
+def parse_value(port: Port, text: Any) -> float | int | bool | str:
+    """Convert ``text`` (a string from the command line, or a value) to ``port``'s type."""
+    st = port.variable.signal_type
+    try:
+        if st == "Real":
+            return float(text)
+        if st == "Integer":
+            if isinstance(text, str) and not text.lstrip("-").isdigit():
+                raise ValueError(text)
+            return int(text)
+        if st == "Boolean":
+            if isinstance(text, bool):
+                return text
+            t = str(text).lower()
+            if t not in ("true", "false", "1", "0"):
+                raise ValueError(text)
+            return t in ("true", "1")
+        return str(text)
+    except (TypeError, ValueError):
+        raise UsageError(
+            f"Value '{text}' for {port.name} is not a valid {port.variable.type}."
+        ) from None
+
+
+def component_seed(seed: int, component: str) -> int:
+    """Derive a component's seed from the run seed: stable, distinct per component."""
+    return (zlib.crc32(component.encode()) ^ (seed * 2654435761)) % 2_147_483_647
+
+
+class Execution:
+    """One run of a :class:`~cosim.system.SystemStructure`."""
+
+    def __init__(
+        self,
+        structure: SystemStructure,
+        options: RunOptions | None = None,
+        observers: Sequence[Observer] = (),
+    ) -> None:
+        self.structure = structure
+        self.options = options or RunOptions()
+        self.observers = list(observers)
+        self.slaves: dict[str, Slave] = {}
+        self.algorithm: FixedStepAlgorithm | None = None
+        self._resolve_times()
+
+    # -- settings --------------------------------------------------------------------------
+
+    def _resolve_times(self) -> None:
+        s, o = self.structure, self.options
+        ssd = s.ssd
+        de = ssd.default_experiment if ssd else None
+        models = [c.model for c in s.components.values()]
+        single = models[0] if len(models) == 1 and ssd is None else None
+        self.start_time = next(
+            (x for x in (o.start_time, de.start_time if de else None, single.default_start if single else None) if x is not None),
+            0.0,
+        )
+        stop = next(
+            (x for x in (o.stop_time, de.stop_time if de else None, single.default_stop if single else None) if x is not None),
+            None,
+        )
+        self.stop_time = float(stop) if stop is not None else self.start_time + 1.0
+        if not self.stop_time > self.start_time:
+            raise UsageError(f"The stop time ({self.stop_time:g} s) must be after the start time ({self.start_time:g} s).")
+        steps: dict[str, float | None] = {}
+        for name, c in s.components.items():
+            h = o.component_steps.get(name) or c.step_size or c.model.default_step
+            if single is not None and o.step_size:
+                h = o.step_size
+            steps[name] = h
+        base = o.step_size or (ssd.master.base_step if ssd else None)
+        known = [h for h in steps.values() if h]
+        if base is None:
+            base = common_base_step(known) if known else (self.stop_time - self.start_time) / 500
+        self.grid = TimeGrid(self.start_time, base)
+        self.decimations = {
+            n: decimation(h or base, base, what=f"communication step of component '{n}'") for n, h in steps.items()
+        }
+        for n, h in steps.items():
+            if h and h != base * self.decimations[n] and not s.components[n].model.can_handle_variable_step:
+                log.warning("component %s: step %g rounded to %g", n, h, base * self.decimations[n])
+        self.algorithm_name = o.algorithm or (ssd.master.algorithm if ssd else None) or "gauss-seidel"
+        self.stop_when = o.stop_when or (ssd.master.stop_when if ssd else None)
+
+    # -- lifecycle -------------------------------------------------------------------------
+
+    def __enter__(self) -> Execution:
+        try:
+            for name, c in self.structure.components.items():
+                slave = Slave(c.model, name, logging_on=self.options.debug_logging)
+                self.slaves[name] = slave
+                slave.instantiate()
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Terminate and free every slave (errors are logged, never raised)."""
+        for s in reversed(list(self.slaves.values())):
+            s.close()
+        self.slaves.clear()
+
+    # -- initialization --------------------------------------------------------------------
+
+    def _assignments(self) -> list[tuple[Port, Any, str]]:
+        out: list[tuple[Port, Any, str]] = [(a.port, a.value, a.origin) for a in self.structure.parameters]
+        if self.options.seed is not None:
+            for name, c in self.structure.components.items():
+                v = c.model.by_name.get("seed")
+                if v is not None and v.causality == "parameter" and v.signal_type == "Integer":
+                    out.append((Port(name, v), component_seed(self.options.seed, name), "--seed"))
+        for key, value in self.options.params.items():
+            port = self.structure.port(key)
+            if port.variable.causality not in ("parameter", "input"):
+                raise UsageError(
+                    f"--param {key}: variable '{port.name}' has causality "
+                    f"'{port.variable.causality}'; only parameters and inputs can be set."
+                )
+            out.append((port, parse_value(port, value), "--param"))
+        return out
+
+    def _apply(self, assignments: list[tuple[Port, Any, str]]) -> None:
+        final: dict[str, tuple[Port, Any]] = {}
+        for port, value, _ in assignments:
+            final[port.name] = (port, value)  # later assignments take precedence
+        grouped: dict[tuple[str, str], tuple[list[int], list[Any]]] = {}
+        for port, value in final.values():
+            vrs, vals = grouped.setdefault((port.component, port.variable.type), ([], []))
+            vrs.append(port.variable.value_reference)
+            vals.append(value)
+        for (comp, fmi_type), (vrs, vals) in grouped.items():
+            self.slaves[comp].set_values(fmi_type, vrs, vals)
+
+    def initialize(self) -> None:
+        """Set up the experiment, apply parameters and propagate initial outputs."""
+        if not self.slaves:
+            raise UsageError("Execution.initialize() called outside the `with` block.")
+        for s in self.slaves.values():
+            s.setup(self.start_time, self.stop_time)
+        self._apply(self._assignments())
+        self.algorithm = FixedStepAlgorithm(
+            self.structure, self.slaves, self.grid, self.decimations, self.algorithm_name
+        )
+        self._install_inputs()
+        for s in self.slaves.values():
+            s.enter_initialization()
+        self.algorithm.propagate_initial_values()
+        for s in self.slaves.values():
+            s.exit_initialization()
+        self.algorithm.refresh_outputs()
+        self._stop_slot = self._stop_signal()
+
+    def _install_inputs(self) -> None:
+        assert self.algorithm is not None
+        for key, (times, values) in self.options.inputs.items():
+            port = self.structure.port(key)
+            plan = self.algorithm.plan(port.component)
+            io = plan.slave.io(port.variable.type, [port.variable.value_reference])
+            t_arr = np.asarray(times, dtype=float)
+            v_arr = np.asarray(values, dtype=float)
+            continuous = port.variable.signal_type == "Real" and port.variable.variability == "continuous"
+
+            def apply(t: float, io: Any = io, ta: Any = t_arr, va: Any = v_arr, cont: bool = continuous) -> None:
+                if cont:
+                    io.values[0] = np.interp(t, ta, va)
+                else:
+                    i = max(int(np.searchsorted(ta, t + 1e-12, side="right")) - 1, 0)
+                    io.values[0] = va[i]
+                io.set()
+
+            plan.overrides.append(apply)
+
+    def _stop_signal(self) -> tuple[str, int] | None:
+        if not self.stop_when:
+            return None
+        port = self.structure.port(self.stop_when)
+        if port.variable.signal_type != "Boolean":
+            raise UsageError(
+                f"--stop-when {self.stop_when}: the variable is {port.variable.type}; it must be a "
+                "Boolean output."
+            )
+        assert self.algorithm is not None
+        slot = self.algorithm.table.slots.get(port.name)
+        if slot is None:
+            raise UsageError(f"--stop-when {self.stop_when}: the variable is not an output.")
+        return slot
+
+    # -- values ----------------------------------------------------------------------------
+
+    def reader(self, ports: Sequence[Port]) -> Callable[[], NDArray[np.float64]]:
+        """Return a function giving the current values of ``ports`` as floats.
+
+        Outputs come from the signal vectors at no FMI cost; any other variable
+        (locals, states, parameters, inputs) is read from its FMU when called.
+        """
+        assert self.algorithm is not None
+        alg = self.algorithm
+        row = np.zeros(len(ports))
+        direct: dict[str, tuple[list[int], list[int]]] = {}
+        extra: list[tuple[Any, list[int]]] = []
+        by_comp: dict[tuple[str, str], tuple[list[int], list[int]]] = {}
+        for i, p in enumerate(ports):
+            slot = alg.table.slots.get(p.name)
+            if slot is not None:
+                d = direct.setdefault(slot[0], ([], []))
+                d[0].append(i)
+                d[1].append(slot[1])
+            else:
+                b = by_comp.setdefault((p.component, p.variable.type), ([], []))
+                b[0].append(i)
+                b[1].append(p.variable.value_reference)
+        for (comp, fmi_type), (idx, vrs) in by_comp.items():
+            extra.append((self.slaves[comp].io(fmi_type, vrs), idx))
+        direct_np = [(alg.values[st], np.asarray(i), np.asarray(s)) for st, (i, s) in direct.items()]
+
+        def read() -> NDArray[np.float64]:
+            for vec, idx, slots in direct_np:
+                row[idx] = vec[slots]
+            for io, idx in extra:
+                row[idx] = io.get()
+            return row
+
+        return read
+
+    # -- running ---------------------------------------------------------------------------
+
+    def run(self) -> RunResult:
+        """Initialize (if not done), step to the stop condition and return the result."""
+        t_wall = _time.perf_counter()
+        tick = 0
+        result: RunResult | None = None
+        started: list[Observer] = []
+        try:
+            if self.algorithm is None:
+                self.initialize()
+            alg = self.algorithm
+            assert alg is not None
+            for ob in self.observers:
+                ob.start(self)
+                started.append(ob)
+            for ob in self.observers:
+                ob.sample(0, self.start_time)
+            n_end = self.grid.ticks(self.stop_time - self.start_time)
+            stop_vec = alg.values[self._stop_slot[0]] if self._stop_slot else None
+            stop_idx = self._stop_slot[1] if self._stop_slot else 0
+            check = self.options.check_finite
+            progress = self.options.progress
+            observers = self.observers
+            reason = "stop time"
+            grid = self.grid
+            every = max(1, n_end // 200)
+            if check:
+                alg.check_finite(self.start_time)
+            while tick < n_end:
+                terminated = alg.step(tick)
+                tick += 1
+                t = grid.time(tick)
+                if check:
+                    alg.check_finite(t)
+                for ob in observers:
+                    ob.sample(tick, t)
+                if progress is not None and tick % every == 0:
+                    progress(t, self.stop_time)
+                if terminated:
+                    reason = f"terminated by component '{alg.terminated_by}'"
+                    break
+                if stop_vec is not None and stop_vec[stop_idx]:
+                    reason = f"stop-when {self.stop_when}"
+                    break
+            result = RunResult(True, reason, self.start_time, grid.time(tick), tick, _time.perf_counter() - t_wall)
+            return result
+        except CosimError as e:
+            result = RunResult(
+                False, "error", self.start_time, self.grid.time(tick), tick,
+                _time.perf_counter() - t_wall, str(e), e,
+            )
+            raise
+        finally:
+            if result is None:
+                result = RunResult(False, "interrupted", self.start_time, self.grid.time(tick), tick,
+                                   _time.perf_counter() - t_wall, "interrupted")
+            for ob in started:
+                try:
+                    ob.finish(result)
+                except Exception:
+                    log.exception("observer %r failed to finish", ob)
+            self.result = result
+
+
+_ = InputError

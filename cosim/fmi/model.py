@@ -1,0 +1,270 @@
+"""An FMU file: safe extraction, its model description and its variables.
+
+This wraps fmpy's modelDescription reader with cosim's own plain data model, so that
+no fmpy object leaks out of :mod:`cosim.fmi`.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import fmpy
+from fmpy.model_description import ModelDescription
+from fmpy.model_description import read_model_description as _fmpy_read
+
+from ..archive import CACHE
+from ..errors import FmuLoadError, InputError, ModelDescriptionError
+from ..ssp.xml import parse_xml
+from ..units import Unit
+
+__all__ = ["Variable", "FmuModel", "load_model", "SIGNAL_TYPE"]
+
+log = logging.getLogger(__name__)
+
+#: The signal category (how the master stores it) of each FMI variable type.
+SIGNAL_TYPE = {
+    "Real": "Real",
+    "Float64": "Real",
+    "Float32": "Real",
+    "Integer": "Integer",
+    "Enumeration": "Integer",
+    "Int8": "Integer",
+    "UInt8": "Integer",
+    "Int16": "Integer",
+    "UInt16": "Integer",
+    "Int32": "Integer",
+    "UInt32": "Integer",
+    "Int64": "Integer",
+    "UInt64": "Integer",
+    "Boolean": "Boolean",
+    "String": "String",
+    "Binary": "Binary",
+    "Clock": "Clock",
+}
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One FMU variable with the metadata the master needs (spec attribute names)."""
+
+    name: str
+    value_reference: int
+    type: str
+    causality: str
+    variability: str
+    initial: str | None = None
+    unit: str | None = None
+    min: float | None = None
+    max: float | None = None
+    start: str | None = None
+    description: str | None = None
+    shape: tuple[int, ...] = ()
+
+    @property
+    def signal_type(self) -> str:
+        """Real, Integer, Boolean, String, Binary or Clock."""
+        return SIGNAL_TYPE.get(self.type, self.type)
+
+
+def _num(v: object) -> float | None:
+    if v is None:
+        return None
+    try:
+        return float(v)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return None
+
+
+@dataclass
+class FmuModel:
+    """An extracted FMU: where it is, what it declares, and whether it runs here."""
+
+    path: Path
+    directory: Path
+    sha256: str
+    fmi_version: str
+    model_identifier: str
+    guid: str
+    model_name: str
+    variables: list[Variable]
+    units: dict[str, Unit]
+    #: output name -> names of the inputs it depends on directly (None: unknown, assume all)
+    output_dependencies: dict[str, tuple[str, ...] | None]
+    default_step: float | None
+    default_start: float | None
+    default_stop: float | None
+    can_handle_variable_step: bool
+    can_get_set_state: bool
+    generation_tool: str | None
+    description: ModelDescription = field(repr=False)
+    validation_problems: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        self.by_name = {v.name: v for v in self.variables}
+
+    @property
+    def major(self) -> int:
+        """The FMI major version: 1, 2 or 3."""
+        return int(self.fmi_version.split(".")[0])
+
+    def variable(self, name: str) -> Variable:
+        """Return the variable called ``name``, with a helpful error if there is none."""
+        try:
+            return self.by_name[name]
+        except KeyError:
+            near = [n for n in self.by_name if n.lower().startswith(name.lower()[:3])][:5]
+            hint = f" Similar names: {', '.join(near)}." if near else ""
+            raise InputError(
+                f"FMU '{self.path.name}' has no variable '{name}'.{hint} "
+                "`cosim inspect` lists its variables."
+            ) from None
+
+    def binary_path(self) -> Path:
+        """Return the shared library for this platform, or raise :class:`FmuLoadError`."""
+        ext = fmpy.sharedLibraryExtension
+        if self.major == 3:
+            folder = self.directory / "binaries" / fmpy.platform_tuple
+        else:
+            folder = self.directory / "binaries" / fmpy.platform
+        lib = folder / (self.model_identifier + ext)
+        if not lib.exists():
+            present = sorted(
+                p.name for p in (self.directory / "binaries").glob("*") if p.is_dir()
+            ) if (self.directory / "binaries").exists() else []
+            raise FmuLoadError(
+                f"FMU '{self.path}' has no binary for this platform: expected "
+                f"'{lib.relative_to(self.directory)}', the archive has binaries for "
+                f"{present or 'no platform'}. Ask the FMU's supplier for a "
+                f"{fmpy.platform_tuple} build, or build it from source if it ships sources."
+            )
+        return lib
+
+
+def _check_xml(directory: Path, path: Path) -> None:
+    md = directory / "modelDescription.xml"
+    try:
+        data = md.read_bytes()
+    except OSError as e:
+        raise ModelDescriptionError(
+            f"FMU '{path}' has no modelDescription.xml at its root; it is not a valid FMU."
+        ) from e
+    parse_xml(data, f"{path}!/modelDescription.xml", ModelDescriptionError)
+
+
+def _read(directory: Path, path: Path) -> tuple[ModelDescription, tuple[str, ...]]:
+    _check_xml(directory, path)
+    try:
+        return _fmpy_read(str(directory), validate=True), ()
+    except Exception as first:  # fmpy raises plain exceptions; re-read leniently
+        problems = tuple(getattr(first, "problems", None) or [str(first)])
+        try:
+            md = _fmpy_read(str(directory), validate=False)
+        except Exception as e:
+            raise ModelDescriptionError(
+                f"The modelDescription.xml of FMU '{path}' cannot be read: {e}. The FMU is "
+                "malformed; regenerate it with its exporting tool."
+            ) from e
+        log.warning(
+            "FMU '%s': the modelDescription does not validate (%s); running it anyway.",
+            path.name,
+            "; ".join(problems[:3]),
+        )
+        return md, problems
+
+
+def _units(md: ModelDescription) -> dict[str, Unit]:
+    out = {}
+    for u in md.unitDefinitions or []:
+        bu = u.baseUnit
+        if bu is None:
+            continue
+        exps = (bu.kg, bu.m, bu.s, bu.A, bu.K, bu.mol, bu.cd, bu.rad)
+        out[u.name] = Unit(u.name, tuple(int(e) for e in exps), float(bu.factor), float(bu.offset))
+    return out
+
+
+def _variables(md: ModelDescription) -> list[Variable]:
+    out = []
+    for v in md.modelVariables:
+        dt = v.declaredType
+        unit = v.unit or (getattr(dt, "unit", None) if dt is not None else None)
+        vmin = v.min if v.min is not None else (getattr(dt, "min", None) if dt else None)
+        vmax = v.max if v.max is not None else (getattr(dt, "max", None) if dt else None)
+        shape = tuple(int(d.start) for d in v.dimensions if d.start is not None) if v.dimensions else ()
+        causality = v.causality or "local"
+        if causality == "internal":  # FMI 1.0 name
+            causality = "local"
+        out.append(
+            Variable(
+                name=v.name,
+                value_reference=int(v.valueReference),
+                type=v.type,
+                causality=causality,
+                variability=v.variability or "continuous",
+                initial=v.initial,
+                unit=unit,
+                min=_num(vmin),
+                max=_num(vmax),
+                start=None if v.start is None else str(v.start),
+                description=v.description,
+                shape=shape,
+            )
+        )
+    return out
+
+
+def _dependencies(md: ModelDescription) -> dict[str, tuple[str, ...] | None]:
+    deps: dict[str, tuple[str, ...] | None] = {}
+    for u in md.outputs or []:
+        if u.variable is None:
+            continue
+        deps[u.variable.name] = (
+            None if u.dependencies is None else tuple(d.name for d in u.dependencies)
+        )
+    return deps
+
+
+def load_model(path: str | Path) -> FmuModel:
+    """Extract (once per process) and read the FMU at ``path``.
+
+    Raises
+    ------
+    InputError
+        If the file is missing, not a zip or its modelDescription is unreadable.
+    FmuLoadError
+        If the FMU has no co-simulation interface.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"The FMU '{p}' does not exist. Check the path (or the SSD's 'source').")
+    directory, digest = CACHE.extract(p)
+    md, problems = _read(directory, p)
+    cs = md.coSimulation
+    if cs is None:
+        raise FmuLoadError(
+            f"FMU '{p}' has no co-simulation interface (it is Model Exchange only). cosim "
+            "runs co-simulation FMUs; export it for co-simulation."
+        )
+    de = md.defaultExperiment
+    return FmuModel(
+        path=p,
+        directory=directory,
+        sha256=digest,
+        fmi_version=md.fmiVersion or "2.0",
+        model_identifier=cs.modelIdentifier,
+        guid=md.guid or "",
+        model_name=md.modelName or p.stem,
+        variables=_variables(md),
+        units=_units(md),
+        output_dependencies=_dependencies(md),
+        default_step=_num(de.stepSize) if de else None,
+        default_start=_num(de.startTime) if de else None,
+        default_stop=_num(de.stopTime) if de else None,
+        can_handle_variable_step=bool(getattr(cs, "canHandleVariableCommunicationStepSize", True)),
+        can_get_set_state=bool(getattr(cs, "canGetAndSetFMUstate", False)),
+        generation_tool=md.generationTool,
+        description=md,
+        validation_problems=problems,
+    )

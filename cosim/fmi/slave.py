@@ -1,0 +1,436 @@
+"""One FMU instance behind one snake_case API, for FMI 1.0, 2.0 and 3.0 co-simulation.
+
+Call order: ``instantiate`` -> ``setup`` -> (set start values / parameters) ->
+``enter_initialization`` -> (set inputs, get outputs) -> ``exit_initialization`` ->
+``do_step`` ... -> ``terminate`` -> ``free``. :meth:`Slave.close` (also the context
+manager exit) terminates and frees whatever state the instance reached, on error too.
+
+Every FMI call ends in :meth:`Slave._check`, the one choke point that turns a status
+worse than Warning into :class:`~cosim.errors.FmiError` carrying the instance, the
+function, the status and the FMU's last log messages. Hot-path calls (vectorized
+get/set and doStep) go straight to the C functions with pre-built argument tuples;
+nothing is allocated per step.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import enum
+import logging
+from collections.abc import Sequence
+from ctypes import byref, c_bool, c_double, c_int, c_void_p
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import FmiError, FmuLoadError
+from . import logbridge
+from .model import FmuModel
+
+__all__ = ["Slave", "StepOutcome", "IoGroup"]
+
+log = logging.getLogger(__name__)
+
+
+class StepOutcome(enum.Enum):
+    """What a ``do_step`` call achieved."""
+
+    COMPLETE = "complete"
+    TERMINATED = "terminated"
+
+
+# FMI type -> (function suffix, ctypes type) per FMI major version
+_CT12 = {
+    "Real": ("Real", ctypes.c_double),
+    "Integer": ("Integer", ctypes.c_int),
+    "Enumeration": ("Integer", ctypes.c_int),
+    "String": ("String", ctypes.c_char_p),
+}
+_CT3 = {
+    "Float64": ("Float64", ctypes.c_double),
+    "Float32": ("Float32", ctypes.c_float),
+    "Int8": ("Int8", ctypes.c_int8),
+    "UInt8": ("UInt8", ctypes.c_uint8),
+    "Int16": ("Int16", ctypes.c_int16),
+    "UInt16": ("UInt16", ctypes.c_uint16),
+    "Int32": ("Int32", ctypes.c_int32),
+    "UInt32": ("UInt32", ctypes.c_uint32),
+    "Int64": ("Int64", ctypes.c_int64),
+    "UInt64": ("UInt64", ctypes.c_uint64),
+    "Enumeration": ("Int64", ctypes.c_int64),
+    "Boolean": ("Boolean", ctypes.c_bool),
+    "String": ("String", ctypes.c_char_p),
+}
+
+
+class IoGroup:
+    """Preallocated, vectorized access to variables of one FMI type of one slave.
+
+    ``values`` is a numpy view on the C buffer: write it, then :meth:`set`; or
+    :meth:`get`, then read it. One C call per group.
+    """
+
+    __slots__ = ("slave", "fmi_type", "vrs", "buffer", "values", "_get", "_set", "_args", "_gname", "_sname")
+
+    def __init__(self, slave: Slave, fmi_type: str, vrs: Sequence[int]) -> None:
+        self.slave = slave
+        self.fmi_type = fmi_type
+        n = len(vrs)
+        suffix, ctype = slave._ctype(fmi_type)
+        self.vrs = (ctypes.c_uint * n)(*vrs)
+        self.buffer = (ctype * n)()
+        self.values: NDArray[Any] = (
+            np.ctypeslib.as_array(self.buffer) if ctype is not ctypes.c_char_p else np.empty(0)
+        )
+        self._gname, self._sname = slave._fname("Get" + suffix), slave._fname("Set" + suffix)
+        self._get = slave._raw(self._gname)
+        self._set = slave._raw(self._sname)
+        c = slave._c
+        if slave.major == 3:
+            self._args = (c, self.vrs, ctypes.c_size_t(n), self.buffer, ctypes.c_size_t(n))
+        else:
+            self._args = (c, self.vrs, ctypes.c_size_t(n), self.buffer)
+
+    def get(self) -> NDArray[Any]:
+        """Read the FMU's values into :attr:`values` and return it."""
+        st = self._get(*self._args)
+        if st:
+            self.slave._check(self._gname, st)
+        return self.values
+
+    def set(self) -> None:
+        """Write :attr:`values` into the FMU."""
+        st = self._set(*self._args)
+        if st:
+            self.slave._check(self._sname, st)
+
+
+class Slave:
+    """One instance of an FMU.
+
+    Parameters
+    ----------
+    model
+        The loaded FMU (:func:`cosim.fmi.load_model`).
+    instance_name
+        The instance (component) name, used in every message.
+    logging_on
+        Ask the FMU for debug logging.
+    """
+
+    def __init__(self, model: FmuModel, instance_name: str, *, logging_on: bool = False) -> None:
+        self.model = model
+        self.name = instance_name
+        self.major = model.major
+        self.logging_on = logging_on
+        self.time: float | None = None
+        self._state = "loaded"
+        self._start = 0.0
+        self._stop: float | None = None
+        self._tolerance: float | None = None
+        self._messages = logbridge.register(instance_name)
+        self._fmu = self._load()
+        self._dll = self._fmu.dll
+        self._c = c_void_p()
+        self._keep: list[Any] = []
+        if self.major == 3:
+            self._ev, self._term, self._early = c_bool(), c_bool(), c_bool()
+            self._last = c_double()
+            self._step_refs = (byref(self._ev), byref(self._term), byref(self._early), byref(self._last))
+        self._do_step = self._raw(self._fname("DoStep"))
+
+    # -- loading -------------------------------------------------------------------------
+
+    def _load(self) -> Any:
+        from fmpy.fmi1 import FMU1Slave
+        from fmpy.fmi2 import FMU2Slave
+        from fmpy.fmi3 import FMU3Slave
+
+        lib = self.model.binary_path()
+        cls = {1: FMU1Slave, 2: FMU2Slave, 3: FMU3Slave}.get(self.major)
+        if cls is None:
+            raise FmuLoadError(f"FMU '{self.model.path}' has unsupported FMI version {self.model.fmi_version}.")
+        try:
+            return cls(
+                guid=self.model.guid,
+                unzipDirectory=str(self.model.directory),
+                modelIdentifier=self.model.model_identifier,
+                instanceName=self.name,
+                libraryPath=str(lib),
+            )
+        except OSError as e:
+            raise FmuLoadError(
+                f"Component '{self.name}': the shared library of FMU '{self.model.path.name}' "
+                f"cannot be loaded ({e}). A library it depends on is probably missing on this "
+                "machine: `ldd` on the binary shows which; install it or ask the supplier."
+            ) from e
+        except AttributeError as e:
+            raise FmuLoadError(
+                f"Component '{self.name}': the binary of FMU '{self.model.path.name}' lacks an "
+                f"FMI function ({e}). The FMU is broken or of another FMI version than declared."
+            ) from e
+
+    def _fname(self, what: str) -> str:
+        if self.major == 1:
+            return f"{self.model.model_identifier}_fmi{what}"
+        return f"fmi{self.major}{what}"
+
+    def _raw(self, cname: str) -> Any:
+        try:
+            fn = self._dll[cname]
+        except AttributeError:
+            return self._missing(cname)
+        fn.restype = c_int
+        fn.argtypes = None
+        return fn
+
+    def _missing(self, cname: str) -> Any:
+        def fail(*args: Any) -> int:
+            raise FmiError(self.name, cname, "missing (the binary does not export it)", [])
+
+        return fail
+
+    def _ctype(self, fmi_type: str) -> tuple[str, Any]:
+        if self.major == 3:
+            table = _CT3
+        else:
+            table = dict(_CT12)
+            table["Boolean"] = ("Boolean", ctypes.c_int if self.major == 2 else ctypes.c_int8)
+        try:
+            return table[fmi_type]
+        except KeyError:
+            raise FmiError(self.name, f"get/set of {fmi_type}", "unsupported type", []) from None
+
+    # -- the choke point ------------------------------------------------------------------
+
+    def _check(self, function: str, status: int) -> None:
+        """Accept OK and Warning; raise :class:`FmiError` for anything else."""
+        if status == 0:
+            return
+        if status == 1:
+            log.debug("%s: %s returned Warning", self.name, function)
+            return
+        name = logbridge.LOG_STATUS[status] if 0 <= status < 6 else f"illegal status {status}"
+        raise FmiError(self.name, function, name, list(self._messages), self.time)
+
+    def _call(self, function: str, thunk: Any) -> Any:
+        """Run an fmpy lifecycle call, mapping its exceptions to :class:`FmiError`."""
+        from fmpy.fmi1 import FMICallException
+
+        try:
+            return thunk()
+        except FMICallException as e:
+            self._check(function, int(e.status))
+            return None
+        except FmiError:
+            raise
+        except Exception as e:
+            raise FmiError(self.name, function, f"failed ({e})", list(self._messages), self.time) from e
+
+    # -- lifecycle -------------------------------------------------------------------------
+
+    def instantiate(self) -> None:
+        """Create the FMU instance."""
+        f = self._fmu
+        if self.major == 3:
+            cb = logbridge.fmi3_logger_for(self.name)
+            self._call("fmi3InstantiateCoSimulation", lambda: f.instantiate(loggingOn=self.logging_on, logMessage=cb))
+        elif self.major == 2:
+            from fmpy.fmi2 import (
+                calloc,
+                fmi2CallbackAllocateMemoryTYPE,
+                fmi2CallbackFreeMemoryTYPE,
+                fmi2CallbackFunctions,
+                fmi2CallbackLoggerTYPE,
+                free,
+            )
+            from fmpy.logging import addLoggerProxy
+
+            cbs = fmi2CallbackFunctions()
+            cbs.logger = fmi2CallbackLoggerTYPE(logbridge.fmi12_logger)
+            cbs.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+            cbs.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+            addLoggerProxy(byref(cbs))
+            self._keep.append(cbs)
+            self._call("fmi2Instantiate", lambda: f.instantiate(callbacks=cbs, loggingOn=self.logging_on))
+        else:
+            from fmpy.fmi1 import (
+                calloc,
+                fmi1CallbackAllocateMemoryTYPE,
+                fmi1CallbackFreeMemoryTYPE,
+                fmi1CallbackFunctions,
+                fmi1CallbackLoggerTYPE,
+                free,
+            )
+            from fmpy.logging import addLoggerProxy
+
+            cbs1 = fmi1CallbackFunctions()
+            cbs1.logger = fmi1CallbackLoggerTYPE(logbridge.fmi12_logger)
+            cbs1.allocateMemory = fmi1CallbackAllocateMemoryTYPE(calloc)
+            cbs1.freeMemory = fmi1CallbackFreeMemoryTYPE(free)
+            addLoggerProxy(byref(cbs1))
+            self._keep.append(cbs1)
+            self._call("fmiInstantiateSlave", lambda: f.instantiate(functions=cbs1, loggingOn=self.logging_on))
+        if not f.component:
+            raise FmiError(self.name, "instantiate", "returned NULL", list(self._messages))
+        self._c.value = f.component
+        self._state = "instantiated"
+        if self.logging_on and self.major == 2:
+            cats = [c.name for c in self.model.description.logCategories]
+            self._call("fmi2SetDebugLogging", lambda: f.setDebugLogging(True, cats))
+
+    def setup(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None) -> None:
+        """Set up the experiment (FMI 2.0 setupExperiment; stored for 1.0 and 3.0)."""
+        self._start, self._stop, self._tolerance = start_time, stop_time, tolerance
+        self.time = start_time
+        if self.major == 2:
+            f = self._fmu
+            self._call("fmi2SetupExperiment", lambda: f.setupExperiment(tolerance, start_time, stop_time))
+
+    def enter_initialization(self) -> None:
+        """Enter initialization mode (no-op in FMI 1.0, which initializes in one call)."""
+        f = self._fmu
+        if self.major == 3:
+            self._call(
+                "fmi3EnterInitializationMode",
+                lambda: f.enterInitializationMode(self._tolerance, self._start, self._stop),
+            )
+        elif self.major == 2:
+            self._call("fmi2EnterInitializationMode", f.enterInitializationMode)
+        self._state = "initializing"
+
+    def exit_initialization(self) -> None:
+        """Leave initialization mode; the instance is then ready to step."""
+        f = self._fmu
+        if self.major == 1:
+            self._call("fmiInitializeSlave", lambda: f.initialize(self._start, self._stop))
+        else:
+            self._call(f"fmi{self.major}ExitInitializationMode", f.exitInitializationMode)
+        self._state = "stepping"
+
+    def do_step(self, t: float, h: float) -> StepOutcome:
+        """Advance from ``t`` by ``h`` seconds."""
+        self.time = t
+        if self.major == 3:
+            st = self._do_step(self._c, c_double(t), c_double(h), 1, *self._step_refs)
+            if st:
+                self._check("fmi3DoStep", st)
+            if self._term.value:
+                return StepOutcome.TERMINATED
+            return StepOutcome.COMPLETE
+        st = self._do_step(self._c, c_double(t), c_double(h), 1)
+        if st == 2 and self._terminated():
+            return StepOutcome.TERMINATED
+        if st:
+            self._check(self._fname("DoStep"), st)
+        return StepOutcome.COMPLETE
+
+    def _terminated(self) -> bool:
+        try:
+            return bool(self._fmu.getBooleanStatus(3 if self.major == 2 else 0))
+        except Exception:
+            return False
+
+    def terminate(self) -> None:
+        """End the simulation of this instance."""
+        if self._state in ("initializing", "stepping"):
+            self._state = "terminated"
+            name = "fmiTerminateSlave" if self.major == 1 else f"fmi{self.major}Terminate"
+            self._call(name, self._fmu.terminate)
+
+    def free(self) -> None:
+        """Free the instance and unload the library."""
+        if self._state == "freed":
+            return
+        f = self._fmu
+        if self._state != "loaded" and f.component:
+            name = "fmiFreeSlaveInstance" if self.major == 1 else f"fmi{self.major}FreeInstance"
+            self._state = "freed"
+            try:
+                self._call(name, f.freeInstance)
+            finally:
+                logbridge.unregister(self.name)
+        else:
+            self._state = "freed"
+            logbridge.unregister(self.name)
+            try:
+                f.freeLibrary()
+            except Exception:
+                log.debug("%s: freeLibrary failed", self.name, exc_info=True)
+
+    def close(self) -> None:
+        """Terminate and free, whatever state was reached; log errors, never raise."""
+        try:
+            self.terminate()
+        except Exception:
+            log.warning("%s: terminate failed", self.name, exc_info=True)
+        try:
+            self.free()
+        except Exception:
+            log.warning("%s: free failed", self.name, exc_info=True)
+
+    def __enter__(self) -> Slave:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- values ----------------------------------------------------------------------------
+
+    def io(self, fmi_type: str, vrs: Sequence[int]) -> IoGroup:
+        """Return a preallocated vectorized accessor for ``vrs`` of type ``fmi_type``."""
+        return IoGroup(self, fmi_type, vrs)
+
+    def _fmi_type(self, signal_type: str) -> str:
+        if self.major == 3:
+            return {"Real": "Float64", "Integer": "Int32"}.get(signal_type, signal_type)
+        return signal_type
+
+    def get_values(self, fmi_type: str, vrs: Sequence[int]) -> list[Any]:
+        """Read variables of one FMI type (allocating; not for the hot loop)."""
+        if not vrs:
+            return []
+        g = self.io(fmi_type, vrs)
+        if fmi_type == "String":
+            st = g._get(*g._args)
+            if st:
+                self._check(g._gname, st)
+            return [(b or b"").decode("utf-8") for b in g.buffer]
+        return g.get().tolist()
+
+    def set_values(self, fmi_type: str, vrs: Sequence[int], values: Sequence[Any]) -> None:
+        """Write variables of one FMI type (allocating; not for the hot loop)."""
+        if not vrs:
+            return
+        g = self.io(fmi_type, vrs)
+        if fmi_type == "String":
+            for i, v in enumerate(values):
+                g.buffer[i] = str(v).encode("utf-8")
+        else:
+            g.values[:] = values
+        g.set()
+
+    def get_reals(self, vrs: Sequence[int]) -> list[float]:
+        """Read Real (Float64) variables."""
+        return self.get_values(self._fmi_type("Real"), vrs)
+
+    def set_reals(self, vrs: Sequence[int], values: Sequence[float]) -> None:
+        """Write Real (Float64) variables."""
+        self.set_values(self._fmi_type("Real"), vrs, values)
+
+    def get_integers(self, vrs: Sequence[int]) -> list[int]:
+        """Read Integer (Int32) variables."""
+        return self.get_values(self._fmi_type("Integer"), vrs)
+
+    def set_integers(self, vrs: Sequence[int], values: Sequence[int]) -> None:
+        """Write Integer (Int32) variables."""
+        self.set_values(self._fmi_type("Integer"), vrs, values)
+
+    def get_booleans(self, vrs: Sequence[int]) -> list[bool]:
+        """Read Boolean variables."""
+        return [bool(v) for v in self.get_values("Boolean", vrs)]
+
+    def set_booleans(self, vrs: Sequence[int], values: Sequence[bool]) -> None:
+        """Write Boolean variables."""
+        self.set_values("Boolean", vrs, [bool(v) for v in values])

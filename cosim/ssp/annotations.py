@@ -1,0 +1,106 @@
+"""cosim's SSD annotations for master settings, and OSP's, which are honoured too.
+
+cosim's namespace is ``urn:cosim:ssp:1`` under annotation type ``org.cosim``::
+
+    <ssd:DefaultExperiment startTime="0" stopTime="600">
+      <ssd:Annotations>
+        <ssc:Annotation type="org.cosim">
+          <cosim:Master xmlns:cosim="urn:cosim:ssp:1"
+                        baseStepSize="0.01" algorithm="gauss-seidel" stopWhen="mission.done"/>
+        </ssc:Annotation>
+      </ssd:Annotations>
+    </ssd:DefaultExperiment>
+
+    <ssd:Component name="imu" source="resources/imu.fmu">
+      <ssd:Annotations>
+        <ssc:Annotation type="org.cosim">
+          <cosim:Component xmlns:cosim="urn:cosim:ssp:1" stepSize="0.1"/>
+        </ssc:Annotation>
+      </ssd:Annotations>
+    </ssd:Component>
+
+OSP's ``com.opensimulationplatform`` annotations are read as well: ``osp:StepSizeHint
+value=".."`` on a component, and ``osp:FixedStepAlgorithm baseStepSize=".."`` (inside
+``osp:Algorithm``) on the default experiment. cosim's own take precedence.
+"""
+
+from __future__ import annotations
+
+from lxml import etree
+
+from ..errors import SspError
+from .model import Annotation, MasterSettings
+from .xml import NS, local
+
+__all__ = ["COSIM_NS", "COSIM_TYPE", "read_annotations", "master_settings", "component_step"]
+
+COSIM_NS = "urn:cosim:ssp:1"
+COSIM_TYPE = "org.cosim"
+OSP_TYPE = "com.opensimulationplatform"
+_ALGORITHMS = {"gauss-seidel", "jacobi"}
+
+
+def read_annotations(el: etree._Element | None) -> tuple[Annotation, ...]:
+    """Read the ``ssc:Annotation`` children of an ``Annotations`` element."""
+    if el is None:
+        return ()
+    out = []
+    for a in el.iterfind("ssc:Annotation", NS):
+        inner = "".join(etree.tostring(c, encoding="unicode") for c in a if isinstance(c.tag, str))
+        out.append(Annotation(a.get("type", ""), inner))
+    return tuple(out)
+
+
+def _elements(annotations: tuple[Annotation, ...], types: set[str]) -> list[etree._Element]:
+    out = []
+    for a in annotations:
+        if a.type in types and a.xml:
+            wrapper = etree.fromstring(
+                f"<w>{a.xml}</w>".encode(), etree.XMLParser(resolve_entities=False, no_network=True)
+            )
+            out.extend(wrapper.iter())
+    return out
+
+
+def _num(v: str, where: str, attr: str) -> float:
+    try:
+        x = float(v)
+    except ValueError as e:
+        raise SspError(f"{where}: annotation attribute {attr}='{v}' is not a number.") from e
+    if not x > 0:
+        raise SspError(f"{where}: annotation attribute {attr}='{v}' must be positive.")
+    return x
+
+
+def master_settings(annotations: tuple[Annotation, ...], where: str) -> MasterSettings:
+    """Return the master settings found in cosim's or OSP's annotations."""
+    base = algo = stop = None
+    for e in _elements(annotations, {OSP_TYPE}):
+        if local(e.tag) == "FixedStepAlgorithm" and e.get("baseStepSize"):
+            base = _num(e.get("baseStepSize", ""), where, "baseStepSize")
+    for e in _elements(annotations, {COSIM_TYPE}):
+        if local(e.tag) != "Master":
+            continue
+        if e.get("baseStepSize"):
+            base = _num(e.get("baseStepSize", ""), where, "baseStepSize")
+        if e.get("algorithm"):
+            algo = e.get("algorithm")
+            if algo not in _ALGORITHMS:
+                raise SspError(
+                    f"{where}: unknown algorithm '{algo}' in the cosim:Master annotation; "
+                    f"use one of {sorted(_ALGORITHMS)}."
+                )
+        stop = e.get("stopWhen") or stop
+    return MasterSettings(base, algo, stop)
+
+
+def component_step(annotations: tuple[Annotation, ...], where: str) -> float | None:
+    """Return a component's communication step from its annotations, if any."""
+    step = None
+    for e in _elements(annotations, {OSP_TYPE}):
+        if local(e.tag) == "StepSizeHint" and e.get("value"):
+            step = _num(e.get("value", ""), where, "StepSizeHint")
+    for e in _elements(annotations, {COSIM_TYPE}):
+        if local(e.tag) == "Component" and e.get("stepSize"):
+            step = _num(e.get("stepSize", ""), where, "stepSize")
+    return step

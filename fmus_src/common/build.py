@@ -1,0 +1,228 @@
+"""The build half of the export helper: a Python FMU from a :class:`ComponentFmu`.
+
+Writes a modelDescription with UnitDefinitions, ranges, descriptions and the real
+output dependencies (pythonfmu's own builder leaves units and dependencies out and
+stamps a time-based GUID); the GUID is a hash of the FMU's content and the zip has
+fixed timestamps, so the same sources give the same bytes.
+
+Usage from an FMU folder's ``build.py``::
+
+    from fmus_src.common.build import main
+    main(__file__)
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import importlib.util
+import inspect
+import io
+import sys
+import zipfile
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import pythonfmu
+
+from cosim.units import BUILTIN_UNITS, Unit
+
+from .runtime import ComponentFmu, Var
+
+REPO = Path(__file__).resolve().parents[2]
+_EPOCH = (1980, 1, 1, 0, 0, 0)
+_SKIP_DIRS = {"__pycache__", ".pytest_cache", ".mypy_cache"}
+
+
+def _find_class(script: Path) -> type[ComponentFmu]:
+    if str(REPO) not in sys.path:
+        sys.path.insert(0, str(REPO))
+    spec = importlib.util.spec_from_file_location(script.stem, script)
+    if spec is None or spec.loader is None:
+        raise SystemExit(f"cannot import {script}")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[script.stem] = module
+    spec.loader.exec_module(module)
+    found = [
+        c for _, c in inspect.getmembers(module, inspect.isclass)
+        if issubclass(c, ComponentFmu) and c is not ComponentFmu and c.__module__ == module.__name__
+    ]
+    if len(found) != 1:
+        raise SystemExit(f"{script}: expected exactly one ComponentFmu subclass, found {found}")
+    return found[0]
+
+
+def _fmt(v: object) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return f"{v:.17g}"
+    return str(v)
+
+
+def _unit_xml(unit: Unit) -> str:
+    from cosim.units import BASE_UNITS
+
+    attrs = " ".join(f'{b}="{e}"' for b, e in zip(BASE_UNITS, unit.exponents, strict=True) if e)
+    if unit.factor != 1.0:
+        attrs += f' factor="{unit.factor:.17g}"'
+    if unit.offset != 0.0:
+        attrs += f' offset="{unit.offset:.17g}"'
+    return f'    <Unit name={quoteattr(unit.name)}><BaseUnit {attrs.strip()}/></Unit>'
+
+
+def model_description(cls: type[ComponentFmu], model_identifier: str, guid: str) -> str:
+    """Return the modelDescription.xml text of ``cls``."""
+    variables: tuple[Var, ...] = cls.VARIABLES
+    names = [v.name for v in variables]
+    if len(set(names)) != len(names):
+        raise SystemExit(f"{model_identifier}: duplicate variable names")
+    index = {v.name: i + 1 for i, v in enumerate(variables)}
+    inputs = [v.name for v in variables if v.causality == "input"]
+    units = sorted({v.unit for v in variables if v.unit})
+    unknown = [u for u in units if u not in BUILTIN_UNITS]
+    if unknown:
+        raise SystemExit(f"{model_identifier}: units {unknown} are not in cosim.units.BUILTIN_UNITS")
+    desc = quoteattr(cls.DESCRIPTION or (inspect.getdoc(cls) or "").split("\n")[0])
+    out = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        f'<fmiModelDescription fmiVersion="2.0" modelName="{model_identifier}" guid="{guid}"',
+        f'  description={desc} generationTool="cosim export helper (pythonfmu {pythonfmu.__version__})"',
+        '  variableNamingConvention="structured">',
+        f'  <CoSimulation modelIdentifier="{model_identifier}" needsExecutionTool="true"',
+        '    canHandleVariableCommunicationStepSize="true" canBeInstantiatedOnlyOncePerProcess="false"',
+        '    canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="false"',
+        '    canSerializeFMUstate="false"/>',
+    ]
+    if units:
+        out.append("  <UnitDefinitions>")
+        out.extend(_unit_xml(BUILTIN_UNITS[u]) for u in units)
+        out.append("  </UnitDefinitions>")
+    out.append('  <LogCategories><Category name="logStatusError"/><Category name="logAll"/></LogCategories>')
+    if cls.STEP_SIZE:
+        out.append(f'  <DefaultExperiment startTime="0" stepSize="{cls.STEP_SIZE:.17g}"/>')
+    out.append("  <ModelVariables>")
+    for i, v in enumerate(variables):
+        a = f'name={quoteattr(v.name)} valueReference="{i}" causality="{v.causality}"'
+        a += f' variability="{v.resolved_variability}"'
+        if v.initial:
+            a += f' initial="{v.initial}"'
+        if v.description:
+            a += f" description={quoteattr(v.description)}"
+        t = ""
+        if v.type == "Real" and v.unit:
+            t += f' unit="{v.unit}"'
+        if v.min is not None:
+            t += f' min="{_fmt(v.min)}"'
+        if v.max is not None:
+            t += f' max="{_fmt(v.max)}"'
+        needs_start = v.causality in ("input", "parameter") or v.initial == "exact"
+        if needs_start:
+            start = v.start if v.start is not None else {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}[v.type]
+            t += f' start="{_fmt(start)}"'
+        out.append(f"    <!-- {i + 1} --><ScalarVariable {a}><{v.type}{t}/></ScalarVariable>")
+    out.append("  </ModelVariables>")
+    out.append("  <ModelStructure>")
+    outs = [v for v in variables if v.causality == "output"]
+    if outs:
+        out.append("    <Outputs>")
+        for v in outs:
+            deps = inputs if v.depends_on is None else list(v.depends_on)
+            bad = [d for d in deps if d not in inputs]
+            if bad:
+                raise SystemExit(f"{model_identifier}: output {v.name} depends on non-inputs {bad}")
+            dep = " ".join(str(index[d]) for d in deps)
+            kinds = " ".join("dependent" for _ in deps)
+            extra = f' dependencies="{dep}" dependenciesKind="{kinds}"' if deps else ' dependencies=""'
+            out.append(f'      <Unknown index="{index[v.name]}"{extra}/>')
+        out.append("    </Outputs>")
+        calc = [v for v in outs if v.initial == "calculated"]
+        if calc:
+            out.append("    <InitialUnknowns>")
+            out.extend(f'      <Unknown index="{index[v.name]}"/>' for v in calc)
+            out.append("    </InitialUnknowns>")
+    out.append("  </ModelStructure>")
+    out.append("</fmiModelDescription>")
+    return "\n".join(out) + "\n"
+
+
+def _files(root: Path, arc_prefix: str) -> list[tuple[str, Path]]:
+    out = []
+    for p in sorted(root.rglob("*")):
+        if p.is_file() and not (set(p.relative_to(root).parts) & _SKIP_DIRS) and p.suffix != ".pyc":
+            out.append((f"{arc_prefix}/{p.relative_to(root).as_posix()}", p))
+    return out
+
+
+def build(script: Path, out_dir: Path, model_identifier: str | None = None,
+          packages: tuple[str, ...] = ("components",)) -> Path:
+    """Build the FMU of the :class:`ComponentFmu` in ``script`` into ``out_dir``.
+
+    Parameters
+    ----------
+    script
+        The adapter module (``fmus_src/<name>/<name>.py``).
+    out_dir
+        Where ``<model_identifier>.fmu`` is written.
+    model_identifier
+        Defaults to the script's stem; must be unique among FMUs used together.
+    packages
+        Repository packages bundled into the FMU's resources, besides the export
+        helper's runtime.
+    """
+    script = script.resolve()
+    cls = _find_class(script)
+    mid = model_identifier or script.stem
+    rel = script.relative_to(REPO)
+    module = ".".join(rel.with_suffix("").parts)
+    # pythonfmu finds the slave class with a regex on "class X(Fmi2Slave):" in the slave
+    # module, so the shim binds that name to the adapter class.
+    shim = (
+        f'"""pythonfmu entry point of {mid}: the adapter is {module}.{cls.__name__}."""\n'
+        f"from {module} import {cls.__name__} as Fmi2Slave\n\n\n"
+        f"class {mid}(Fmi2Slave):\n    pass\n"
+    )
+    entries: list[tuple[str, bytes]] = []
+    entries.append((f"resources/{mid}.py", shim.encode()))
+    entries.append(("resources/slavemodule.txt", mid.encode()))
+    # fmus_src is a namespace package (no __init__.py) so that several FMUs' resources
+    # folders on sys.path each contribute their own adapter module.
+    entries.append((f"resources/{rel.as_posix()}", script.read_bytes()))
+    entries.append(("resources/fmus_src/common/runtime.py", (REPO / "fmus_src/common/runtime.py").read_bytes()))
+    pyfmu = Path(pythonfmu.__file__).parent
+    for p in sorted(pyfmu.glob("*.py")):
+        entries.append((f"resources/pythonfmu/{p.name}", p.read_bytes()))
+    for pkg in packages:
+        for arc, p in _files(REPO / pkg, f"resources/{pkg}"):
+            entries.append((arc, p.read_bytes()))
+    for f in sorted((pyfmu / "resources" / "binaries").rglob("*")):
+        if f.suffix in (".so", ".dll", ".dylib"):
+            rel = f.relative_to(pyfmu / "resources" / "binaries")
+            entries.append((f"binaries/{rel.parent.as_posix()}/{mid}{f.suffix}", f.read_bytes()))
+    h = hashlib.sha256()
+    h.update(model_description(cls, mid, "").encode())
+    for arc, data in entries:
+        h.update(arc.encode() + b"\0" + hashlib.sha256(data).digest())
+    guid = "{" + h.hexdigest()[:32] + "}"
+    entries.insert(0, ("modelDescription.xml", model_description(cls, mid, guid).encode()))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    target = out_dir / f"{mid}.fmu"
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+        for arc, data in entries:
+            info = zipfile.ZipInfo(arc, _EPOCH)
+            info.external_attr = 0o644 << 16
+            info.compress_type = zipfile.ZIP_DEFLATED
+            zf.writestr(info, data)
+    target.write_bytes(buf.getvalue())
+    return target
+
+
+def main(script_file: str, model_identifier: str | None = None) -> None:
+    """Command-line entry used by each ``fmus_src/<name>/build.py``."""
+    ap = argparse.ArgumentParser(description=f"Build the FMU of {Path(script_file).parent.name}")
+    ap.add_argument("--out", type=Path, default=REPO / "build" / "fmus")
+    args = ap.parse_args()
+    script = Path(script_file).resolve().parent / f"{Path(script_file).resolve().parent.name}.py"
+    path = build(script, args.out, model_identifier)
+    print(path)

@@ -1,0 +1,128 @@
+"""The runtime half of the export helper: the base class of every Python FMU.
+
+An FMU adapter declares its variables once, as a tuple of :class:`Var`, and
+implements :meth:`ComponentFmu.step`. This module is bundled into each FMU's
+resources; it depends on pythonfmu only (never on cosim), so the FMU runs in any
+FMI 2.0 master that can load pythonfmu FMUs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
+
+__all__ = ["Var", "ComponentFmu", "FmuInputError"]
+
+
+@dataclass(frozen=True)
+class Var:
+    """One FMU variable, declared once.
+
+    ``depends_on`` lists, for an output, the inputs it depends on directly within a
+    step (feed-through); ``()`` means none (the usual case for a state output), None
+    means all inputs.
+    """
+
+    name: str
+    causality: str
+    type: str = "Real"
+    start: float | int | bool | str | None = None
+    unit: str | None = None
+    min: float | None = None
+    max: float | None = None
+    description: str = ""
+    variability: str | None = None
+    depends_on: tuple[str, ...] | None = ()
+
+    @property
+    def resolved_variability(self) -> str:
+        """The variability written to the modelDescription."""
+        if self.variability:
+            return self.variability
+        if self.causality == "parameter":
+            return "fixed"
+        return "continuous" if self.type == "Real" else "discrete"
+
+    @property
+    def initial(self) -> str | None:
+        """The ``initial`` attribute written to the modelDescription."""
+        if self.causality in ("parameter", "input"):
+            return None
+        if self.causality == "output":
+            return "exact" if self.start is not None else "calculated"
+        return "exact" if self.start is not None else "calculated"
+
+
+class FmuInputError(ValueError):
+    """A parameter or input value the component cannot accept (the FMU returns Error)."""
+
+
+_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
+_DEFAULT = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
+
+
+class ComponentFmu(Fmi2Slave):
+    """Base class of cosim's Python FMUs.
+
+    Subclasses set ``VARIABLES`` and implement :meth:`step`; they may override
+    :meth:`initialize` (called at exit of initialization mode, when parameters are
+    final). Values live in ``self.v`` by variable name.
+    """
+
+    VARIABLES: ClassVar[tuple[Var, ...]] = ()
+    DESCRIPTION: ClassVar[str] = ""
+    #: Default communication step in seconds (DefaultExperiment stepSize).
+    STEP_SIZE: ClassVar[float | None] = None
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.v: dict[str, Any] = {}
+        for var in self.VARIABLES:
+            self.v[var.name] = _DEFAULT[var.type] if var.start is None else var.start
+            self._register(var)
+
+    def _register(self, var: Var) -> None:
+        name = var.name
+        kwargs: dict[str, Any] = {
+            "causality": getattr(Fmi2Causality, var.causality),
+            "variability": getattr(Fmi2Variability, var.resolved_variability),
+            "getter": lambda: self.v[name],
+        }
+        if var.resolved_variability != "constant":
+            kwargs["setter"] = lambda value: self._set(name, value)
+        self.register_variable(_TYPES[var.type](name, **kwargs), nested=False)
+
+    def _set(self, name: str, value: Any) -> None:
+        self.v[name] = value
+
+    def exit_initialization_mode(self) -> None:
+        """Check parameters (no NaN), then let the component initialize."""
+        for var in self.VARIABLES:
+            if var.type == "Real" and var.causality in ("parameter", "input"):
+                x = self.v[var.name]
+                if not math.isfinite(x):
+                    raise FmuInputError(f"{var.causality} '{var.name}' is {x!r}; it must be finite")
+                if var.min is not None and x < var.min or var.max is not None and x > var.max:
+                    raise FmuInputError(
+                        f"{var.causality} '{var.name}' = {x!r} is outside its range "
+                        f"[{var.min}, {var.max}]"
+                    )
+        self.initialize()
+
+    def initialize(self) -> None:
+        """Set up the component from the final parameter values (override as needed)."""
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        """Check the inputs for NaN, then advance the component by one step."""
+        for var in self.VARIABLES:
+            if var.causality == "input" and var.type == "Real" and not math.isfinite(self.v[var.name]):
+                raise FmuInputError(f"input '{var.name}' is {self.v[var.name]!r} at t = {current_time:g} s")
+        self.step(current_time, step_size)
+        return True
+
+    def step(self, t: float, dt: float) -> None:
+        """Advance from ``t`` by ``dt`` seconds, reading inputs and writing outputs in ``self.v``."""
+        raise NotImplementedError
