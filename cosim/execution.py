@@ -145,13 +145,15 @@ class Execution:
         self.stop_time = float(stop) if stop is not None else self.start_time + 1.0
         if not self.stop_time > self.start_time:
             raise UsageError(f"The stop time ({self.stop_time:g} s) must be after the start time ({self.start_time:g} s).")
+        # component step: command line > SSD annotation > (the FMU's DefaultExperiment
+        # stepSize, only when no base step is given) > the base step
+        base = o.step_size or (ssd.master.base_step if ssd else None)
         steps: dict[str, float | None] = {}
         for name, c in s.components.items():
-            h = o.component_steps.get(name) or c.step_size or c.model.default_step
+            h = o.component_steps.get(name) or c.step_size or (None if base else c.model.default_step)
             if single is not None and o.step_size:
                 h = o.step_size
             steps[name] = h
-        base = o.step_size or (ssd.master.base_step if ssd else None)
         known = [h for h in steps.values() if h]
         if base is None:
             base = common_base_step(known) if known else (self.stop_time - self.start_time) / 500

@@ -64,6 +64,19 @@ _CT3 = {
 }
 
 
+_LOGGERS: dict[Any, Any] = {}
+
+
+def _c_logger(prototype: Any) -> Any:
+    """One C callback per prototype, alive for the whole process.
+
+    fmpy's native proxy keeps a global pointer to it, so it must never be collected.
+    """
+    if prototype not in _LOGGERS:
+        _LOGGERS[prototype] = prototype(logbridge.fmi12_logger)
+    return _LOGGERS[prototype]
+
+
 class IoGroup:
     """Preallocated, vectorized access to variables of one FMI type of one slave.
 
@@ -248,7 +261,7 @@ class Slave:
             from fmpy.logging import addLoggerProxy
 
             cbs = fmi2CallbackFunctions()
-            cbs.logger = fmi2CallbackLoggerTYPE(logbridge.fmi12_logger)
+            cbs.logger = _c_logger(fmi2CallbackLoggerTYPE)
             cbs.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
             cbs.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
             addLoggerProxy(byref(cbs))
@@ -266,7 +279,7 @@ class Slave:
             from fmpy.logging import addLoggerProxy
 
             cbs1 = fmi1CallbackFunctions()
-            cbs1.logger = fmi1CallbackLoggerTYPE(logbridge.fmi12_logger)
+            cbs1.logger = _c_logger(fmi1CallbackLoggerTYPE)
             cbs1.allocateMemory = fmi1CallbackAllocateMemoryTYPE(calloc)
             cbs1.freeMemory = fmi1CallbackFreeMemoryTYPE(free)
             addLoggerProxy(byref(cbs1))

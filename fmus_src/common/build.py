@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import importlib.util
+import importlib
 import inspect
 import io
 import sys
@@ -37,12 +37,8 @@ _SKIP_DIRS = {"__pycache__", ".pytest_cache", ".mypy_cache"}
 def _find_class(script: Path) -> type[ComponentFmu]:
     if str(REPO) not in sys.path:
         sys.path.insert(0, str(REPO))
-    spec = importlib.util.spec_from_file_location(script.stem, script)
-    if spec is None or spec.loader is None:
-        raise SystemExit(f"cannot import {script}")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[script.stem] = module
-    spec.loader.exec_module(module)
+    module_name = ".".join(script.relative_to(REPO).with_suffix("").parts)
+    module = importlib.import_module(module_name)
     found = [
         c for _, c in inspect.getmembers(module, inspect.isclass)
         if issubclass(c, ComponentFmu) and c is not ComponentFmu and c.__module__ == module.__name__
@@ -175,16 +171,23 @@ def build(script: Path, out_dir: Path, model_identifier: str | None = None,
     mid = model_identifier or script.stem
     rel = script.relative_to(REPO)
     module = ".".join(rel.with_suffix("").parts)
-    # pythonfmu finds the slave class with a regex on "class X(Fmi2Slave):" in the slave
-    # module, so the shim binds that name to the adapter class.
+    # PythonFMU 0.7 instantiates the subclass of Fmi2Slave with the longest MRO among the
+    # slave module's members (the adapter class). Its loader also needs a class defined
+    # in the slave module itself ("class X(Fmi2Slave):"): without one, the second
+    # instance of the FMU in a process fails to instantiate (found by test, 0.7.0).
     shim = (
-        f'"""pythonfmu entry point of {mid}: the adapter is {module}.{cls.__name__}."""\n'
-        f"from {module} import {cls.__name__} as Fmi2Slave\n\n\n"
-        f"class {mid}(Fmi2Slave):\n    pass\n"
+        f'"""PythonFMU entry point of {mid}: the model is {module}.{cls.__name__}."""\n\n'
+        "from pythonfmu import Fmi2Slave\n\n"
+        f"from {module} import {cls.__name__}  # noqa: F401\n\n\n"
+        f"class {mid}(Fmi2Slave):\n"
+        '    """Marker for PythonFMU\'s loader; the adapter class above is the model."""\n\n'
+        "    def do_step(self, current_time, step_size):\n"
+        "        return False\n"
     )
     entries: list[tuple[str, bytes]] = []
-    entries.append((f"resources/{mid}.py", shim.encode()))
-    entries.append(("resources/slavemodule.txt", mid.encode()))
+    slave_module = f"cosim_slave_{mid}"  # unique, so it never collides with an adapter module
+    entries.append((f"resources/{slave_module}.py", shim.encode()))
+    entries.append(("resources/slavemodule.txt", slave_module.encode()))
     # fmus_src is a namespace package (no __init__.py) so that several FMUs' resources
     # folders on sys.path each contribute their own adapter module.
     entries.append((f"resources/{rel.as_posix()}", script.read_bytes()))

@@ -79,6 +79,8 @@ class ComponentFmu(Fmi2Slave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
+        self._initializing = False
+        self._dirty = False
         self.v: dict[str, Any] = {}
         for var in self.VARIABLES:
             self.v[var.name] = _DEFAULT[var.type] if var.start is None else var.start
@@ -97,9 +99,42 @@ class ComponentFmu(Fmi2Slave):
 
     def _set(self, name: str, value: Any) -> None:
         self.v[name] = value
+        self._dirty = True
+
+    def enter_initialization_mode(self) -> None:
+        """Compute the initial outputs from the parameters set so far."""
+        self._initializing = True
+        self._check_values()
+        self.initialize()
+        self._dirty = False
+
+    def _refresh(self) -> None:
+        # in initialization mode, outputs follow the latest parameters and inputs
+        if self._initializing and self._dirty:
+            self._check_values()
+            self.initialize()
+            self._dirty = False
+
+    def get_real(self, vrs: list[int]) -> list[float]:  # type: ignore[override]
+        self._refresh()
+        return super().get_real(vrs)
+
+    def get_integer(self, vrs: list[int]) -> list[int]:  # type: ignore[override]
+        self._refresh()
+        return super().get_integer(vrs)
+
+    def get_boolean(self, vrs: list[int]) -> list[bool]:  # type: ignore[override]
+        self._refresh()
+        return super().get_boolean(vrs)
 
     def exit_initialization_mode(self) -> None:
-        """Check parameters (no NaN), then let the component initialize."""
+        """Check parameters (no NaN, within range), then let the component initialize."""
+        self._check_values()
+        self.initialize()
+        self._initializing = False
+        self._dirty = False
+
+    def _check_values(self) -> None:
         for var in self.VARIABLES:
             if var.type == "Real" and var.causality in ("parameter", "input"):
                 x = self.v[var.name]
@@ -110,10 +145,13 @@ class ComponentFmu(Fmi2Slave):
                         f"{var.causality} '{var.name}' = {x!r} is outside its range "
                         f"[{var.min}, {var.max}]"
                     )
-        self.initialize()
 
     def initialize(self) -> None:
-        """Set up the component from the final parameter values (override as needed)."""
+        """Set up the component from the parameters and inputs (override as needed).
+
+        Called on entering initialization mode, whenever an output is read there after
+        a value was set, and on leaving it; so it must compute from scratch (idempotent).
+        """
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         """Check the inputs for NaN, then advance the component by one step."""

@@ -1,0 +1,35 @@
+"""Shared fixtures: the test FMUs, built once per session from tests/fmus."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+PY_MODELS = ["integrator", "counter", "thermal_source", "thermal_sink", "raiser"]
+
+
+@pytest.fixture(scope="session")
+def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Build every test FMU (pythonfmu ones and C ones, compiled here) into a temp folder."""
+    from fmus_src.common.build import build
+    from fmus_src.common.cbuild import build_c_fmu, compile_shared, pack
+
+    out = tmp_path_factory.mktemp("fmus")
+    paths = {}
+    for name in PY_MODELS:
+        paths[name] = build(REPO / "tests/fmus/models" / name / f"{name}.py", out, packages=())
+    lin = REPO / "fmus_src/linear"
+    paths["linear"] = build_c_fmu(lin, "linear", [lin / "linear.c"], out)
+    c = REPO / "tests/fmus/c"
+    lib = compile_shared([c / "linear3.c", c / "linear3_stubs.c"], out / "linear3.so")
+    paths["linear3"] = pack(out / "linear3.fmu", (c / "linear3.xml").read_bytes(), lib, "linear3", 3)
+    lib1 = compile_shared([c / "linear1.c"], out / "linear1.so")
+    paths["linear1"] = pack(out / "linear1.fmu", (c / "linear1.xml").read_bytes(), lib1, "linear1", 1)
+    return paths
