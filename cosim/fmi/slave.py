@@ -129,7 +129,10 @@ class Slave:
     instance_name
         The instance (component) name, used in every message.
     logging_on
-        Ask the FMU for debug logging.
+        Ask the FMU for debug logging (``fmi2SetDebugLogging`` with all categories).
+        Instances are always created with ``loggingOn = true``, since some exporters
+        (PythonFMU) otherwise drop even their error messages; OK-status messages are
+        routed to :mod:`logging` at DEBUG level.
     """
 
     def __init__(self, model: FmuModel, instance_name: str, *, logging_on: bool = False) -> None:
@@ -172,16 +175,16 @@ class Slave:
                 instanceName=self.name,
                 libraryPath=str(lib),
             )
-        except OSError as e:
+        except Exception as e:
+            if isinstance(e, AttributeError):
+                raise FmuLoadError(
+                    f"Component '{self.name}': the binary of FMU '{self.model.path.name}' lacks an "
+                    f"FMI function ({e}). The FMU is broken or of another FMI version than declared."
+                ) from e
             raise FmuLoadError(
                 f"Component '{self.name}': the shared library of FMU '{self.model.path.name}' "
                 f"cannot be loaded ({e}). A library it depends on is probably missing on this "
                 "machine: `ldd` on the binary shows which; install it or ask the supplier."
-            ) from e
-        except AttributeError as e:
-            raise FmuLoadError(
-                f"Component '{self.name}': the binary of FMU '{self.model.path.name}' lacks an "
-                f"FMI function ({e}). The FMU is broken or of another FMI version than declared."
             ) from e
 
     def _fname(self, what: str) -> str:
@@ -225,6 +228,8 @@ class Slave:
             log.debug("%s: %s returned Warning", self.name, function)
             return
         name = logbridge.LOG_STATUS[status] if 0 <= status < 6 else f"illegal status {status}"
+        if status == 4:  # Fatal: the FMI standard allows no further call but freeing
+            self._state = "fatal"
         raise FmiError(self.name, function, name, list(self._messages), self.time)
 
     def _call(self, function: str, thunk: Any) -> Any:
@@ -248,7 +253,7 @@ class Slave:
         f = self._fmu
         if self.major == 3:
             cb = logbridge.fmi3_logger_for(self.name)
-            self._call("fmi3InstantiateCoSimulation", lambda: f.instantiate(loggingOn=self.logging_on, logMessage=cb))
+            self._call("fmi3InstantiateCoSimulation", lambda: f.instantiate(loggingOn=True, logMessage=cb))
         elif self.major == 2:
             from fmpy.fmi2 import (
                 calloc,
@@ -266,7 +271,7 @@ class Slave:
             cbs.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
             addLoggerProxy(byref(cbs))
             self._keep.append(cbs)
-            self._call("fmi2Instantiate", lambda: f.instantiate(callbacks=cbs, loggingOn=self.logging_on))
+            self._call("fmi2Instantiate", lambda: f.instantiate(callbacks=cbs, loggingOn=True))
         else:
             from fmpy.fmi1 import (
                 calloc,
@@ -284,7 +289,7 @@ class Slave:
             cbs1.freeMemory = fmi1CallbackFreeMemoryTYPE(free)
             addLoggerProxy(byref(cbs1))
             self._keep.append(cbs1)
-            self._call("fmiInstantiateSlave", lambda: f.instantiate(functions=cbs1, loggingOn=self.logging_on))
+            self._call("fmiInstantiateSlave", lambda: f.instantiate(functions=cbs1, loggingOn=True))
         if not f.component:
             raise FmiError(self.name, "instantiate", "returned NULL", list(self._messages))
         self._c.value = f.component
@@ -356,21 +361,34 @@ class Slave:
         """Free the instance and unload the library."""
         if self._state == "freed":
             return
+        if self._state == "fatal":
+            # after Fatal the FMI standard allows no further call, not even freeing (and
+            # PythonFMU, which has already released its objects, would free them twice)
+            self._state = "freed"
+            logbridge.unregister(self.name)
+            log.debug("%s: not freed after a Fatal status", self.name)
+            return
         f = self._fmu
         if self._state != "loaded" and f.component:
             name = "fmiFreeSlaveInstance" if self.major == 1 else f"fmi{self.major}FreeInstance"
             self._state = "freed"
+            # the library stays loaded: unloading a library that embeds Python code
+            # (PythonFMU) while the interpreter runs corrupts the heap, and reloading
+            # the same FMU later in the process reuses the loaded copy anyway
             try:
-                self._call(name, f.freeInstance)
+                self._call(name, lambda: self._free_raw(f.component))
             finally:
                 logbridge.unregister(self.name)
         else:
             self._state = "freed"
             logbridge.unregister(self.name)
-            try:
-                f.freeLibrary()
-            except Exception:
-                log.debug("%s: freeLibrary failed", self.name, exc_info=True)
+
+    def _free_raw(self, component: Any) -> None:
+        fn = self._dll[self._fname("FreeInstance" if self.major > 1 else "FreeSlaveInstance")]
+        fn.restype = None
+        fn.argtypes = [c_void_p]
+        fn(component)
+        self._fmu.component = None
 
     def close(self) -> None:
         """Terminate and free, whatever state was reached; log errors, never raise."""

@@ -27,7 +27,7 @@ def fmi_headers() -> Path:
 
 
 def compile_shared(sources: list[Path], output: Path, include: list[Path] | None = None,
-                   defines: dict[str, str] | None = None) -> Path:
+                   defines: dict[str, str] | None = None, link: list[str] | None = None) -> Path:
     """Compile ``sources`` into the shared library ``output`` with ``cc``."""
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if cc is None:
@@ -35,7 +35,7 @@ def compile_shared(sources: list[Path], output: Path, include: list[Path] | None
     inc = [f"-I{p}" for p in [fmi_headers(), *(include or [])]]
     dfs = [f"-D{k}={v}" for k, v in (defines or {}).items()]
     cmd = [cc, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", *inc, *dfs,
-           *map(str, sources), "-o", str(output), "-lm"]
+           *map(str, sources), "-o", str(output), *(link or []), "-lm"]
     subprocess.run(cmd, check=True)
     return output
 

@@ -154,7 +154,12 @@ class ComponentFmu(Fmi2Slave):
         """
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        """Check the inputs for NaN, then advance the component by one step."""
+        """Check the inputs for NaN, then advance the component by one step.
+
+        An exception propagates, so PythonFMU returns an error status and logs its
+        message (PythonFMU delivers log messages only to instances created with
+        loggingOn = true).
+        """
         for var in self.VARIABLES:
             if var.causality == "input" and var.type == "Real" and not math.isfinite(self.v[var.name]):
                 raise FmuInputError(f"input '{var.name}' is {self.v[var.name]!r} at t = {current_time:g} s")
