@@ -67,10 +67,12 @@ class SignalTable:
 class _InputGroup:
     """Inputs of one FMI type of one component, fed from the signal vectors."""
 
-    __slots__ = ("io", "src", "a", "b", "identity", "vector", "dtype_ok")
+    __slots__ = ("io", "src", "a", "b", "identity", "vector", "dtype_ok", "sig")
 
-    def __init__(self, io: IoGroup, vector: NDArray[Any], src: Sequence[int], a: Sequence[float], b: Sequence[float]) -> None:
+    def __init__(self, io: IoGroup, vector: NDArray[Any], src: Sequence[int], a: Sequence[float],
+                 b: Sequence[float], sig: str) -> None:
         self.io = io
+        self.sig = sig
         self.vector = vector
         self.src = np.asarray(src, dtype=np.intp)
         self.a = np.asarray(a, dtype=np.float64)
@@ -96,10 +98,11 @@ class _InputGroup:
 class _OutputGroup:
     """Outputs of one FMI type of one component, read into the signal vectors."""
 
-    __slots__ = ("io", "vector", "start", "stop", "direct")
+    __slots__ = ("io", "vector", "start", "stop", "direct", "sig")
 
-    def __init__(self, io: IoGroup, vector: NDArray[Any], start: int, stop: int, direct: bool) -> None:
+    def __init__(self, io: IoGroup, vector: NDArray[Any], start: int, stop: int, direct: bool, sig: str) -> None:
         self.io, self.vector, self.start, self.stop, self.direct = io, vector, start, stop, direct
+        self.sig = sig
 
     def store(self) -> None:
         """Read the outputs (directly into the vector when the C types agree)."""
@@ -160,7 +163,7 @@ class FixedStepAlgorithm:
         for c in structure.connections:
             if c.source.component != c.target.component:
                 edges[c.source.component].add(c.target.component)
-        self.order, self.delayed = step_order(names, edges)
+        self.order, self.delayed = step_order(names, edges, feedthrough_components(structure))
         if self.delayed and algorithm == "gauss-seidel":
             log.info(
                 "Loops in the connection graph are broken by using the previous step's value on: %s",
@@ -173,6 +176,7 @@ class FixedStepAlgorithm:
         self._by_name = {p.name: p for p in self.plans}
         self._schedule_cache: dict[int, list[ComponentPlan]] = {}
         self.terminated_by: str | None = None
+        self._native: NativeStepper | None | bool = None
 
     # -- planning --------------------------------------------------------------------------
 
@@ -209,7 +213,7 @@ class FixedStepAlgorithm:
                 io.buffer = (ctype * len(slots)).from_address(addr)
                 io._args = (*io._args[:3], io.buffer, *io._args[4:])
                 io.values = vec[slots[0] : slots[0] + len(slots)]
-            plan.outputs.append(_OutputGroup(io, vec, slots[0], slots[-1] + 1, direct and contiguous))
+            plan.outputs.append(_OutputGroup(io, vec, slots[0], slots[-1] + 1, direct and contiguous, st))
         ins: dict[str, list[tuple[Variable, int, float, float, str]]] = {}
         for c in connections:
             if c.target.component != name:
@@ -228,7 +232,7 @@ class FixedStepAlgorithm:
             vec = self._base[items2[0][4]]
             plan.inputs.append(
                 _InputGroup(io, vec, [s for _, s, _, _, _ in items2], [a for *_, a, _, _ in items2],
-                            [b for *_, b, _ in items2])
+                            [b for *_, b, _ in items2], items2[0][4])
             )
         return plan
 
@@ -295,6 +299,19 @@ class FixedStepAlgorithm:
 
     def step(self, tick: int) -> bool:
         """Advance every due component from ``tick``; return True if one terminated."""
+        if self._native is None:
+            self._native = NativeStepper.build(self) or False
+        if self._native:
+            return self._native.step(tick)
+        return self.step_python(tick)
+
+    @property
+    def native(self) -> bool:
+        """Whether the native kernel steps this system (known after the first step)."""
+        return bool(self._native)
+
+    def step_python(self, tick: int) -> bool:
+        """:meth:`step` in pure Python (used when the native kernel cannot be)."""
         due = self.due(tick)
         t = self.grid.time(tick)
         h0 = self.grid.h0
@@ -334,4 +351,121 @@ class FixedStepAlgorithm:
             raise SignalError(comp, var, float(r[slot]), time)
 
 
-_ = (ctypes, FmiError)
+def feedthrough_components(structure: SystemStructure) -> set[str]:
+    """Components with an output that depends directly on an input (or may: undeclared)."""
+    out = set()
+    for name, c in structure.components.items():
+        deps = c.model.output_dependencies
+        has_inputs = any(v.causality == "input" for v in c.model.variables)
+        if has_inputs and (not deps or any(d is None or d for d in deps.values())):
+            out.add(name)
+    return out
+
+
+class NativeStepper:
+    """Drives :func:`cosim_tick` of the native kernel over the plans of an algorithm."""
+
+    _SIG = {"Real": 0, "Integer": 1, "Boolean": 2}
+
+    def __init__(self, alg: FixedStepAlgorithm, kernel: Any) -> None:
+        from .native import Group, Result, SlaveEntry
+
+        self.alg = alg
+        self.kernel = kernel
+        self._keep: list[Any] = []
+        n = len(alg.plans)
+        self.entries = (SlaveEntry * n)()
+        for i, p in enumerate(alg.plans):
+            ins = (Group * max(len(p.inputs), 1))()
+            outs = (Group * max(len(p.outputs), 1))()
+            for j, g in enumerate(p.inputs):
+                self._fill(ins[j], g.io, g.io._set, g.sig, g.src, g.a, g.b, g.identity)
+            for j, o in enumerate(p.outputs):
+                idx = np.arange(o.start, o.stop, dtype=np.int64)
+                self._fill(outs[j], o.io, o.io._get, o.sig, idx, None, None, True)
+            e = self.entries[i]
+            e.comp = p.slave._c.value
+            e.do_step = ctypes.cast(p.slave._do_step, ctypes.c_void_p).value
+            e.abi = 3 if p.slave.major == 3 else 2
+            e.decimation = p.decimation
+            e.n_in, e.inp, e.n_out, e.out = len(p.inputs), ins, len(p.outputs), outs
+            self._keep += [ins, outs]
+        self.result = Result()
+        self.vectors = [ctypes.c_void_p(alg._base[st].ctypes.data) for st in ("Real", "Integer", "Boolean")]
+        self.jacobi = 1 if alg.algorithm == "jacobi" else 0
+
+    def _fill(self, g: Any, io: IoGroup, fn: Any, sig: str, idx: Any, a: Any, b: Any, identity: bool) -> None:
+        g.fn = ctypes.cast(fn, ctypes.c_void_p).value
+        g.elem = _elem_code(io)
+        g.sig = self._SIG[sig]
+        g.n = len(io.vrs)
+        g.vr = ctypes.addressof(io.vrs)
+        g.buf = ctypes.addressof(io.buffer)
+        idx = np.ascontiguousarray(idx, dtype=np.int64)
+        g.idx = idx.ctypes.data
+        self._keep.append(idx)
+        if not identity:
+            a = np.ascontiguousarray(a, dtype=np.float64)
+            b = np.ascontiguousarray(b, dtype=np.float64)
+            g.a, g.b = a.ctypes.data, b.ctypes.data
+            self._keep += [a, b]
+        g.identity = 1 if identity else 0
+
+    @classmethod
+    def build(cls, alg: FixedStepAlgorithm) -> NativeStepper | None:
+        """Return a stepper, or None when the kernel is unavailable or cannot run this system."""
+        from .native import load_kernel
+
+        if any(p.overrides for p in alg.plans):
+            return None
+        for p in alg.plans:
+            for io in [g.io for g in p.inputs] + [o.io for o in p.outputs]:
+                if _elem_code(io) < 0:
+                    return None
+        kernel = load_kernel()
+        return cls(alg, kernel) if kernel is not None else None
+
+    def step(self, tick: int) -> bool:
+        """One base step in C; raise the FMU's error on failure."""
+        alg = self.alg
+        r = self.result
+        ok = self.kernel.cosim_tick(self.entries, len(alg.plans), tick, alg.grid.t0, alg.grid.h0,
+                                    self.jacobi, *self.vectors, ctypes.byref(r))
+        terminated = False
+        if r.terminated:
+            terminated = True
+            alg.terminated_by = alg.plans[r.terminated - 1].name
+        if not ok:
+            p = alg.plans[r.index]
+            slave = p.slave
+            slave.time = alg.grid.time(tick)
+            if r.what == 1:
+                name = slave._fname("DoStep")
+                if r.status == 2 and slave.major < 3 and slave._terminated():
+                    alg.terminated_by = p.name
+                    return True
+            else:
+                io = (p.inputs[r.group].io if r.what == 0 else p.outputs[r.group].io)
+                name = io._sname if r.what == 0 else io._gname
+            slave._check(name, r.status)
+        return terminated
+
+
+def _elem_code(io: IoGroup) -> int:
+    """The kernel's element type code of an IoGroup's buffer, or -1 if unsupported."""
+    from . import native
+
+    ct = type(io.buffer)._type_
+    if io.fmi_type == "Boolean":
+        return {ctypes.c_int: native.E_BOOL_I32, ctypes.c_bool: native.E_BOOL_U8,
+                ctypes.c_int8: native.E_BOOL_I8}.get(ct, -1)
+    if ct is ctypes.c_double:
+        return native.E_F64
+    if ct in (ctypes.c_int, ctypes.c_int32) and io.fmi_type in ("Integer", "Enumeration", "Int32"):
+        return native.E_I32
+    if ct is ctypes.c_int64 and io.fmi_type in ("Int64", "Enumeration"):
+        return native.E_I64
+    return -1
+
+
+_ = FmiError

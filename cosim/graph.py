@@ -60,15 +60,22 @@ def strongly_connected(nodes: Sequence[str], edges: dict[str, set[str]]) -> list
     return out
 
 
-def step_order(nodes: Sequence[str], edges: dict[str, set[str]]) -> tuple[list[str], list[tuple[str, str]]]:
+def step_order(
+    nodes: Sequence[str], edges: dict[str, set[str]], feedthrough: set[str] | None = None
+) -> tuple[list[str], list[tuple[str, str]]]:
     """Return a Gauss–Seidel order and the (source, target) edges that it must delay.
 
-    Sources come before their targets wherever the graph allows; inside a loop, the
-    declaration order decides, and the edges pointing backwards are delayed by one step.
+    Sources come before their targets wherever the graph allows. Inside a loop,
+    components without direct feed-through (their outputs depend on their state only,
+    as their FMUs declare) step first, so the one-step delay falls on their inputs,
+    where it costs the least accuracy; then the declaration order decides. The edges
+    pointing backwards are delayed by one step.
     """
+    ft = feedthrough or set()
+    rank = {n: i for i, n in enumerate(nodes)}
     order: list[str] = []
     for scc in strongly_connected(nodes, edges):
-        order.extend(scc)
+        order.extend(sorted(scc, key=lambda n: (n in ft, rank[n])))
     pos = {n: i for i, n in enumerate(order)}
     delayed = sorted(
         (a, b) for a, targets in edges.items() for b in targets if a != b and pos[a] >= pos[b]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ..algorithm import FixedStepAlgorithm  # noqa: F401  (documents the order used)
+from ..algorithm import feedthrough_components
 from ..graph import feedthrough_loops, step_order
 from ..system import load_system
 
@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     for c in s.connections:
         if c.source.component != c.target.component:
             edges[c.source.component].add(c.target.component)
-    order, delayed = step_order(names, edges)
+    order, delayed = step_order(names, edges, feedthrough_components(s))
     print("\nGauss-Seidel order: " + " -> ".join(order))
     if delayed:
         print("Loops broken by a one-step delay on: " + ", ".join(f"{a} -> {b}" for a, b in delayed))

@@ -22,15 +22,14 @@ from typing import Any, BinaryIO
 
 import numpy as np
 from mcap.reader import make_reader
-from mcap.writer import CompressionType, Writer
 from numpy.typing import NDArray
 
-from .selection import RecorderBase
+from .mcapfile import BatchWriter
+from .selection import RecorderBase, select_ports
 
 __all__ = ["McapRecorder", "Recording", "Channel", "read_mcap", "SCHEMA_VERSION"]
 
 SCHEMA_VERSION = "1"
-_HEADER = b"\x00\x01\x00\x00"  # CDR, little endian
 _ROS = {"Real": "float64", "Integer": "int64", "Boolean": "bool"}
 
 
@@ -50,8 +49,51 @@ def field_names(names: Sequence[str]) -> list[str]:
     return out
 
 
+class _ChannelPlan:
+    """How one component's samples become Message records."""
+
+    def __init__(self, cid: int, ports: list, alg, readers_extra, period: int) -> None:  # type: ignore[no-untyped-def]
+        self.cid = cid
+        self.period = period
+        kinds = [p.variable.signal_type for p in ports]
+        self.n = {k: kinds.count(k) for k in ("Real", "Integer", "Boolean")}
+        fields = [("op", "u1"), ("len", "<u8"), ("chan", "<u2"), ("seq", "<u4"), ("log", "<u8"),
+                  ("pub", "<u8"), ("enc", "u1", (4,)), ("time", "<f8")]
+        for k, code in (("Real", "<f8"), ("Integer", "<i8"), ("Boolean", "u1")):
+            if self.n[k]:
+                fields.append((k, code, (self.n[k],)))
+        self.dtype = np.dtype(fields)  # packed: exactly the bytes of the records
+        self.content_len = self.dtype.itemsize - 9
+        # per signal type: (column in the record, slot in the signal vector) for outputs,
+        # and the columns read through the FMU when sampled (locals, parameters, ...)
+        self.direct: dict[str, tuple[NDArray[np.intp], NDArray[np.intp]]] = {}
+        self.extra_cols: dict[str, list[int]] = {k: [] for k in self.n}
+        extra_ports = []
+        col = dict.fromkeys(self.n, 0)
+        cols_slots: dict[str, tuple[list[int], list[int]]] = {k: ([], []) for k in self.n}
+        for p in ports:
+            k = p.variable.signal_type
+            slot = alg.table.slots.get(p.name)
+            if slot is not None:
+                cols_slots[k][0].append(col[k])
+                cols_slots[k][1].append(slot[1])
+            else:
+                self.extra_cols[k].append(col[k])
+                extra_ports.append(p)
+            col[k] += 1
+        for k, (c, sl) in cols_slots.items():
+            self.direct[k] = (np.asarray(c, dtype=np.intp), np.asarray(sl, dtype=np.intp))
+        self.extra_kinds = [p.variable.signal_type for p in extra_ports]
+        self.read_extra = readers_extra(extra_ports) if extra_ports else None
+        self.extra_rows: list[NDArray[np.float64]] = []
+
+
 class McapRecorder(RecorderBase):
     """Records the run into an MCAP file.
+
+    Samples are buffered as snapshots of the signal vectors (one copy per signal type
+    per base step, whatever the number of components) and turned into Message records
+    with numpy every few thousand steps, one chunk per channel.
 
     Parameters
     ----------
@@ -63,26 +105,32 @@ class McapRecorder(RecorderBase):
         Recording interval in seconds (default: every step of each component).
     metadata
         Extra file metadata (e.g. the seed and the scenario).
+    buffer_steps
+        Base steps buffered before a flush.
     """
 
     def __init__(self, path: str | Path, patterns: Sequence[str] = (), interval: float | None = None,
-                 metadata: Mapping[str, str] | None = None) -> None:
+                 metadata: Mapping[str, str] | None = None, buffer_steps: int = 4096) -> None:
         super().__init__(patterns, interval)
         self.path = Path(path)
         self.metadata = dict(metadata or {})
+        self.capacity = buffer_steps
         self._stream: BinaryIO | None = None
-        self._writer: Writer | None = None
+        self._writer: BatchWriter | None = None
 
     def start(self, execution) -> None:  # type: ignore[no-untyped-def]
         """Open the file, write metadata, schemas and channels."""
         from .. import __version__
 
-        self._setup(execution)
+        self.execution = execution
+        self.ports = select_ports(execution.structure, self.patterns, self.outputs)
+        grid = execution.grid
+        k = 1 if not self.interval else max(1, grid.ticks(self.interval))
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._stream = open(self.path, "wb")
-        w = Writer(self._stream, compression=CompressionType.ZSTD, chunk_size=4 * 1024 * 1024)
+        w = BatchWriter(self._stream)
         self._writer = w
-        w.start(profile="ros2", library=f"cosim {__version__}")
+        w.start("ros2", f"cosim {__version__}")
         s = execution.structure
         meta = {
             "system": s.name,
@@ -91,14 +139,13 @@ class McapRecorder(RecorderBase):
             "schema_version": SCHEMA_VERSION,
             "start_time": repr(execution.start_time),
             "stop_time": repr(execution.stop_time),
-            "base_step": repr(execution.grid.h0),
+            "base_step": repr(grid.h0),
             "algorithm": execution.algorithm_name,
             "seed": "" if execution.options.seed is None else str(execution.options.seed),
             "components": ",".join(s.components),
         }
         meta.update(self.metadata)
         w.add_metadata("cosim", meta)
-        self._channels: dict[str, tuple[int, NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_]]] = {}
         for name, c in s.components.items():
             w.add_metadata(f"fmu:{name}", {
                 "component": name,
@@ -107,66 +154,112 @@ class McapRecorder(RecorderBase):
                 "sha256": c.model.sha256,
                 "fmi_version": c.model.fmi_version,
                 "generation_tool": c.model.generation_tool or "",
-                "step_size": repr(execution.grid.h0 * execution.decimations[name]),
+                "step_size": repr(grid.h0 * execution.decimations[name]),
             })
+        alg = execution.algorithm
+        self._plans: list[_ChannelPlan] = []
         for name, ports in self.ports.items():
             if not ports:
                 continue
-            kinds = np.array([p.variable.signal_type for p in ports])
-            order = np.concatenate([np.flatnonzero(kinds == k) for k in ("Real", "Integer", "Boolean")])
+            order = sorted(range(len(ports)), key=lambda i: _KIND_ORDER[ports[i].variable.signal_type])
             ordered = [ports[i] for i in order]
             fields = field_names([p.variable.name for p in ordered])
             text = "float64 time\n" + "".join(
                 f"{_ROS[p.variable.signal_type]} {f}\n" for p, f in zip(ordered, fields, strict=True)
             )
             schema = re.sub(r"[^A-Za-z0-9]", "", name.title()) or "Component"
-            sid = w.register_schema(f"cosim_msgs/msg/{schema}", "ros2msg", text.encode())
-            cid = w.register_channel(f"/{name}", "cdr", sid, {
+            sid = w.add_schema(f"cosim_msgs/msg/{schema}", "ros2msg", text.encode())
+            cid = w.add_channel(f"/{name}", "cdr", sid, {
                 "component": name,
                 "variables": json.dumps({f: p.variable.name for p, f in zip(ordered, fields, strict=True)}),
                 "units": json.dumps({f: p.variable.unit or "" for p, f in zip(ordered, fields, strict=True)}),
                 "causality": json.dumps({f: p.variable.causality for p, f in zip(ordered, fields, strict=True)}),
             })
-            real = kinds[order] == "Real"
-            integer = kinds[order] == "Integer"
-            boolean = kinds[order] == "Boolean"
-            self._channels[name] = (cid, order, real, integer | boolean)
-            self._kinds_ordered = None
-            self._channels_bool = getattr(self, "_channels_bool", {})
-            self._channels_bool[name] = boolean[integer | boolean]
+            dec = execution.decimations[name]
+            period = max(dec, -(-k // dec) * dec)
+            self._plans.append(_ChannelPlan(cid, ordered, alg, execution.reader, period))
+        self._vectors = {st: alg.values[st] for st in ("Real", "Integer", "Boolean")}
+        cap = self.capacity
+        self._snap = {st: np.empty((cap, v.size), dtype=v.dtype) for st, v in self._vectors.items() if v.size}
+        self._ticks = np.empty(cap, dtype=np.int64)
+        self._times = np.empty(cap, dtype=np.float64)
+        self._k = 0
 
     def sample(self, tick: int, time: float) -> None:
-        """Write one message per due component."""
-        w = self._writer
-        if w is None:
+        """Buffer the state after this step."""
+        if self._writer is None:
             return
-        ns = int(round(time * 1e9))
-        head = _HEADER + np.float64(time).tobytes()
-        for name, (cid, order, real, discrete) in self._channels.items():
-            if tick % self.periods[name]:
+        k = self._k
+        self._ticks[k] = tick
+        self._times[k] = time
+        for st, buf in self._snap.items():
+            buf[k] = self._vectors[st]
+        for p in self._plans:
+            if p.read_extra is not None and tick % p.period == 0:
+                p.extra_rows.append(p.read_extra().copy())
+        self._k = k + 1
+        if self._k == self.capacity:
+            self.flush()
+
+    def flush(self) -> None:
+        """Turn the buffered samples into one chunk per channel."""
+        w, n = self._writer, self._k
+        if w is None or n == 0:
+            return
+        ticks, times = self._ticks[:n], self._times[:n]
+        for p in self._plans:
+            rows = np.flatnonzero(ticks % p.period == 0)
+            m = len(rows)
+            if m == 0:
                 continue
-            row = self.readers[name]()[order]
-            data = head + row[real].tobytes()
-            if discrete.any():
-                d = row[discrete]
-                b = self._channels_bool[name]
-                data += d[~b].astype("<i8").tobytes() + d[b].astype(np.uint8).tobytes()
-            w.add_message(cid, ns, data, ns, sequence=tick)
+            rec = np.zeros(m, dtype=p.dtype)
+            log = np.rint(times[rows] * 1e9).astype(np.int64)
+            rec["op"] = 0x05
+            rec["len"] = p.content_len
+            rec["chan"] = p.cid
+            rec["seq"] = ticks[rows]
+            rec["log"] = log
+            rec["pub"] = log
+            rec["enc"] = (0, 1, 0, 0)  # CDR, little endian
+            rec["time"] = times[rows]
+            extra = np.array(p.extra_rows, dtype=np.float64).reshape(m, -1) if p.read_extra else None
+            pos = 0
+            for kind in ("Real", "Integer", "Boolean"):
+                if not p.n[kind]:
+                    continue
+                out = rec[kind]
+                cols, slots = p.direct[kind]
+                if len(cols):
+                    out[:, cols] = self._snap[kind][rows][:, slots]
+                ecols = p.extra_cols[kind]
+                if ecols:
+                    assert extra is not None
+                    out[:, ecols] = extra[:, pos:pos + len(ecols)]
+                    pos += len(ecols)
+            p.extra_rows.clear()
+            w.add_chunk(p.cid, rec.tobytes(), log, p.dtype.itemsize)
+        self._k = 0
 
     def finish(self, result) -> None:  # type: ignore[no-untyped-def]
-        """Write the outcome and close the file so that it is valid (also after a failure)."""
+        """Write the rest and the outcome; close the file, valid also after a failure."""
         if self._writer is None or self._stream is None:
             return
-        self._writer.add_metadata("result", {
-            "success": str(result.success).lower(),
-            "stop_reason": result.stop_reason,
-            "end_time": repr(result.end_time),
-            "failure": result.failure or "",
-        })
-        self._writer.finish()
-        self._stream.close()
-        self._writer = None
-        self._stream = None
+        try:
+            self.flush()
+            self._writer.add_metadata("result", {
+                "success": str(result.success).lower(),
+                "stop_reason": result.stop_reason,
+                "end_time": repr(result.end_time),
+                "failure": result.failure or "",
+            })
+            self._writer.finish()
+        finally:
+            self._stream.close()
+            self._writer = None
+            self._stream = None
+
+
+_KIND_ORDER = {"Real": 0, "Integer": 1, "Boolean": 2}
 
 
 @dataclass

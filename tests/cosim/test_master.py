@@ -234,3 +234,44 @@ def test_seed_reaches_each_component_distinctly_and_reproducibly(tmp_path, fmus)
     assert a["c1.seed_out"][-1] == b["c1.seed_out"][-1]
     assert a["c1.seed_out"][-1] != a["c2.seed_out"][-1]
     assert a["c1.seed_out"][-1] != c["c1.seed_out"][-1]
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_native_kernel_and_python_loop_give_identical_bits(tmp_path, fmus, monkeypatch, algorithm):
+    import cosim.native
+    from cosim.execution import Execution
+
+    ssp = oscillator(tmp_path, fmus, 0.01, 1.0, algorithm)
+    comps = [Comp("c1", "counter"), Comp("c2", "counter", step=0.3), Comp("l3", "linear3")]
+    conns = [connection_xml("c1.n", "c2.count_in"), connection_xml("l3.positive", "c2.flag_in")]
+    mixed = make_ssp(tmp_path / f"mixed_{algorithm}", ssd_text("m", comps, conns, stop=1.2, master=f'baseStepSize="0.1" algorithm="{algorithm}"'),
+                     {"counter": fmus["counter"], "linear3": fmus["linear3"]})
+    for system in (ssp, mixed):
+        results = []
+        for native in (True, False):
+            monkeypatch.setattr(cosim.native, "_KERNEL", None if native else False)
+            s = cosim.load(system)
+            from cosim.observers import MemoryRecorder
+
+            mem = MemoryRecorder()
+            with Execution(s, observers=[mem]) as ex:
+                ex.run()
+                assert ex.algorithm.native is native
+            results.append(mem.arrays())
+        a, b = results
+        assert a.keys() == b.keys()
+        for k in a:
+            np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+
+
+def test_loop_order_puts_the_component_without_feedthrough_first(tmp_path, fmus):
+    # a controller (linear: y depends on u) declared before a plant (integrator: state output)
+    comps = [Comp("ctrl", "linear"), Comp("plant", "integrator")]
+    conns = [connection_xml("plant.y", "ctrl.u", SUPPRESS), connection_xml("ctrl.y", "plant.u", SUPPRESS)]
+    s = cosim.load(make_ssp(tmp_path / "fb", ssd_text("fb", comps, conns, stop=0.1), {"linear": fmus["linear"], "integrator": fmus["integrator"]}))
+    from cosim.execution import Execution
+
+    with Execution(s) as ex:
+        ex.initialize()
+        assert ex.algorithm.order == ["plant", "ctrl"]
+        assert ex.algorithm.delayed == [("ctrl", "plant")]

@@ -1,0 +1,98 @@
+"""The native stepping kernel: compiled with the system C compiler on first use.
+
+The shared library is cached under ``$XDG_CACHE_HOME/cosim`` (default
+``~/.cache/cosim``), keyed by the hash of its source, so it is built once per machine.
+Set ``COSIM_NATIVE=0`` to use the pure-Python loop instead; it is also used,
+with a warning, when no compiler is available.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import logging
+import os
+import shutil
+import subprocess
+import tempfile
+from ctypes import POINTER, Structure, c_double, c_int32, c_int64, c_uint8, c_void_p
+from pathlib import Path
+
+__all__ = ["Group", "SlaveEntry", "Result", "load_kernel", "E_F64", "E_I32", "E_BOOL_I32", "E_BOOL_U8", "E_BOOL_I8", "E_I64"]
+
+log = logging.getLogger(__name__)
+
+E_F64, E_I32, E_BOOL_I32, E_BOOL_U8, E_BOOL_I8, E_I64 = range(6)
+W_NAMES = ("set", "step", "get")
+
+
+class Group(Structure):
+    """``group_t`` of kernel.c."""
+
+    _fields_ = [
+        ("fn", c_void_p), ("elem", c_int32), ("sig", c_int32), ("n", c_int64), ("vr", c_void_p),
+        ("buf", c_void_p), ("idx", c_void_p), ("a", c_void_p), ("b", c_void_p),
+        ("identity", c_int32), ("pad", c_int32),
+    ]
+
+
+class SlaveEntry(Structure):
+    """``slave_t`` of kernel.c."""
+
+    _fields_ = [
+        ("comp", c_void_p), ("do_step", c_void_p), ("abi", c_int32), ("decimation", c_int32),
+        ("n_in", c_int64), ("inp", POINTER(Group)), ("n_out", c_int64), ("out", POINTER(Group)),
+    ]
+
+
+class Result(Structure):
+    """``result_t`` of kernel.c."""
+
+    _fields_ = [("index", c_int32), ("what", c_int32), ("group", c_int32), ("status", c_int32),
+                ("terminated", c_int32), ("pad", c_int32)]
+
+
+_KERNEL: ctypes.CDLL | None | bool = None
+
+
+def _cache_dir() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "cosim"
+
+
+def load_kernel() -> ctypes.CDLL | None:
+    """Return the compiled kernel, building it if needed; None if it cannot be had."""
+    global _KERNEL
+    if _KERNEL is not None:
+        return _KERNEL or None
+    if os.environ.get("COSIM_NATIVE", "1") == "0":
+        _KERNEL = False
+        return None
+    src = Path(__file__).with_name("kernel.c")
+    digest = hashlib.sha256(src.read_bytes()).hexdigest()[:16]
+    lib = _cache_dir() / f"kernel-{digest}.so"
+    if not lib.exists():
+        cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
+        if cc is None:
+            log.warning("no C compiler found: using the slower pure-Python stepping loop")
+            _KERNEL = False
+            return None
+        lib.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
+            out = Path(tmp) / lib.name
+            cmd = [cc, "-shared", "-fPIC", "-O2", "-ffp-contract=off", str(src), "-o", str(out), "-lm"]
+            proc = subprocess.run(cmd, capture_output=True, text=True)
+            if proc.returncode != 0:
+                log.warning("compiling the native kernel failed (%s): using the Python loop", proc.stderr.strip())
+                _KERNEL = False
+                return None
+            os.replace(out, lib)  # atomic: concurrent builds are harmless
+    k = ctypes.CDLL(str(lib))
+    k.cosim_tick.restype = c_int32
+    k.cosim_tick.argtypes = [POINTER(SlaveEntry), c_int32, c_int64, c_double, c_double, c_int32,
+                             c_void_p, c_void_p, c_void_p, POINTER(Result)]
+    _KERNEL = k
+    return k
+
+
+_ = c_uint8

@@ -1,0 +1,165 @@
+/* cosim's native stepping kernel: one base step of a fixed-step multi-rate master.
+ *
+ * Python builds, once, a table of slaves (FMI function pointers, value references,
+ * typed buffers, source and destination slots, unit conversions) and calls
+ * cosim_tick() once per base step. For every due slave, in step order, the kernel
+ * gathers and converts its inputs from the signal vectors, sets them, steps it and
+ * reads its outputs back into the vectors (Gauss-Seidel), or does all sets, then all
+ * steps, then all gets (Jacobi). It never allocates. On a status worse than Warning
+ * it stops and reports which slave and which call, and Python raises the error with
+ * the FMU's messages.
+ */
+#include <math.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdbool.h>
+
+enum { E_F64 = 0, E_I32 = 1, E_BOOL_I32 = 2, E_BOOL_U8 = 3, E_BOOL_I8 = 4, E_I64 = 5 };
+enum { S_REAL = 0, S_INT = 1, S_BOOL = 2 };
+enum { W_SET = 0, W_STEP = 1, W_GET = 2 };
+
+typedef int (*io2_t)(void*, const unsigned*, size_t, void*);
+typedef int (*io3_t)(void*, const unsigned*, size_t, void*, size_t);
+typedef int (*step2_t)(void*, double, double, int);
+typedef int (*step3_t)(void*, double, double, bool, bool*, bool*, bool*, double*);
+
+typedef struct {
+    void* fn;
+    int32_t elem;       /* FMI element type of buf */
+    int32_t sig;        /* signal vector: real, int or bool */
+    int64_t n;
+    const unsigned* vr;
+    void* buf;
+    const int64_t* idx; /* inputs: source slots; outputs: destination slots */
+    const double* a;
+    const double* b;
+    int32_t identity;
+    int32_t pad;
+} group_t;
+
+typedef struct {
+    void* comp;
+    void* do_step;
+    int32_t abi;        /* 2: FMI 1.0/2.0 signatures, 3: FMI 3.0 */
+    int32_t decimation;
+    int64_t n_in;
+    group_t* in;
+    int64_t n_out;
+    group_t* out;
+} slave_t;
+
+typedef struct {
+    int32_t index;      /* position in the step order of the failing slave, or -1 */
+    int32_t what;       /* W_SET, W_STEP or W_GET */
+    int32_t group;
+    int32_t status;
+    int32_t terminated; /* 1 + order position of a slave that asked to terminate, or 0 */
+    int32_t pad;
+} result_t;
+
+static double sig_get(const group_t* g, int64_t k, const double* R, const int64_t* I, const uint8_t* B) {
+    int64_t s = g->idx[k];
+    if (g->sig == S_REAL) return R[s];
+    if (g->sig == S_INT) return (double)I[s];
+    return (double)B[s];
+}
+
+static void load(const group_t* g, const double* R, const int64_t* I, const uint8_t* B) {
+    for (int64_t k = 0; k < g->n; k++) {
+        double x = sig_get(g, k, R, I, B);
+        if (!g->identity) x = g->a[k] * x + g->b[k];
+        switch (g->elem) {
+        case E_F64: ((double*)g->buf)[k] = x; break;
+        case E_I32: ((int32_t*)g->buf)[k] = (int32_t)llrint(x); break;
+        case E_I64: ((int64_t*)g->buf)[k] = (int64_t)llrint(x); break;
+        case E_BOOL_I32: ((int32_t*)g->buf)[k] = x != 0.0; break;
+        case E_BOOL_U8: ((uint8_t*)g->buf)[k] = x != 0.0; break;
+        case E_BOOL_I8: ((int8_t*)g->buf)[k] = x != 0.0; break;
+        }
+    }
+}
+
+static void store(const group_t* g, double* R, int64_t* I, uint8_t* B) {
+    for (int64_t k = 0; k < g->n; k++) {
+        int64_t s = g->idx[k];
+        double x = 0.0;
+        int64_t xi = 0;
+        switch (g->elem) {
+        case E_F64: x = ((double*)g->buf)[k]; xi = (int64_t)x; break;
+        case E_I32: xi = ((int32_t*)g->buf)[k]; x = (double)xi; break;
+        case E_I64: xi = ((int64_t*)g->buf)[k]; x = (double)xi; break;
+        case E_BOOL_I32: xi = ((int32_t*)g->buf)[k] != 0; x = (double)xi; break;
+        case E_BOOL_U8: xi = ((uint8_t*)g->buf)[k] != 0; x = (double)xi; break;
+        case E_BOOL_I8: xi = ((int8_t*)g->buf)[k] != 0; x = (double)xi; break;
+        }
+        if (g->sig == S_REAL) R[s] = x;
+        else if (g->sig == S_INT) I[s] = xi;
+        else B[s] = (uint8_t)(xi != 0);
+    }
+}
+
+static int call_io(const slave_t* sl, const group_t* g) {
+    if (sl->abi == 3) return ((io3_t)g->fn)(sl->comp, g->vr, (size_t)g->n, g->buf, (size_t)g->n);
+    return ((io2_t)g->fn)(sl->comp, g->vr, (size_t)g->n, g->buf);
+}
+
+static int fail(result_t* res, int32_t i, int32_t what, int32_t grp, int st) {
+    res->index = i; res->what = what; res->group = grp; res->status = st;
+    return 0;
+}
+
+static int set_inputs(const slave_t* sl, int32_t i, const double* R, const int64_t* I, const uint8_t* B, result_t* res) {
+    for (int64_t j = 0; j < sl->n_in; j++) {
+        load(&sl->in[j], R, I, B);
+        int st = call_io(sl, &sl->in[j]);
+        if (st > 1) return fail(res, i, W_SET, (int32_t)j, st);
+    }
+    return 1;
+}
+
+static int get_outputs(const slave_t* sl, int32_t i, double* R, int64_t* I, uint8_t* B, result_t* res) {
+    for (int64_t j = 0; j < sl->n_out; j++) {
+        int st = call_io(sl, &sl->out[j]);
+        if (st > 1) return fail(res, i, W_GET, (int32_t)j, st);
+        store(&sl->out[j], R, I, B);
+    }
+    return 1;
+}
+
+static int do_step(const slave_t* sl, int32_t i, double t, double h, result_t* res) {
+    int st;
+    if (sl->abi == 3) {
+        bool ev = false, term = false, early = false;
+        double last = 0.0;
+        st = ((step3_t)sl->do_step)(sl->comp, t, h, true, &ev, &term, &early, &last);
+        if (term && !res->terminated) res->terminated = i + 1;
+    } else {
+        st = ((step2_t)sl->do_step)(sl->comp, t, h, 1);
+    }
+    if (st > 1) return fail(res, i, W_STEP, 0, st);
+    return 1;
+}
+
+/* One base step from tick: returns 1 on success, 0 on failure (see res). */
+int cosim_tick(const slave_t* s, int32_t ns, int64_t tick, double t0, double h0, int32_t jacobi,
+               double* R, int64_t* I, uint8_t* B, result_t* res) {
+    double t = t0 + (double)tick * h0;
+    res->index = -1; res->terminated = 0; res->status = 0;
+    if (!jacobi) {
+        for (int32_t i = 0; i < ns; i++) {
+            const slave_t* sl = &s[i];
+            if (tick % sl->decimation) continue;
+            if (!set_inputs(sl, i, R, I, B, res)) return 0;
+            if (!do_step(sl, i, t, sl->decimation * h0, res)) return 0;
+            if (!get_outputs(sl, i, R, I, B, res)) return 0;
+        }
+        return 1;
+    }
+    for (int32_t i = 0; i < ns; i++)
+        if (!(tick % s[i].decimation) && !set_inputs(&s[i], i, R, I, B, res)) return 0;
+    for (int32_t i = 0; i < ns; i++)
+        if (!(tick % s[i].decimation) && !do_step(&s[i], i, t, s[i].decimation * h0, res)) return 0;
+    for (int32_t i = 0; i < ns; i++)
+        if (!(tick % s[i].decimation) && !get_outputs(&s[i], i, R, I, B, res)) return 0;
+    return 1;
+}

@@ -1,0 +1,158 @@
+"""A minimal MCAP writer for batches of fixed-size messages.
+
+The mcap package's Writer encodes one message per Python call (a few microseconds
+each); a mission writes about a million. This writer takes a whole chunk of already
+serialized Message records at once (built with numpy by the recorder) and writes the
+chunk, its message index and, at the end, the summary section, using the mcap
+package's public record classes for everything else. The files are standard MCAP
+(indexed, zstd-compressed chunks, statistics, summary offsets) and the mcap reader
+and Foxglove read them.
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+from typing import BinaryIO
+
+import numpy as np
+import zstandard
+from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
+from mcap.records import (
+    Channel,
+    Chunk,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Header,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+    SummaryOffset,
+)
+from numpy.typing import NDArray
+
+__all__ = ["BatchWriter", "MESSAGE_HEADER"]
+
+MAGIC = struct.pack("<8B", 137, 77, 67, 65, 80, 48, 13, 10)
+#: Bytes of a Message record before its data: opcode, length, channel, sequence, log, publish.
+MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8
+
+
+class BatchWriter:
+    """Writes an MCAP file; messages arrive as whole chunks of serialized records."""
+
+    def __init__(self, stream: BinaryIO, compression_level: int = 3) -> None:
+        self.stream = stream
+        self.zstd = zstandard.ZstdCompressor(level=compression_level)
+        self.schemas: list[Schema] = []
+        self.channels: list[Channel] = []
+        self.chunk_indexes: list[ChunkIndex] = []
+        self.metadata_indexes: list[MetadataIndex] = []
+        self.counts: dict[int, int] = {}
+        self.message_count = 0
+        self.start_time: int | None = None
+        self.end_time = 0
+
+    def _write(self, record: object) -> tuple[int, int]:
+        b = RecordBuilder()
+        record.write(b)  # type: ignore[attr-defined]
+        data = b.end()
+        offset = self.stream.tell()
+        self.stream.write(data)
+        return offset, len(data)
+
+    def start(self, profile: str, library: str) -> None:
+        """Write the magic and the header."""
+        self.stream.write(MAGIC)
+        self._write(Header(profile=profile, library=library))
+
+    def add_schema(self, name: str, encoding: str, data: bytes) -> int:
+        """Register a schema; return its id."""
+        s = Schema(id=len(self.schemas) + 1, name=name, encoding=encoding, data=data)
+        self.schemas.append(s)
+        self._write(s)
+        return s.id
+
+    def add_channel(self, topic: str, message_encoding: str, schema_id: int, metadata: dict[str, str]) -> int:
+        """Register a channel; return its id."""
+        c = Channel(id=len(self.channels) + 1, topic=topic, message_encoding=message_encoding,
+                    schema_id=schema_id, metadata=metadata)
+        self.channels.append(c)
+        self.counts[c.id] = 0
+        self._write(c)
+        return c.id
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        """Write a metadata record (indexed in the summary)."""
+        offset, length = self._write(Metadata(name=name, metadata=data))
+        self.metadata_indexes.append(MetadataIndex(offset=offset, length=length, name=name))
+
+    def add_chunk(self, channel_id: int, records: bytes, log_times: NDArray[np.int64], record_size: int) -> None:
+        """Write ``len(log_times)`` Message records of one channel, each ``record_size`` bytes."""
+        n = len(log_times)
+        if n == 0:
+            return
+        compressed = self.zstd.compress(records)
+        start, end = int(log_times.min()), int(log_times.max())
+        chunk = Chunk(compression="zstd", data=compressed, message_start_time=start, message_end_time=end,
+                      uncompressed_crc=zlib.crc32(records), uncompressed_size=len(records))
+        chunk_offset, chunk_length = self._write(chunk)
+        index = np.empty(n, dtype=[("t", "<u8"), ("o", "<u8")])
+        index["t"] = log_times
+        index["o"] = np.arange(n, dtype=np.uint64) * np.uint64(record_size)
+        body = index.tobytes()
+        mi = struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 2 + 4 + len(body), channel_id, len(body)) + body
+        mi_offset = self.stream.tell()
+        self.stream.write(mi)
+        self.chunk_indexes.append(ChunkIndex(
+            message_start_time=start, message_end_time=end, chunk_start_offset=chunk_offset,
+            chunk_length=chunk_length, message_index_offsets={channel_id: mi_offset},
+            message_index_length=len(mi), compression="zstd", compressed_size=len(compressed),
+            uncompressed_size=len(records),
+        ))
+        self.counts[channel_id] += n
+        self.message_count += n
+        self.start_time = start if self.start_time is None else min(self.start_time, start)
+        self.end_time = max(self.end_time, end)
+
+    def finish(self) -> None:
+        """Write the data end, the summary section and the footer."""
+        self._write(DataEnd(data_section_crc=0))
+        summary_start = self.stream.tell()
+        b = RecordBuilder()
+        offsets = []
+
+        def group(opcode: int, records: list[object]) -> None:
+            if not records:
+                return
+            start = b.count
+            for r in records:
+                r.write(b)  # type: ignore[attr-defined]
+            offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + start,
+                                         group_length=b.count - start))
+
+        stats = Statistics(
+            message_count=self.message_count, schema_count=len(self.schemas),
+            channel_count=len(self.channels), attachment_count=0, metadata_count=len(self.metadata_indexes),
+            chunk_count=len(self.chunk_indexes), message_start_time=self.start_time or 0,
+            message_end_time=self.end_time, channel_message_counts=dict(self.counts),
+        )
+        group(Opcode.SCHEMA, list(self.schemas))
+        group(Opcode.CHANNEL, list(self.channels))
+        group(Opcode.STATISTICS, [stats])
+        group(Opcode.CHUNK_INDEX, list(self.chunk_indexes))
+        group(Opcode.METADATA_INDEX, list(self.metadata_indexes))
+        offset_start = summary_start + b.count
+        for o in offsets:
+            o.write(b)
+        data = b.end()
+        crc = zlib.crc32(data)
+        crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start, offset_start), crc)
+        self.stream.write(data)
+        rb = RecordBuilder()
+        Footer(summary_start=summary_start, summary_offset_start=offset_start, summary_crc=crc).write(rb)
+        self.stream.write(rb.end())
+        self.stream.write(MAGIC)

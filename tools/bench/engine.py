@@ -1,0 +1,108 @@
+"""Engine benchmark: time per component-step on chains of trivial C FMUs (y = k*u + b).
+
+Builds fmus_src/linear (C), packs chains of 5 and 20 into .ssp files, and runs each
+with cosim (recording to MCAP, as a user would, and without recording) and with FMPy's
+``simulate_ssp`` on the same file, in the same process. Prints microseconds per
+component-step and the ratio against FMPy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+import zipfile
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO))
+
+import cosim  # noqa: E402
+from cosim.execution import Execution, RunOptions  # noqa: E402
+from cosim.observers import McapRecorder  # noqa: E402
+from fmus_src.common.cbuild import build_c_fmu  # noqa: E402
+
+HEAD = ('<?xml version="1.0" encoding="UTF-8"?>\n<ssd:SystemStructureDescription '
+        'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
+        'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" name="chain{n}" version="1.0">\n')
+
+
+def chain_ssp(folder: Path, fmu: Path, n: int, stop: float) -> Path:
+    """An .ssp of ``n`` linear FMUs, each feeding the next, the last feeding the first.
+
+    FMPy's runner needs every input connected, hence the ring; cosim breaks the loop
+    with a one-step delay (Gauss–Seidel), FMPy steps all from the previous values.
+    """
+    comps = "".join(
+        f'<ssd:Component name="c{i}" source="resources/linear.fmu"><ssd:Connectors>'
+        '<ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>'
+        '<ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector></ssd:Connectors></ssd:Component>'
+        for i in range(n)
+    )
+    conns = "".join(
+        f'<ssd:Connection startElement="c{i}" startConnector="y" endElement="c{i + 1}" endConnector="u"/>'
+        for i in range(n - 1)
+    ) + f'<ssd:Connection startElement="c{n - 1}" startConnector="y" endElement="c0" endConnector="u"/>'
+    ssd = (HEAD.format(n=n) + f'<ssd:System name="chain{n}"><ssd:Elements>{comps}</ssd:Elements>'
+           f"<ssd:Connections>{conns}</ssd:Connections></ssd:System>"
+           f'<ssd:DefaultExperiment startTime="0" stopTime="{stop}"/></ssd:SystemStructureDescription>\n')
+    ssp = folder / f"chain{n}.ssp"
+    with zipfile.ZipFile(ssp, "w") as zf:
+        zf.writestr("SystemStructure.ssd", ssd)
+        zf.write(fmu, "resources/linear.fmu")
+    return ssp
+
+
+def run_cosim(ssp: Path, steps: int, h: float, out: Path | None, native: bool = True) -> float:
+    import cosim.native
+
+    cosim.native._KERNEL = None if native else False
+    system = cosim.load(ssp)
+    obs = [McapRecorder(out)] if out else []
+    with Execution(system, RunOptions(stop_time=steps * h, step_size=h), obs) as ex:
+        ex.initialize()
+        t0 = time.perf_counter()
+        ex.run()
+        return time.perf_counter() - t0
+
+
+def run_fmpy(ssp: Path, steps: int, h: float) -> float:
+    from fmpy.ssp.simulation import simulate_ssp
+
+    t0 = time.perf_counter()
+    simulate_ssp(str(ssp), stop_time=steps * h, step_size=h)
+    return time.perf_counter() - t0
+
+
+def best(f, repeat: int) -> float:  # type: ignore[no-untyped-def]
+    return min(f() for _ in range(repeat))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--steps", type=int, default=20000)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    h = 0.001
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        fmu = build_c_fmu(REPO / "fmus_src/linear", "linear", [REPO / "fmus_src/linear/linear.c"], d)
+        print("µs per component-step (cs); cosim: native kernel; +MCAP: recording every step of every")
+        print("component to MCAP; py loop: cosim's pure-Python fallback (COSIM_NATIVE=0), with MCAP")
+        print(f"{'chain':>6} {'cosim':>8} {'+MCAP':>8} {'py loop':>8} {'FMPy':>8} {'FMPy/(cosim+MCAP)':>18}")
+        for n in (5, 20):
+            ssp = chain_ssp(d, fmu, n, args.steps * h)
+            cs = n * args.steps
+            t_ours = best(lambda: run_cosim(ssp, args.steps, h, None), args.repeat)
+            t_rec = best(lambda: run_cosim(ssp, args.steps, h, d / "rec.mcap"), args.repeat)
+            t_py = best(lambda: run_cosim(ssp, args.steps, h, d / "rec.mcap", native=False), 1)
+            t_fmpy = best(lambda: run_fmpy(ssp, args.steps, h), max(1, args.repeat - 1))
+            u = 1e6 / cs
+            print(f"{n:>6} {t_ours * u:8.2f} {t_rec * u:8.2f} {t_py * u:8.2f} {t_fmpy * u:8.2f} "
+                  f"{t_fmpy / t_rec:17.1f}x")
+        print("Target (issue 2): at most 2.5 µs per component-step on the 20-FMU chain, recording included.")
+
+
+if __name__ == "__main__":
+    main()
