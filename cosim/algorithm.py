@@ -43,7 +43,9 @@ class SignalTable:
     slots: dict[str, tuple[str, int]] = field(default_factory=dict)
     sizes: dict[str, int] = field(default_factory=lambda: {"Real": 0, "Integer": 0, "Boolean": 0})
     names: dict[str, list[str]] = field(default_factory=lambda: {"Real": [], "Integer": [], "Boolean": []})
-    owners: dict[str, list[tuple[str, str]]] = field(default_factory=lambda: {"Real": [], "Integer": [], "Boolean": []})
+    owners: dict[str, list[tuple[str, str]]] = field(
+        default_factory=lambda: {"Real": [], "Integer": [], "Boolean": []}
+    )
     by_component: dict[str, list[tuple[Variable, str, int]]] = field(default_factory=dict)
 
     def add(self, port: Port) -> tuple[str, int]:
@@ -69,8 +71,15 @@ class _InputGroup:
 
     __slots__ = ("io", "src", "a", "b", "identity", "vector", "dtype_ok", "sig")
 
-    def __init__(self, io: IoGroup, vector: NDArray[Any], src: Sequence[int], a: Sequence[float],
-                 b: Sequence[float], sig: str) -> None:
+    def __init__(
+        self,
+        io: IoGroup,
+        vector: NDArray[Any],
+        src: Sequence[int],
+        a: Sequence[float],
+        b: Sequence[float],
+        sig: str,
+    ) -> None:
         self.io = io
         self.sig = sig
         self.vector = vector
@@ -100,7 +109,9 @@ class _OutputGroup:
 
     __slots__ = ("io", "vector", "start", "stop", "direct", "sig")
 
-    def __init__(self, io: IoGroup, vector: NDArray[Any], start: int, stop: int, direct: bool, sig: str) -> None:
+    def __init__(
+        self, io: IoGroup, vector: NDArray[Any], start: int, stop: int, direct: bool, sig: str
+    ) -> None:
         self.io, self.vector, self.start, self.stop, self.direct = io, vector, start, stop, direct
         self.sig = sig
 
@@ -170,13 +181,15 @@ class FixedStepAlgorithm:
                 ", ".join(f"{a} -> {b}" for a, b in self.delayed),
             )
         self._allocate(structure.connections)
-        self._base = {st: np.zeros(max(n, 1), dtype=_DTYPE[st]) for st, n in self.table.sizes.items()}
+        self._base: dict[str, NDArray[Any]] = {
+            st: np.zeros(max(n, 1), dtype=_DTYPE[st]) for st, n in self.table.sizes.items()
+        }
         self.values = {st: self._base[st][: self.table.sizes[st]] for st in _DTYPE}
         self.plans = [self._plan(n, decimations[n], structure.connections) for n in self.order]
         self._by_name = {p.name: p for p in self.plans}
         self._schedule_cache: dict[int, list[ComponentPlan]] = {}
         self.terminated_by: str | None = None
-        self._native: NativeStepper | None | bool = None
+        self._native: NativeStepper | bool | None = None
 
     # -- planning --------------------------------------------------------------------------
 
@@ -231,8 +244,14 @@ class FixedStepAlgorithm:
             io = slave.io(fmi_type, [v.value_reference for v, *_ in items2])
             vec = self._base[items2[0][4]]
             plan.inputs.append(
-                _InputGroup(io, vec, [s for _, s, _, _, _ in items2], [a for *_, a, _, _ in items2],
-                            [b for *_, b, _ in items2], items2[0][4])
+                _InputGroup(
+                    io,
+                    vec,
+                    [s for _, s, _, _, _ in items2],
+                    [a for *_, a, _, _ in items2],
+                    [b for *_, b, _ in items2],
+                    items2[0][4],
+                )
             )
         return plan
 
@@ -301,7 +320,7 @@ class FixedStepAlgorithm:
         """Advance every due component from ``tick``; return True if one terminated."""
         if self._native is None:
             self._native = NativeStepper.build(self) or False
-        if self._native:
+        if isinstance(self._native, NativeStepper):
             return self._native.step(tick)
         return self.step_python(tick)
 
@@ -429,8 +448,16 @@ class NativeStepper:
         """One base step in C; raise the FMU's error on failure."""
         alg = self.alg
         r = self.result
-        ok = self.kernel.cosim_tick(self.entries, len(alg.plans), tick, alg.grid.t0, alg.grid.h0,
-                                    self.jacobi, *self.vectors, ctypes.byref(r))
+        ok = self.kernel.cosim_tick(
+            self.entries,
+            len(alg.plans),
+            tick,
+            alg.grid.t0,
+            alg.grid.h0,
+            self.jacobi,
+            *self.vectors,
+            ctypes.byref(r),
+        )
         terminated = False
         if r.terminated:
             terminated = True
@@ -445,20 +472,23 @@ class NativeStepper:
                     alg.terminated_by = p.name
                     return True
             else:
-                io = (p.inputs[r.group].io if r.what == 0 else p.outputs[r.group].io)
+                io = p.inputs[r.group].io if r.what == 0 else p.outputs[r.group].io
                 name = io._sname if r.what == 0 else io._gname
             slave._check(name, r.status)
         return terminated
 
 
 def _elem_code(io: IoGroup) -> int:
-    """The kernel's element type code of an IoGroup's buffer, or -1 if unsupported."""
+    """Return the kernel's element type code of an IoGroup's buffer, or -1 if unsupported."""
     from . import native
 
     ct = type(io.buffer)._type_
     if io.fmi_type == "Boolean":
-        return {ctypes.c_int: native.E_BOOL_I32, ctypes.c_bool: native.E_BOOL_U8,
-                ctypes.c_int8: native.E_BOOL_I8}.get(ct, -1)
+        return {
+            ctypes.c_int: native.E_BOOL_I32,
+            ctypes.c_bool: native.E_BOOL_U8,
+            ctypes.c_int8: native.E_BOOL_I8,
+        }.get(ct, -1)
     if ct is ctypes.c_double:
         return native.E_F64
     if ct in (ctypes.c_int, ctypes.c_int32) and io.fmi_type in ("Integer", "Enumeration", "Int32"):

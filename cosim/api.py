@@ -99,14 +99,24 @@ def simulate(
     """
     structure = system if isinstance(system, SystemStructure) else load_system(system)
     options = RunOptions(
-        start_time=start_time, stop_time=stop_time, step_size=step_size, algorithm=algorithm,
-        params=dict(params or {}), stop_when=stop_when, seed=seed, inputs=dict(inputs or {}),
+        start_time=start_time,
+        stop_time=stop_time,
+        step_size=step_size,
+        algorithm=algorithm,
+        params=dict(params or {}),
+        stop_when=stop_when,
+        seed=seed,
+        inputs=dict(inputs or {}),
     )
     mem = MemoryRecorder(record, interval)
     obs: list[Observer] = [mem, *observers]
     if output is not None:
         out = Path(output)
-        obs.append(CsvRecorder(out, record, interval) if out.suffix == ".csv" else McapRecorder(out, record, interval))
+        obs.append(
+            CsvRecorder(out, record, interval)
+            if out.suffix == ".csv"
+            else McapRecorder(out, record, interval)
+        )
     with Execution(structure, options, obs) as ex:
         result = ex.run()
     return SimulationResult(result, mem)

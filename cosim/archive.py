@@ -95,9 +95,8 @@ def safe_extract(archive: Path, target: Path, limits: ArchiveLimits | None = Non
                             f"Archive '{archive}' inflates to more than "
                             f"{limits.max_total_bytes} bytes; refusing it (archive bomb?)."
                         )
-                    if (
-                        written > limits.ratio_floor_bytes
-                        and written > limits.max_ratio * max(info.compress_size, 1)
+                    if written > limits.ratio_floor_bytes and written > limits.max_ratio * max(
+                        info.compress_size, 1
                     ):
                         raise ArchiveError(
                             f"Entry '{info.filename}' of archive '{archive}' inflates more "

@@ -1,5 +1,6 @@
-"""Static interface checks (``cosim validate``): every problem at once, each with where,
-what was expected, what was found, and what to do.
+"""Static interface checks (``cosim validate``).
+
+Every problem at once, each with where, what was expected, what was found, and what to do.
 
 The JSON form (``--format json``) is stable::
 
@@ -63,7 +64,7 @@ class Report:
         self.notes.append(Problem(code, message, severity="info", **kw))
 
     def to_json(self) -> dict[str, object]:
-        """The stable JSON form."""
+        """Return the stable JSON form."""
         return {
             "file": self.file,
             "ok": self.ok,
@@ -100,8 +101,11 @@ def validate(path: str | Path) -> Report:
         return report
     ssd = read_ssd(p)
     for s in ssd.schema_problems:
-        report.add("schema", f"SystemStructure.ssd does not match the SSP schema: {s}",
-                   hint="Fix the SSD so that it validates against the SSP 1.0/1.1 XSD.")
+        report.add(
+            "schema",
+            f"SystemStructure.ssd does not match the SSP schema: {s}",
+            hint="Fix the SSD so that it validates against the SSP 1.0/1.1 XSD.",
+        )
     _Checker(ssd, report).run()
     if report.ok:
         from .system import load_system
@@ -120,8 +124,12 @@ def _check_fmu(path: Path, comp: str, report: Report) -> FmuModel | None:
         report.add("fmu-unreadable", str(e), component=comp, hint="Check the FMU file.")
         return None
     for prob in model.validation_problems:
-        report.add("model-description", f"modelDescription.xml: {prob}", component=comp,
-                   hint="The FMU's exporter wrote an invalid modelDescription; report it to its supplier.")
+        report.add(
+            "model-description",
+            f"modelDescription.xml: {prob}",
+            component=comp,
+            hint="The FMU's exporter wrote an invalid modelDescription; report it to its supplier.",
+        )
     try:
         model.binary_path()
     except CosimError as e:
@@ -144,11 +152,20 @@ class _Checker:
     def _system(self, system: System, prefix: str) -> None:
         for c in system.components:
             name = prefix + c.name
-            model = _check_fmu(self.ssd.root / c.source, name, self.r) if (self.ssd.root / c.source).exists() else None
+            model = (
+                _check_fmu(self.ssd.root / c.source, name, self.r)
+                if (self.ssd.root / c.source).exists()
+                else None
+            )
             if not (self.ssd.root / c.source).exists():
-                self.r.add("missing-fmu", f"the FMU '{c.source}' does not exist in the SSP",
-                           component=name, expected=c.source, found="nothing",
-                           hint="Add the FMU to the archive under that path, or fix 'source'.")
+                self.r.add(
+                    "missing-fmu",
+                    f"the FMU '{c.source}' does not exist in the SSP",
+                    component=name,
+                    expected=c.source,
+                    found="nothing",
+                    hint="Add the FMU to the archive under that path, or fix 'source'.",
+                )
             self.models[name] = model
             for k in c.connectors:
                 self.connectors[(name, k.name)] = k
@@ -164,27 +181,58 @@ class _Checker:
     def _connector(self, comp: str, k: Connector, model: FmuModel) -> None:
         v = model.by_name.get(k.name)
         if v is None:
-            self.r.add("missing-connector", f"the FMU '{model.path.name}' has no variable '{k.name}'",
-                       component=comp, connector=k.name, expected=f"{k.kind} {k.type}", found="no such variable",
-                       hint="Rename the connector to an FMU variable, or replace the FMU.")
+            self.r.add(
+                "missing-connector",
+                f"the FMU '{model.path.name}' has no variable '{k.name}'",
+                component=comp,
+                connector=k.name,
+                expected=f"{k.kind} {k.type}",
+                found="no such variable",
+                hint="Rename the connector to an FMU variable, or replace the FMU.",
+            )
             return
-        kind_ok = k.kind == v.causality or (k.kind == "inout") or (
-            k.kind == "parameter" and v.causality in ("parameter", "input"))
+        kind_ok = (
+            k.kind == v.causality
+            or (k.kind == "inout")
+            or (k.kind == "parameter" and v.causality in ("parameter", "input"))
+        )
         if not kind_ok:
-            self.r.add("causality-mismatch", f"connector kind '{k.kind}' but FMU causality '{v.causality}'",
-                       component=comp, connector=k.name, expected=k.kind, found=v.causality)
+            self.r.add(
+                "causality-mismatch",
+                f"connector kind '{k.kind}' but FMU causality '{v.causality}'",
+                component=comp,
+                connector=k.name,
+                expected=k.kind,
+                found=v.causality,
+            )
         if k.type != v.signal_type:
-            self.r.add("type-mismatch", f"connector type {k.type} but FMU type {v.type}",
-                       component=comp, connector=k.name, expected=k.type, found=v.type)
+            self.r.add(
+                "type-mismatch",
+                f"connector type {k.type} but FMU type {v.type}",
+                component=comp,
+                connector=k.name,
+                expected=k.type,
+                found=v.type,
+            )
         if k.unit and v.unit and k.unit != v.unit:
             reg = UnitRegistry.of(model.units, self.ssd.units)
             conv = reg.conversion(v.unit, k.unit)
             if conv is None:
-                self.r.add("unit-mismatch", f"unit '{v.unit}' of the FMU does not convert to the connector's '{k.unit}'",
-                           component=comp, connector=k.name, expected=k.unit, found=v.unit)
+                self.r.add(
+                    "unit-mismatch",
+                    f"unit '{v.unit}' of the FMU does not convert to the connector's '{k.unit}'",
+                    component=comp,
+                    connector=k.name,
+                    expected=k.unit,
+                    found=v.unit,
+                )
             else:
-                self.r.note("unit-conversion", f"FMU unit '{v.unit}' -> connector unit '{k.unit}': {conv}",
-                            component=comp, connector=k.name)
+                self.r.note(
+                    "unit-conversion",
+                    f"FMU unit '{v.unit}' -> connector unit '{k.unit}': {conv}",
+                    component=comp,
+                    connector=k.name,
+                )
 
     def _endpoint_exists(self, elem: str, conn: str) -> bool:
         if (elem, conn) in self.connectors:
@@ -197,16 +245,27 @@ class _Checker:
         end = (prefix[:-1] if c.end_element is None else prefix + c.end_element, c.end_connector)
         ok = True
         for e, role in ((start, "start"), (end, "end")):
-            if e[0] not in self.models and e not in self.connectors and not any(
-                s.name == e[0].split(".")[-1] for s in system.systems
+            if (
+                e[0] not in self.models
+                and e not in self.connectors
+                and not any(s.name == e[0].split(".")[-1] for s in system.systems)
             ):
-                self.r.add("dangling-connection", f"the connection's {role} element '{e[0]}' does not exist",
-                           component=e[0], connector=e[1], hint="Fix startElement/endElement.")
+                self.r.add(
+                    "dangling-connection",
+                    f"the connection's {role} element '{e[0]}' does not exist",
+                    component=e[0],
+                    connector=e[1],
+                    hint="Fix startElement/endElement.",
+                )
                 ok = False
             elif not self._endpoint_exists(*e):
-                self.r.add("dangling-connection", f"the connection's {role} connector does not exist",
-                           component=e[0], connector=e[1],
-                           hint="Declare the connector, or fix the connection's connector name.")
+                self.r.add(
+                    "dangling-connection",
+                    f"the connection's {role} connector does not exist",
+                    component=e[0],
+                    connector=e[1],
+                    hint="Declare the connector, or fix the connection's connector name.",
+                )
                 ok = False
         if not ok:
             return
@@ -219,28 +278,57 @@ class _Checker:
         kind_e = ke.kind if ke else (ve.causality if ve else "")
         inner_s, inner_e = start[0] in self.models, end[0] in self.models
         if inner_s and kind_s not in _SOURCE_KINDS:
-            self.r.add("bad-direction", f"connection starts at a '{kind_s}', which cannot be a source",
-                       component=start[0], connector=start[1], expected="output", found=kind_s)
+            self.r.add(
+                "bad-direction",
+                f"connection starts at a '{kind_s}', which cannot be a source",
+                component=start[0],
+                connector=start[1],
+                expected="output",
+                found=kind_s,
+            )
         if inner_e and kind_e not in _TARGET_KINDS:
-            self.r.add("bad-direction", f"connection ends at a '{kind_e}', which cannot be a target",
-                       component=end[0], connector=end[1], expected="input", found=kind_e)
+            self.r.add(
+                "bad-direction",
+                f"connection ends at a '{kind_e}', which cannot be a target",
+                component=end[0],
+                connector=end[1],
+                expected="input",
+                found=kind_e,
+            )
         ts = ks.type if ks else (vs.signal_type if vs else "Real")
         te = ke.type if ke else (ve.signal_type if ve else "Real")
         if ts != te:
-            self.r.add("type-mismatch", f"connection joins {ts} to {te}", component=end[0], connector=end[1],
-                       expected=te, found=ts)
+            self.r.add(
+                "type-mismatch",
+                f"connection joins {ts} to {te}",
+                component=end[0],
+                connector=end[1],
+                expected=te,
+                found=ts,
+            )
         us = (ks.unit if ks and ks.unit else None) or (vs.unit if vs else None)
         ue = (ke.unit if ke and ke.unit else None) or (ve.unit if ve else None)
         if not c.suppress_unit_conversion and us and ue and us != ue:
             reg = UnitRegistry.of(ms.units if ms else {}, me.units if me else {}, self.ssd.units)
             conv = reg.conversion(us, ue)
             if conv is None:
-                self.r.add("unit-mismatch", f"connection from {start[0]}.{start[1]} in '{us}' to '{ue}': the units do not convert",
-                           component=end[0], connector=end[1], expected=ue, found=us,
-                           hint="Connect quantities of one dimension, or use suppressUnitConversion with a LinearTransformation.")
+                self.r.add(
+                    "unit-mismatch",
+                    f"connection from {start[0]}.{start[1]} in '{us}' to '{ue}': the units do not convert",
+                    component=end[0],
+                    connector=end[1],
+                    expected=ue,
+                    found=us,
+                    hint="Connect quantities of one dimension, or use suppressUnitConversion "
+                    "with a LinearTransformation.",
+                )
             else:
-                self.r.note("unit-conversion", f"from {start[0]}.{start[1]} '{us}' to '{ue}': {conv}",
-                            component=end[0], connector=end[1])
+                self.r.note(
+                    "unit-conversion",
+                    f"from {start[0]}.{start[1]} '{us}' to '{ue}': {conv}",
+                    component=end[0],
+                    connector=end[1],
+                )
 
     def _inputs(self) -> None:
         for comp, model in self.models.items():
@@ -251,10 +339,19 @@ class _Checker:
                     continue
                 srcs = self.sources.get((comp, v.name), [])
                 if len(srcs) > 1:
-                    self.r.add("multiple-sources", f"input has {len(srcs)} sources: "
-                               + ", ".join(f"{a}.{b}" for a, b in srcs), component=comp, connector=v.name,
-                               expected="one source", found=str(len(srcs)))
+                    self.r.add(
+                        "multiple-sources",
+                        f"input has {len(srcs)} sources: " + ", ".join(f"{a}.{b}" for a, b in srcs),
+                        component=comp,
+                        connector=v.name,
+                        expected="one source",
+                        found=str(len(srcs)),
+                    )
                 elif not srcs and v.start is None:
-                    self.r.add("unconnected-input", "input has no source and no start value",
-                               component=comp, connector=v.name,
-                               hint="Connect it, or bind a value in an SSV parameter set.")
+                    self.r.add(
+                        "unconnected-input",
+                        "input has no source and no start value",
+                        component=comp,
+                        connector=v.name,
+                        hint="Connect it, or bind a value in an SSV parameter set.",
+                    )

@@ -72,13 +72,13 @@ class Observer(Protocol):
     """Read-only watcher of a run (recorders, progress). Called in this order."""
 
     def start(self, execution: Execution) -> None:
-        """Called once after initialization, before the first step (time = start)."""
+        """Prepare, once, after initialization and before the first step (time = start)."""
 
     def sample(self, tick: int, time: float) -> None:
-        """Called after every base step with the state at ``time``."""
+        """See the state after every base step (at ``time``)."""
 
     def finish(self, result: RunResult) -> None:
-        """Called once at the end, also after a failure."""
+        """Close, once, at the end (also after a failure)."""
 
 
 def parse_value(port: Port, text: Any) -> float | int | bool | str:
@@ -100,9 +100,7 @@ def parse_value(port: Port, text: Any) -> float | int | bool | str:
             return t in ("true", "1")
         return str(text)
     except (TypeError, ValueError):
-        raise UsageError(
-            f"Value '{text}' for {port.name} is not a valid {port.variable.type}."
-        ) from None
+        raise UsageError(f"Value '{text}' for {port.name} is not a valid {port.variable.type}.") from None
 
 
 def component_seed(seed: int, component: str) -> int:
@@ -135,16 +133,30 @@ class Execution:
         models = [c.model for c in s.components.values()]
         single = models[0] if len(models) == 1 and ssd is None else None
         self.start_time = next(
-            (x for x in (o.start_time, de.start_time if de else None, single.default_start if single else None) if x is not None),
+            (
+                x
+                for x in (
+                    o.start_time,
+                    de.start_time if de else None,
+                    single.default_start if single else None,
+                )
+                if x is not None
+            ),
             0.0,
         )
         stop = next(
-            (x for x in (o.stop_time, de.stop_time if de else None, single.default_stop if single else None) if x is not None),
+            (
+                x
+                for x in (o.stop_time, de.stop_time if de else None, single.default_stop if single else None)
+                if x is not None
+            ),
             None,
         )
         self.stop_time = float(stop) if stop is not None else self.start_time + 1.0
         if not self.stop_time > self.start_time:
-            raise UsageError(f"The stop time ({self.stop_time:g} s) must be after the start time ({self.start_time:g} s).")
+            raise UsageError(
+                f"The stop time ({self.stop_time:g} s) must be after the start time ({self.start_time:g} s)."
+            )
         # component step: command line > SSD annotation > (the FMU's DefaultExperiment
         # stepSize, only when no base step is given) > the base step
         base = o.step_size or (ssd.master.base_step if ssd else None)
@@ -159,7 +171,8 @@ class Execution:
             base = common_base_step(known) if known else (self.stop_time - self.start_time) / 500
         self.grid = TimeGrid(self.start_time, base)
         self.decimations = {
-            n: decimation(h or base, base, what=f"communication step of component '{n}'") for n, h in steps.items()
+            n: decimation(h or base, base, what=f"communication step of component '{n}'")
+            for n, h in steps.items()
         }
         for n, h in steps.items():
             if h and h != base * self.decimations[n] and not s.components[n].model.can_handle_variable_step:
@@ -249,7 +262,9 @@ class Execution:
             v_arr = np.asarray(values, dtype=float)
             continuous = port.variable.signal_type == "Real" and port.variable.variability == "continuous"
 
-            def apply(t: float, io: Any = io, ta: Any = t_arr, va: Any = v_arr, cont: bool = continuous) -> None:
+            def apply(
+                t: float, io: Any = io, ta: Any = t_arr, va: Any = v_arr, cont: bool = continuous
+            ) -> None:
                 if cont:
                     io.values[0] = np.interp(t, ta, va)
                 else:
@@ -286,7 +301,7 @@ class Execution:
         alg = self.algorithm
         row = np.zeros(len(ports))
         direct: dict[str, tuple[list[int], list[int]]] = {}
-        extra: list[tuple[Any, list[int]]] = []
+        extra: list[tuple[Any, list[int]]] = []  # (IoGroup, row positions)
         by_comp: dict[tuple[str, str], tuple[list[int], list[int]]] = {}
         for i, p in enumerate(ports):
             slot = alg.table.slots.get(p.name)
@@ -300,13 +315,13 @@ class Execution:
                 b[1].append(p.variable.value_reference)
         for (comp, fmi_type), (idx, vrs) in by_comp.items():
             extra.append((self.slaves[comp].io(fmi_type, vrs), idx))
-        direct_np = [(alg.values[st], np.asarray(i), np.asarray(s)) for st, (i, s) in direct.items()]
+        direct_np = [(alg.values[st], np.asarray(i), np.asarray(sl)) for st, (i, sl) in direct.items()]
 
         def read() -> NDArray[np.float64]:
             for vec, idx, slots in direct_np:
                 row[idx] = vec[slots]
-            for io, idx in extra:
-                row[idx] = io.get()
+            for io, pos in extra:
+                row[pos] = io.get()
             return row
 
         return read
@@ -356,18 +371,33 @@ class Execution:
                 if stop_vec is not None and stop_vec[stop_idx]:
                     reason = f"stop-when {self.stop_when}"
                     break
-            result = RunResult(True, reason, self.start_time, grid.time(tick), tick, _time.perf_counter() - t_wall)
+            result = RunResult(
+                True, reason, self.start_time, grid.time(tick), tick, _time.perf_counter() - t_wall
+            )
             return result
         except CosimError as e:
             result = RunResult(
-                False, "error", self.start_time, self.grid.time(tick), tick,
-                _time.perf_counter() - t_wall, str(e), e,
+                False,
+                "error",
+                self.start_time,
+                self.grid.time(tick),
+                tick,
+                _time.perf_counter() - t_wall,
+                str(e),
+                e,
             )
             raise
         finally:
             if result is None:
-                result = RunResult(False, "interrupted", self.start_time, self.grid.time(tick), tick,
-                                   _time.perf_counter() - t_wall, "interrupted")
+                result = RunResult(
+                    False,
+                    "interrupted",
+                    self.start_time,
+                    self.grid.time(tick),
+                    tick,
+                    _time.perf_counter() - t_wall,
+                    "interrupted",
+                )
             for ob in started:
                 try:
                     ob.finish(result)

@@ -22,7 +22,9 @@ def strongly_connected(nodes: Sequence[str], edges: dict[str, set[str]]) -> list
     for root in nodes:
         if root in index:
             continue
-        work: list[tuple[str, Iterable[str]]] = [(root, iter(sorted(edges.get(root, ()), key=rank.__getitem__)))]
+        work: list[tuple[str, Iterable[str]]] = [
+            (root, iter(sorted(edges.get(root, ()), key=rank.__getitem__)))
+        ]
         index[root] = low[root] = counter
         counter += 1
         stack.append(root)
@@ -77,9 +79,7 @@ def step_order(
     for scc in strongly_connected(nodes, edges):
         order.extend(sorted(scc, key=lambda n: (n in ft, rank[n])))
     pos = {n: i for i, n in enumerate(order)}
-    delayed = sorted(
-        (a, b) for a, targets in edges.items() for b in targets if a != b and pos[a] >= pos[b]
-    )
+    delayed = sorted((a, b) for a, targets in edges.items() for b in targets if a != b and pos[a] >= pos[b])
     return order, delayed
 
 

@@ -18,7 +18,14 @@ from .ssp import Component, Connector, ParameterBinding, SystemStructureDescript
 from .ssp.model import System
 from .units import IDENTITY, Conversion, UnitRegistry
 
-__all__ = ["ComponentInfo", "Port", "ResolvedConnection", "ParameterAssignment", "SystemStructure", "load_system"]
+__all__ = [
+    "ComponentInfo",
+    "Port",
+    "ResolvedConnection",
+    "ParameterAssignment",
+    "SystemStructure",
+    "load_system",
+]
 
 log = logging.getLogger(__name__)
 
@@ -96,8 +103,7 @@ class SystemStructure:
             return self.components[name]
         except KeyError:
             raise InputError(
-                f"System '{self.name}' has no component '{name}'; it has: "
-                f"{', '.join(self.components)}."
+                f"System '{self.name}' has no component '{name}'; it has: {', '.join(self.components)}."
             ) from None
 
     def port(self, dotted: str) -> Port:
@@ -174,8 +180,7 @@ class _Resolver:
             model = load_model(source)
         except InputError as e:
             raise SspError(
-                f"'{self.file}': component '{name}' refers to '{c.source}', which cannot be "
-                f"loaded: {e}"
+                f"'{self.file}': component '{name}' refers to '{c.source}', which cannot be loaded: {e}"
             ) from e
         units = UnitRegistry.of(model.units, self.ssd.units)
         info = ComponentInfo(name, c.source, model, c.step_size, {k.name: k for k in c.connectors}, units)
@@ -304,7 +309,7 @@ class _Resolver:
                 raise SspError(
                     f"'{self.file}': connection {src[0]}.{src[1]} -> {end[0]}.{end[1]} joins "
                     f"unit '{su}' to unit '{tu}', which do not convert (different dimensions). "
-                    "Fix the units, or set suppressUnitConversion=\"true\" with a "
+                    'Fix the units, or set suppressUnitConversion="true" with a '
                     "LinearTransformation if the values really map."
                 )
             conv = c
@@ -325,13 +330,12 @@ class _Resolver:
 
     def _bind(self, b: ParameterBinding, component: str | None, prefix: str = "") -> None:
         mapping = {m.source: m for m in b.mapping}
-        reg = UnitRegistry.of(self.ssd.units, b.units)
         for p in b.parameters:
             name = p.name
             if b.prefix:
                 if not name.startswith(b.prefix):
                     continue
-                name = name[len(b.prefix):]
+                name = name[len(b.prefix) :]
             value = p.value
             m = mapping.get(p.name)
             if m is not None:
@@ -345,7 +349,8 @@ class _Resolver:
                 self.problems.append(f"parameter '{p.name}' in '{b.file}': {e}")
                 continue
             if p.unit and port.variable.unit and isinstance(value, float):
-                conv = self.components[port.component].units.conversion(p.unit, port.variable.unit)
+                reg = UnitRegistry.of(self.components[port.component].units.units, self.ssd.units, b.units)
+                conv = reg.conversion(p.unit, port.variable.unit)
                 if conv is None:
                     self.problems.append(
                         f"parameter '{p.name}' in '{b.file}' is given in '{p.unit}', which does "

@@ -34,9 +34,7 @@ class Unit:
     offset: float = 0.0
 
     @classmethod
-    def from_base(
-        cls, name: str, factor: float = 1.0, offset: float = 0.0, **exponents: int
-    ) -> Unit:
+    def from_base(cls, name: str, factor: float = 1.0, offset: float = 0.0, **exponents: int) -> Unit:
         """Build a unit from keyword exponents, e.g. ``Unit.from_base("N", kg=1, m=1, s=-2)``."""
         unknown = set(exponents) - set(BASE_UNITS)
         if unknown:
@@ -46,9 +44,7 @@ class Unit:
 
     def dimension(self) -> str:
         """Return the exponents as a readable product, e.g. ``kg.m.s-2``."""
-        parts = [
-            b if e == 1 else f"{b}{e}" for b, e in zip(BASE_UNITS, self.exponents, strict=True) if e
-        ]
+        parts = [b if e == 1 else f"{b}{e}" for b, e in zip(BASE_UNITS, self.exponents, strict=True) if e]
         return ".".join(parts) or "1"
 
     def same_dimension(self, other: Unit) -> bool:

@@ -39,10 +39,14 @@ def connectors_xml(conns: list[tuple[str, str, str, str | None]]) -> str:
 def component_xml(c: Comp) -> str:
     ann = ""
     if c.step:
-        ann = ('<ssd:Annotations><ssc:Annotation type="org.cosim">'
-               f'<cosim:Component stepSize="{c.step}"/></ssc:Annotation></ssd:Annotations>')
-    return (f'<ssd:Component name="{c.name}" source="resources/{c.fmu}.fmu">'
-            f"{connectors_xml(c.connectors)}{c.bindings}{ann}</ssd:Component>")
+        ann = (
+            '<ssd:Annotations><ssc:Annotation type="org.cosim">'
+            f'<cosim:Component stepSize="{c.step}"/></ssc:Annotation></ssd:Annotations>'
+        )
+    return (
+        f'<ssd:Component name="{c.name}" source="resources/{c.fmu}.fmu">'
+        f"{connectors_xml(c.connectors)}{c.bindings}{ann}</ssd:Component>"
+    )
 
 
 def connection_xml(src: str, dst: str, extra: str = "", inner: str = "") -> str:
@@ -53,25 +57,44 @@ def connection_xml(src: str, dst: str, extra: str = "", inner: str = "") -> str:
     return f'<ssd:Connection{s} startConnector="{sc}"{e} endConnector="{ec}"{extra}>{inner}</ssd:Connection>'
 
 
-def ssd_text(name: str, comps: list[Comp], connections: list[str], *, units: str = "", stop: float = 1.0,
-             master: str = "", system_extra: str = "", subsystems: str = "") -> str:
+def ssd_text(
+    name: str,
+    comps: list[Comp],
+    connections: list[str],
+    *,
+    units: str = "",
+    stop: float = 1.0,
+    master: str = "",
+    system_extra: str = "",
+    subsystems: str = "",
+) -> str:
     ann = ""
     if master:
-        ann = ('<ssd:Annotations><ssc:Annotation type="org.cosim">'
-               f"<cosim:Master {master}/></ssc:Annotation></ssd:Annotations>")
+        ann = (
+            '<ssd:Annotations><ssc:Annotation type="org.cosim">'
+            f"<cosim:Master {master}/></ssc:Annotation></ssd:Annotations>"
+        )
     return (
         HEAD.format(name=name)
         + f'<ssd:System name="{name}">{system_extra}<ssd:Elements>'
-        + "".join(component_xml(c) for c in comps) + subsystems
-        + "</ssd:Elements><ssd:Connections>" + "".join(connections) + "</ssd:Connections></ssd:System>"
+        + "".join(component_xml(c) for c in comps)
+        + subsystems
+        + "</ssd:Elements>"
+        + ("<ssd:Connections>" + "".join(connections) + "</ssd:Connections>" if connections else "")
+        + "</ssd:System>"
         + (f"<ssd:Units>{units}</ssd:Units>" if units else "")
         + f'<ssd:DefaultExperiment startTime="0" stopTime="{stop}">{ann}</ssd:DefaultExperiment>'
         + "</ssd:SystemStructureDescription>\n"
     )
 
 
-def make_ssp(folder: Path, ssd: str, fmus: dict[str, Path], extra_files: dict[str, str] | None = None,
-             archive: bool = True) -> Path:
+def make_ssp(
+    folder: Path,
+    ssd: str,
+    fmus: dict[str, Path],
+    extra_files: dict[str, str] | None = None,
+    archive: bool = True,
+) -> Path:
     """Write an SSP folder (and zip it to folder.ssp when ``archive``)."""
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "SystemStructure.ssd").write_text(ssd)

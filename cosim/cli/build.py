@@ -31,8 +31,13 @@ def register(sub: Any) -> None:
     p.add_argument("--fmus", type=Path, default=Path("fmus_src"), help="folder of FMU sources")
     p.add_argument("--scenarios", type=Path, default=Path("scenarios"), help="folder of scenario sources")
     p.add_argument("--out", type=Path, default=Path("build/fmus"), help="where FMUs are written")
-    p.add_argument("--depends", type=Path, action="append", default=None,
-                   help="shared source folders whose changes rebuild every FMU (default: components, fmus_src/common)")
+    p.add_argument(
+        "--depends",
+        type=Path,
+        action="append",
+        default=None,
+        help="shared source folders whose changes rebuild every FMU (default: components, fmus_src/common)",
+    )
     p.add_argument("--force", action="store_true", help="rebuild everything")
     p.set_defaults(func=run)
 
@@ -59,8 +64,9 @@ def build_fmus(src: Path, out: Path, depends: list[Path], force: bool = False) -
         fmu = out / f"{d.name}.fmu"
         if not force and fmu.exists() and fmu.stat().st_mtime >= max(shared, _newest([d])):
             return fmu
-        proc = subprocess.run([sys.executable, str(d / "build.py"), "--out", str(out.resolve())],
-                              capture_output=True, text=True)
+        proc = subprocess.run(
+            [sys.executable, str(d / "build.py"), "--out", str(out.resolve())], capture_output=True, text=True
+        )
         if proc.returncode != 0:
             raise InputError(
                 f"Building the FMU in '{d}' failed (exit {proc.returncode}):\n{proc.stderr.strip()[-3000:]}"

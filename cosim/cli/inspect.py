@@ -7,7 +7,7 @@ from typing import Any
 
 from ..algorithm import feedthrough_components
 from ..graph import feedthrough_loops, step_order
-from ..system import load_system
+from ..system import SystemStructure, load_system
 
 __all__ = ["register"]
 
@@ -30,27 +30,42 @@ def run(args: argparse.Namespace) -> int:
     if s.ssd is not None:
         de = s.ssd.default_experiment
         m = s.ssd.master
-        print(f"  experiment: start {_fmt(de.start_time) or 0} s, stop {_fmt(de.stop_time) or '-'} s; "
-              f"base step {_fmt(m.base_step) or 'auto'}; algorithm {m.algorithm or 'gauss-seidel'}"
-              + (f"; stop when {m.stop_when}" if m.stop_when else ""))
+        print(
+            f"  experiment: start {_fmt(de.start_time) or 0} s, stop {_fmt(de.stop_time) or '-'} s; "
+            f"base step {_fmt(m.base_step) or 'auto'}; algorithm {m.algorithm or 'gauss-seidel'}"
+            + (f"; stop when {m.stop_when}" if m.stop_when else "")
+        )
     for name, c in s.components.items():
         md = c.model
         step = c.step_size or md.default_step
-        print(f"\nComponent '{name}': {c.source} (FMI {md.fmi_version}, {md.generation_tool or 'unknown tool'})")
+        print(
+            f"\nComponent '{name}': {c.source} (FMI {md.fmi_version}, {md.generation_tool or 'unknown tool'})"
+        )
         print(f"  step {_fmt(step) or 'base'} s; guid {md.guid}; sha256 {md.sha256[:16]}")
         print(f"  {'variable':32} {'causality':12} {'type':9} {'unit':8} {'start':>10} {'min':>8} {'max':>8}")
         for v in md.variables:
-            print(f"  {v.name:32} {v.causality:12} {v.type:9} {_fmt(v.unit):8} {_fmt(v.start):>10} "
-                  f"{_fmt(v.min):>8} {_fmt(v.max):>8}")
+            print(
+                f"  {v.name:32} {v.causality:12} {v.type:9} {_fmt(v.unit):8} {_fmt(v.start):>10} "
+                f"{_fmt(v.min):>8} {_fmt(v.max):>8}"
+            )
+    _connections(s)
+    _schedule(s)
+    return 0
+
+
+def _connections(s: SystemStructure) -> None:
     if s.connections:
         print("\nConnections:")
-        for c in s.connections:
-            conv = "" if c.conversion.is_identity else f"   [{c.conversion}]"
-            print(f"  {c.source.name} -> {c.target.name}{conv}")
+        for conn in s.connections:
+            conv = "" if conn.conversion.is_identity else f"   [{conn.conversion}]"
+            print(f"  {conn.source.name} -> {conn.target.name}{conv}")
     if s.parameters:
         print("\nParameters:")
-        for p in s.parameters:
-            print(f"  {p.port.name} = {p.value!r}   ({p.origin})")
+        for a in s.parameters:
+            print(f"  {a.port.name} = {a.value!r}   ({a.origin})")
+
+
+def _schedule(s: SystemStructure) -> None:
     names = list(s.components)
     edges: dict[str, set[str]] = {n: set() for n in names}
     for c in s.connections:
@@ -73,6 +88,5 @@ def run(args: argparse.Namespace) -> int:
         print("Algebraic loops (direct feed-through): " + "; ".join(" -> ".join(x) for x in loops))
     if s.problems:
         print("\nProblems:")
-        for p in s.problems:
-            print(f"  {p}")
-    return 0
+        for problem in s.problems:
+            print(f"  {problem}")

@@ -27,13 +27,22 @@ def register(sub: Any) -> None:
     p.add_argument("--stop-time", type=float)
     p.add_argument("--step-size", type=float, help="base step in seconds")
     p.add_argument("--output", "-o", type=Path, help="recording: FILE.mcap (default) or FILE.csv")
-    p.add_argument("--param", action="append", default=[], metavar="COMP.VAR=VALUE",
-                   help="set a parameter or input (repeatable); in a single-FMU run VAR=VALUE")
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="COMP.VAR=VALUE",
+        help="set a parameter or input (repeatable); in a single-FMU run VAR=VALUE",
+    )
     p.add_argument("--stop-when", metavar="COMP.VAR", help="stop when this Boolean output is true")
     p.add_argument("--seed", type=int, help="seed of every component's 'seed' parameter")
     p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"])
-    p.add_argument("--record", default="", metavar="NAMES",
-                   help="extra variables to record, comma-separated (globs; locals and states too)")
+    p.add_argument(
+        "--record",
+        default="",
+        metavar="NAMES",
+        help="extra variables to record, comma-separated (globs; locals and states too)",
+    )
     p.add_argument("--interval", type=float, help="recording interval in seconds")
     p.add_argument("--input", type=Path, metavar="IN.csv", help="drive inputs from a CSV table")
     p.add_argument("--no-check-finite", action="store_true", help="do not stop on NaN/Inf signals")
@@ -86,16 +95,26 @@ def run(args: argparse.Namespace) -> int:
         key = k.strip()
         params[prefix + key if single and not key.startswith(prefix) else key] = v.strip()
     inputs = read_input_csv(args.input, prefix) if args.input else {}
-    record = [prefix + r.strip() if single and not r.strip().startswith(prefix) else r.strip()
-              for r in args.record.split(",") if r.strip()]
+    record = [
+        prefix + r.strip() if single and not r.strip().startswith(prefix) else r.strip()
+        for r in args.record.split(",")
+        if r.strip()
+    ]
     stop_when = args.stop_when
     if stop_when and single and not stop_when.startswith(prefix):
         stop_when = prefix + stop_when
     progress = _Progress() if sys.stderr.isatty() and not args.quiet else None
     options = RunOptions(
-        start_time=args.start_time, stop_time=args.stop_time, step_size=args.step_size,
-        algorithm=args.algorithm, params=params, stop_when=stop_when, seed=args.seed,
-        inputs=inputs, check_finite=not args.no_check_finite, debug_logging=args.debug,
+        start_time=args.start_time,
+        stop_time=args.stop_time,
+        step_size=args.step_size,
+        algorithm=args.algorithm,
+        params=params,
+        stop_when=stop_when,
+        seed=args.seed,
+        inputs=inputs,
+        check_finite=not args.no_check_finite,
+        debug_logging=args.debug,
         progress=progress,
     )
     out: Path = args.output or Path(f"{Path(args.system).stem}.mcap")
@@ -103,8 +122,9 @@ def run(args: argparse.Namespace) -> int:
     if out.suffix.lower() == ".csv":
         recorder = CsvRecorder(out, record, args.interval)
     else:
-        recorder = McapRecorder(out, record, args.interval,
-                                {"seed": "" if args.seed is None else str(args.seed)})
+        recorder = McapRecorder(
+            out, record, args.interval, {"seed": "" if args.seed is None else str(args.seed)}
+        )
     summary_path = out.with_name(out.stem + ".summary.json")
     ex = Execution(structure, options, [recorder])
     try:
@@ -128,6 +148,7 @@ def run(args: argparse.Namespace) -> int:
             summary_path.write_text(json.dumps(summary, indent=2) + "\n")
             if not res.success:
                 print(f"Recording up to t = {res.end_time:g} s kept in {out}", file=sys.stderr)
+    res = ex.result
     print(
         f"{structure.name}: {res.stop_reason} at t = {res.end_time:g} s after {res.steps} steps, "
         f"{res.wall_time:.3f} s wall ({res.real_time_factor:.3g}x real time). Recording: {out}"

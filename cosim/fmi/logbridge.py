@@ -55,7 +55,7 @@ def _dec(b: bytes | None) -> str:
 def fmi12_logger(
     env: c_void_p, instance: bytes | None, status: int, category: bytes | None, message: bytes | None
 ) -> None:
-    """The Python end of fmpy's native logger proxy for FMI 1.0 and 2.0."""
+    """Receive a message from fmpy's native logger proxy (FMI 1.0 and 2.0)."""
     try:
         record(_dec(instance), int(status), _dec(category), _dec(message))
     except Exception:  # a callback must never raise into C

@@ -117,8 +117,7 @@ class FmuModel:
             near = [n for n in self.by_name if n.lower().startswith(name.lower()[:3])][:5]
             hint = f" Similar names: {', '.join(near)}." if near else ""
             raise InputError(
-                f"FMU '{self.path.name}' has no variable '{name}'.{hint} "
-                "`cosim inspect` lists its variables."
+                f"FMU '{self.path.name}' has no variable '{name}'.{hint} `cosim inspect` lists its variables."
             ) from None
 
     def binary_path(self) -> Path:
@@ -130,9 +129,11 @@ class FmuModel:
             folder = self.directory / "binaries" / fmpy.platform
         lib = folder / (self.model_identifier + ext)
         if not lib.exists():
-            present = sorted(
-                p.name for p in (self.directory / "binaries").glob("*") if p.is_dir()
-            ) if (self.directory / "binaries").exists() else []
+            present = (
+                sorted(p.name for p in (self.directory / "binaries").glob("*") if p.is_dir())
+                if (self.directory / "binaries").exists()
+                else []
+            )
             raise FmuLoadError(
                 f"FMU '{self.path}' has no binary for this platform: expected "
                 f"'{lib.relative_to(self.directory)}', the archive has binaries for "
@@ -220,9 +221,7 @@ def _dependencies(md: ModelDescription) -> dict[str, tuple[str, ...] | None]:
     for u in md.outputs or []:
         if u.variable is None:
             continue
-        deps[u.variable.name] = (
-            None if u.dependencies is None else tuple(d.name for d in u.dependencies)
-        )
+        deps[u.variable.name] = None if u.dependencies is None else tuple(d.name for d in u.dependencies)
     return deps
 
 

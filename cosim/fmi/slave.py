@@ -100,6 +100,7 @@ class IoGroup:
         self._get = slave._raw(self._gname)
         self._set = slave._raw(self._sname)
         c = slave._c
+        self._args: tuple[Any, ...]
         if slave.major == 3:
             self._args = (c, self.vrs, ctypes.c_size_t(n), self.buffer, ctypes.c_size_t(n))
         else:
@@ -166,7 +167,9 @@ class Slave:
         lib = self.model.binary_path()
         cls = {1: FMU1Slave, 2: FMU2Slave, 3: FMU3Slave}.get(self.major)
         if cls is None:
-            raise FmuLoadError(f"FMU '{self.model.path}' has unsupported FMI version {self.model.fmi_version}.")
+            raise FmuLoadError(
+                f"FMU '{self.model.path}' has unsupported FMI version {self.model.fmi_version}."
+            )
         try:
             return cls(
                 guid=self.model.guid,
@@ -298,7 +301,9 @@ class Slave:
             cats = [c.name for c in self.model.description.logCategories]
             self._call("fmi2SetDebugLogging", lambda: f.setDebugLogging(True, cats))
 
-    def setup(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None) -> None:
+    def setup(
+        self, start_time: float, stop_time: float | None = None, tolerance: float | None = None
+    ) -> None:
         """Set up the experiment (FMI 2.0 setupExperiment; stored for 1.0 and 3.0)."""
         self._start, self._stop, self._tolerance = start_time, stop_time, tolerance
         self.time = start_time

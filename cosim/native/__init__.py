@@ -18,7 +18,18 @@ import tempfile
 from ctypes import POINTER, Structure, c_double, c_int32, c_int64, c_uint8, c_void_p
 from pathlib import Path
 
-__all__ = ["Group", "SlaveEntry", "Result", "load_kernel", "E_F64", "E_I32", "E_BOOL_I32", "E_BOOL_U8", "E_BOOL_I8", "E_I64"]
+__all__ = [
+    "Group",
+    "SlaveEntry",
+    "Result",
+    "load_kernel",
+    "E_F64",
+    "E_I32",
+    "E_BOOL_I32",
+    "E_BOOL_U8",
+    "E_BOOL_I8",
+    "E_I64",
+]
 
 log = logging.getLogger(__name__)
 
@@ -30,9 +41,17 @@ class Group(Structure):
     """``group_t`` of kernel.c."""
 
     _fields_ = [
-        ("fn", c_void_p), ("elem", c_int32), ("sig", c_int32), ("n", c_int64), ("vr", c_void_p),
-        ("buf", c_void_p), ("idx", c_void_p), ("a", c_void_p), ("b", c_void_p),
-        ("identity", c_int32), ("pad", c_int32),
+        ("fn", c_void_p),
+        ("elem", c_int32),
+        ("sig", c_int32),
+        ("n", c_int64),
+        ("vr", c_void_p),
+        ("buf", c_void_p),
+        ("idx", c_void_p),
+        ("a", c_void_p),
+        ("b", c_void_p),
+        ("identity", c_int32),
+        ("pad", c_int32),
     ]
 
 
@@ -40,19 +59,31 @@ class SlaveEntry(Structure):
     """``slave_t`` of kernel.c."""
 
     _fields_ = [
-        ("comp", c_void_p), ("do_step", c_void_p), ("abi", c_int32), ("decimation", c_int32),
-        ("n_in", c_int64), ("inp", POINTER(Group)), ("n_out", c_int64), ("out", POINTER(Group)),
+        ("comp", c_void_p),
+        ("do_step", c_void_p),
+        ("abi", c_int32),
+        ("decimation", c_int32),
+        ("n_in", c_int64),
+        ("inp", POINTER(Group)),
+        ("n_out", c_int64),
+        ("out", POINTER(Group)),
     ]
 
 
 class Result(Structure):
     """``result_t`` of kernel.c."""
 
-    _fields_ = [("index", c_int32), ("what", c_int32), ("group", c_int32), ("status", c_int32),
-                ("terminated", c_int32), ("pad", c_int32)]
+    _fields_ = [
+        ("index", c_int32),
+        ("what", c_int32),
+        ("group", c_int32),
+        ("status", c_int32),
+        ("terminated", c_int32),
+        ("pad", c_int32),
+    ]
 
 
-_KERNEL: ctypes.CDLL | None | bool = None
+_KERNEL: ctypes.CDLL | bool | None = None
 
 
 def _cache_dir() -> Path:
@@ -64,7 +95,7 @@ def load_kernel() -> ctypes.CDLL | None:
     """Return the compiled kernel, building it if needed; None if it cannot be had."""
     global _KERNEL
     if _KERNEL is not None:
-        return _KERNEL or None
+        return _KERNEL if isinstance(_KERNEL, ctypes.CDLL) else None
     if os.environ.get("COSIM_NATIVE", "1") == "0":
         _KERNEL = False
         return None
@@ -83,14 +114,26 @@ def load_kernel() -> ctypes.CDLL | None:
             cmd = [cc, "-shared", "-fPIC", "-O2", "-ffp-contract=off", str(src), "-o", str(out), "-lm"]
             proc = subprocess.run(cmd, capture_output=True, text=True)
             if proc.returncode != 0:
-                log.warning("compiling the native kernel failed (%s): using the Python loop", proc.stderr.strip())
+                log.warning(
+                    "compiling the native kernel failed (%s): using the Python loop", proc.stderr.strip()
+                )
                 _KERNEL = False
                 return None
             os.replace(out, lib)  # atomic: concurrent builds are harmless
     k = ctypes.CDLL(str(lib))
     k.cosim_tick.restype = c_int32
-    k.cosim_tick.argtypes = [POINTER(SlaveEntry), c_int32, c_int64, c_double, c_double, c_int32,
-                             c_void_p, c_void_p, c_void_p, POINTER(Result)]
+    k.cosim_tick.argtypes = [
+        POINTER(SlaveEntry),
+        c_int32,
+        c_int64,
+        c_double,
+        c_double,
+        c_int32,
+        c_void_p,
+        c_void_p,
+        c_void_p,
+        POINTER(Result),
+    ]
     _KERNEL = k
     return k
 

@@ -32,7 +32,7 @@ class CsvRecorder(RecorderBase):
         for ports in self.ports.values():
             cols += [p.variable.name if single else p.name for p in ports]
         self.period = min(self.periods.values()) if self.periods else 1
-        self._f = open(self.path, "w", newline="")
+        self._f = open(self.path, "w", newline="")  # noqa: SIM115 (closed in finish)
         self._f.write(",".join('"' + c.replace('"', '""') + '"' for c in ["time", *cols]) + "\n")
         self._types = [p.variable.signal_type for ps in self.ports.values() for p in ps]
 

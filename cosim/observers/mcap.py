@@ -57,8 +57,16 @@ class _ChannelPlan:
         self.period = period
         kinds = [p.variable.signal_type for p in ports]
         self.n = {k: kinds.count(k) for k in ("Real", "Integer", "Boolean")}
-        fields = [("op", "u1"), ("len", "<u8"), ("chan", "<u2"), ("seq", "<u4"), ("log", "<u8"),
-                  ("pub", "<u8"), ("enc", "u1", (4,)), ("time", "<f8")]
+        fields = [
+            ("op", "u1"),
+            ("len", "<u8"),
+            ("chan", "<u2"),
+            ("seq", "<u4"),
+            ("log", "<u8"),
+            ("pub", "<u8"),
+            ("enc", "u1", (4,)),
+            ("time", "<f8"),
+        ]
         for k, code in (("Real", "<f8"), ("Integer", "<i8"), ("Boolean", "u1")):
             if self.n[k]:
                 fields.append((k, code, (self.n[k],)))
@@ -109,8 +117,14 @@ class McapRecorder(RecorderBase):
         Base steps buffered before a flush.
     """
 
-    def __init__(self, path: str | Path, patterns: Sequence[str] = (), interval: float | None = None,
-                 metadata: Mapping[str, str] | None = None, buffer_steps: int = 4096) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        patterns: Sequence[str] = (),
+        interval: float | None = None,
+        metadata: Mapping[str, str] | None = None,
+        buffer_steps: int = 4096,
+    ) -> None:
         super().__init__(patterns, interval)
         self.path = Path(path)
         self.metadata = dict(metadata or {})
@@ -127,7 +141,7 @@ class McapRecorder(RecorderBase):
         grid = execution.grid
         k = 1 if not self.interval else max(1, grid.ticks(self.interval))
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._stream = open(self.path, "wb")
+        self._stream = open(self.path, "wb")  # noqa: SIM115 (closed in finish)
         w = BatchWriter(self._stream)
         self._writer = w
         w.start("ros2", f"cosim {__version__}")
@@ -147,15 +161,18 @@ class McapRecorder(RecorderBase):
         meta.update(self.metadata)
         w.add_metadata("cosim", meta)
         for name, c in s.components.items():
-            w.add_metadata(f"fmu:{name}", {
-                "component": name,
-                "fmu": Path(c.source).name,
-                "guid": c.model.guid,
-                "sha256": c.model.sha256,
-                "fmi_version": c.model.fmi_version,
-                "generation_tool": c.model.generation_tool or "",
-                "step_size": repr(grid.h0 * execution.decimations[name]),
-            })
+            w.add_metadata(
+                f"fmu:{name}",
+                {
+                    "component": name,
+                    "fmu": Path(c.source).name,
+                    "guid": c.model.guid,
+                    "sha256": c.model.sha256,
+                    "fmi_version": c.model.fmi_version,
+                    "generation_tool": c.model.generation_tool or "",
+                    "step_size": repr(grid.h0 * execution.decimations[name]),
+                },
+            )
         alg = execution.algorithm
         self._plans: list[_ChannelPlan] = []
         for name, ports in self.ports.items():
@@ -169,12 +186,23 @@ class McapRecorder(RecorderBase):
             )
             schema = re.sub(r"[^A-Za-z0-9]", "", name.title()) or "Component"
             sid = w.add_schema(f"cosim_msgs/msg/{schema}", "ros2msg", text.encode())
-            cid = w.add_channel(f"/{name}", "cdr", sid, {
-                "component": name,
-                "variables": json.dumps({f: p.variable.name for p, f in zip(ordered, fields, strict=True)}),
-                "units": json.dumps({f: p.variable.unit or "" for p, f in zip(ordered, fields, strict=True)}),
-                "causality": json.dumps({f: p.variable.causality for p, f in zip(ordered, fields, strict=True)}),
-            })
+            cid = w.add_channel(
+                f"/{name}",
+                "cdr",
+                sid,
+                {
+                    "component": name,
+                    "variables": json.dumps(
+                        {f: p.variable.name for p, f in zip(ordered, fields, strict=True)}
+                    ),
+                    "units": json.dumps(
+                        {f: p.variable.unit or "" for p, f in zip(ordered, fields, strict=True)}
+                    ),
+                    "causality": json.dumps(
+                        {f: p.variable.causality for p, f in zip(ordered, fields, strict=True)}
+                    ),
+                },
+            )
             dec = execution.decimations[name]
             period = max(dec, -(-k // dec) * dec)
             self._plans.append(_ChannelPlan(cid, ordered, alg, execution.reader, period))
@@ -234,7 +262,7 @@ class McapRecorder(RecorderBase):
                 ecols = p.extra_cols[kind]
                 if ecols:
                     assert extra is not None
-                    out[:, ecols] = extra[:, pos:pos + len(ecols)]
+                    out[:, ecols] = extra[:, pos : pos + len(ecols)]
                     pos += len(ecols)
             p.extra_rows.clear()
             w.add_chunk(p.cid, rec.tobytes(), log, p.dtype.itemsize)
@@ -246,12 +274,15 @@ class McapRecorder(RecorderBase):
             return
         try:
             self.flush()
-            self._writer.add_metadata("result", {
-                "success": str(result.success).lower(),
-                "stop_reason": result.stop_reason,
-                "end_time": repr(result.end_time),
-                "failure": result.failure or "",
-            })
+            self._writer.add_metadata(
+                "result",
+                {
+                    "success": str(result.success).lower(),
+                    "stop_reason": result.stop_reason,
+                    "end_time": repr(result.end_time),
+                    "failure": result.failure or "",
+                },
+            )
             self._writer.finish()
         finally:
             self._stream.close()
@@ -283,7 +314,7 @@ class Recording:
         """``rec["comp.var"]``: the recorded values of one variable."""
         for comp in sorted(self.channels, key=len, reverse=True):
             if dotted.startswith(comp + "."):
-                return self.channels[comp].values[dotted[len(comp) + 1:]]
+                return self.channels[comp].values[dotted[len(comp) + 1 :]]
         raise KeyError(dotted)
 
 
@@ -301,7 +332,7 @@ def read_mcap(path: str | Path) -> Recording:
             rec.metadata[m.name] = dict(m.metadata)
         summary = reader.get_summary()
         assert summary is not None
-        for schema, channel, message in reader.iter_messages():
+        for _schema, channel, message in reader.iter_messages():
             rows.setdefault(channel.id, []).append(message.data)
         for cid, channel in summary.channels.items():
             schema = summary.schemas[channel.schema_id]
@@ -316,6 +347,7 @@ def read_mcap(path: str | Path) -> Recording:
             for t, n in fields[1:]:
                 col = arr[n]
                 values[names.get(n, n)] = col.astype(bool) if t == "bool" else col
-            rec.channels[comp] = Channel(comp, arr["time"].astype(float), values,
-                                         {names.get(k, k): v for k, v in units.items()})
+            rec.channels[comp] = Channel(
+                comp, arr["time"].astype(float), values, {names.get(k, k): v for k, v in units.items()}
+            )
     return rec

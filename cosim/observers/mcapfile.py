@@ -78,8 +78,13 @@ class BatchWriter:
 
     def add_channel(self, topic: str, message_encoding: str, schema_id: int, metadata: dict[str, str]) -> int:
         """Register a channel; return its id."""
-        c = Channel(id=len(self.channels) + 1, topic=topic, message_encoding=message_encoding,
-                    schema_id=schema_id, metadata=metadata)
+        c = Channel(
+            id=len(self.channels) + 1,
+            topic=topic,
+            message_encoding=message_encoding,
+            schema_id=schema_id,
+            metadata=metadata,
+        )
         self.channels.append(c)
         self.counts[c.id] = 0
         self._write(c)
@@ -90,15 +95,23 @@ class BatchWriter:
         offset, length = self._write(Metadata(name=name, metadata=data))
         self.metadata_indexes.append(MetadataIndex(offset=offset, length=length, name=name))
 
-    def add_chunk(self, channel_id: int, records: bytes, log_times: NDArray[np.int64], record_size: int) -> None:
+    def add_chunk(
+        self, channel_id: int, records: bytes, log_times: NDArray[np.int64], record_size: int
+    ) -> None:
         """Write ``len(log_times)`` Message records of one channel, each ``record_size`` bytes."""
         n = len(log_times)
         if n == 0:
             return
         compressed = self.zstd.compress(records)
         start, end = int(log_times.min()), int(log_times.max())
-        chunk = Chunk(compression="zstd", data=compressed, message_start_time=start, message_end_time=end,
-                      uncompressed_crc=zlib.crc32(records), uncompressed_size=len(records))
+        chunk = Chunk(
+            compression="zstd",
+            data=compressed,
+            message_start_time=start,
+            message_end_time=end,
+            uncompressed_crc=zlib.crc32(records),
+            uncompressed_size=len(records),
+        )
         chunk_offset, chunk_length = self._write(chunk)
         index = np.empty(n, dtype=[("t", "<u8"), ("o", "<u8")])
         index["t"] = log_times
@@ -107,12 +120,19 @@ class BatchWriter:
         mi = struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 2 + 4 + len(body), channel_id, len(body)) + body
         mi_offset = self.stream.tell()
         self.stream.write(mi)
-        self.chunk_indexes.append(ChunkIndex(
-            message_start_time=start, message_end_time=end, chunk_start_offset=chunk_offset,
-            chunk_length=chunk_length, message_index_offsets={channel_id: mi_offset},
-            message_index_length=len(mi), compression="zstd", compressed_size=len(compressed),
-            uncompressed_size=len(records),
-        ))
+        self.chunk_indexes.append(
+            ChunkIndex(
+                message_start_time=start,
+                message_end_time=end,
+                chunk_start_offset=chunk_offset,
+                chunk_length=chunk_length,
+                message_index_offsets={channel_id: mi_offset},
+                message_index_length=len(mi),
+                compression="zstd",
+                compressed_size=len(compressed),
+                uncompressed_size=len(records),
+            )
+        )
         self.counts[channel_id] += n
         self.message_count += n
         self.start_time = start if self.start_time is None else min(self.start_time, start)
@@ -131,14 +151,22 @@ class BatchWriter:
             start = b.count
             for r in records:
                 r.write(b)  # type: ignore[attr-defined]
-            offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + start,
-                                         group_length=b.count - start))
+            offsets.append(
+                SummaryOffset(
+                    group_opcode=opcode, group_start=summary_start + start, group_length=b.count - start
+                )
+            )
 
         stats = Statistics(
-            message_count=self.message_count, schema_count=len(self.schemas),
-            channel_count=len(self.channels), attachment_count=0, metadata_count=len(self.metadata_indexes),
-            chunk_count=len(self.chunk_indexes), message_start_time=self.start_time or 0,
-            message_end_time=self.end_time, channel_message_counts=dict(self.counts),
+            message_count=self.message_count,
+            schema_count=len(self.schemas),
+            channel_count=len(self.channels),
+            attachment_count=0,
+            metadata_count=len(self.metadata_indexes),
+            chunk_count=len(self.chunk_indexes),
+            message_start_time=self.start_time or 0,
+            message_end_time=self.end_time,
+            channel_message_counts=dict(self.counts),
         )
         group(Opcode.SCHEMA, list(self.schemas))
         group(Opcode.CHANNEL, list(self.channels))

@@ -46,7 +46,9 @@ class MemoryRecorder(RecorderBase):
         for j, p in enumerate(ports):
             col = data[:, j]
             st = p.variable.signal_type
-            out[p.variable.name] = col.astype(np.int64) if st == "Integer" else col.astype(bool) if st == "Boolean" else col
+            out[p.variable.name] = (
+                col.astype(np.int64) if st == "Integer" else col.astype(bool) if st == "Boolean" else col
+            )
         return np.array(self.times.get(name, []), dtype=float), out
 
     def arrays(self) -> dict[str, NDArray[Any]]:

@@ -11,7 +11,9 @@ from ..system import Port, SystemStructure
 __all__ = ["select_ports", "RecorderBase"]
 
 
-def select_ports(structure: SystemStructure, patterns: Sequence[str] = (), outputs: bool = True) -> dict[str, list[Port]]:
+def select_ports(
+    structure: SystemStructure, patterns: Sequence[str] = (), outputs: bool = True
+) -> dict[str, list[Port]]:
     """Return the recorded ports by component, in declaration order.
 
     Parameters
@@ -57,7 +59,9 @@ class RecorderBase:
     its step), since its outputs change only when it steps.
     """
 
-    def __init__(self, patterns: Sequence[str] = (), interval: float | None = None, outputs: bool = True) -> None:
+    def __init__(
+        self, patterns: Sequence[str] = (), interval: float | None = None, outputs: bool = True
+    ) -> None:
         self.patterns = list(patterns)
         self.interval = interval
         self.outputs = outputs

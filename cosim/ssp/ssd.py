@@ -17,6 +17,7 @@ from .model import (
     Connection,
     Connector,
     DefaultExperiment,
+    MappingEntry,
     ParameterBinding,
     System,
     SystemStructureDescription,
@@ -42,8 +43,15 @@ _CONNECTOR_TYPES = {
     "Binary": "Binary",
 }
 _KINDS = {
-    "input", "output", "parameter", "calculatedParameter", "inout",
-    "structuralParameter", "constant", "local", "inputOutput",
+    "input",
+    "output",
+    "parameter",
+    "calculatedParameter",
+    "inout",
+    "structuralParameter",
+    "constant",
+    "local",
+    "inputOutput",
 }
 
 
@@ -145,18 +153,14 @@ class _Reader:
             if not name or not kind:
                 raise SspError(f"'{self.file}': a connector of '{owner}' lacks its name or kind.")
             if kind not in _KINDS:
-                raise SspError(
-                    f"'{self.file}': connector '{owner}.{name}' has unknown kind '{kind}'."
-                )
+                raise SspError(f"'{self.file}': connector '{owner}.{name}' has unknown kind '{kind}'.")
             typ, unit = "Real", None
             for t in c:
                 if isinstance(t.tag, str) and local(t.tag) in _CONNECTOR_TYPES:
                     typ = _CONNECTOR_TYPES[local(t.tag)]
                     unit = t.get("unit")
                     break
-            out.append(
-                Connector(name, kind, typ, unit, read_annotations(c.find("ssd:Annotations", NS)))
-            )
+            out.append(Connector(name, kind, typ, unit, read_annotations(c.find("ssd:Annotations", NS))))
         return tuple(out)
 
     def bindings(self, parent: etree._Element, owner: str) -> tuple[ParameterBinding, ...]:
@@ -182,7 +186,7 @@ class _Reader:
                     )
                 file = f"{self.file} (inline, {owner})"
             params, units = read_parameter_set(ssv, file)
-            mapping = ()
+            mapping: tuple[MappingEntry, ...] = ()
             m = b.find("ssd:ParameterMapping", NS)
             if m is not None:
                 msrc = m.get("source")

@@ -65,9 +65,7 @@ def _value(el: etree._Element, name: str, file: str) -> ParameterValue:
     return ParameterValue(name, typ, value, el.get("unit"))
 
 
-def read_parameter_set(
-    root: etree._Element, file: str
-) -> tuple[tuple[ParameterValue, ...], tuple]:
+def read_parameter_set(root: etree._Element, file: str) -> tuple[tuple[ParameterValue, ...], tuple]:
     """Return (parameters, units) of an ``ssv:ParameterSet`` element."""
     if local(root.tag) != "ParameterSet":
         raise SspError(f"'{file}' is not an SSV file: its root element is '{local(root.tag)}'.")
@@ -94,9 +92,7 @@ def read_transformation(el: etree._Element | None, file: str) -> LinearTransform
         name = local(child.tag)
         if name == "LinearTransformation":
             try:
-                return LinearTransformation(
-                    float(child.get("factor", "1")), float(child.get("offset", "0"))
-                )
+                return LinearTransformation(float(child.get("factor", "1")), float(child.get("offset", "0")))
             except ValueError as e:
                 raise SspError(f"A LinearTransformation in '{file}' has a non-numeric value.") from e
         if name.endswith("Transformation"):

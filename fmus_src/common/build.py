@@ -40,7 +40,8 @@ def _find_class(script: Path) -> type[ComponentFmu]:
     module_name = ".".join(script.relative_to(REPO).with_suffix("").parts)
     module = importlib.import_module(module_name)
     found = [
-        c for _, c in inspect.getmembers(module, inspect.isclass)
+        c
+        for _, c in inspect.getmembers(module, inspect.isclass)
         if issubclass(c, ComponentFmu) and c is not ComponentFmu and c.__module__ == module.__name__
     ]
     if len(found) != 1:
@@ -64,7 +65,7 @@ def _unit_xml(unit: Unit) -> str:
         attrs += f' factor="{unit.factor:.17g}"'
     if unit.offset != 0.0:
         attrs += f' offset="{unit.offset:.17g}"'
-    return f'    <Unit name={quoteattr(unit.name)}><BaseUnit {attrs.strip()}/></Unit>'
+    return f"    <Unit name={quoteattr(unit.name)}><BaseUnit {attrs.strip()}/></Unit>"
 
 
 def model_description(cls: type[ComponentFmu], model_identifier: str, guid: str) -> str:
@@ -114,7 +115,11 @@ def model_description(cls: type[ComponentFmu], model_identifier: str, guid: str)
             t += f' max="{_fmt(v.max)}"'
         needs_start = v.causality in ("input", "parameter") or v.initial == "exact"
         if needs_start:
-            start = v.start if v.start is not None else {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}[v.type]
+            start = (
+                v.start
+                if v.start is not None
+                else {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}[v.type]
+            )
             t += f' start="{_fmt(start)}"'
         out.append(f"    <!-- {i + 1} --><ScalarVariable {a}><{v.type}{t}/></ScalarVariable>")
     out.append("  </ModelVariables>")
@@ -150,8 +155,12 @@ def _files(root: Path, arc_prefix: str) -> list[tuple[str, Path]]:
     return out
 
 
-def build(script: Path, out_dir: Path, model_identifier: str | None = None,
-          packages: tuple[str, ...] = ("components",)) -> Path:
+def build(
+    script: Path,
+    out_dir: Path,
+    model_identifier: str | None = None,
+    packages: tuple[str, ...] = ("components",),
+) -> Path:
     """Build the FMU of the :class:`ComponentFmu` in ``script`` into ``out_dir``.
 
     Parameters
@@ -191,7 +200,9 @@ def build(script: Path, out_dir: Path, model_identifier: str | None = None,
     # fmus_src is a namespace package (no __init__.py) so that several FMUs' resources
     # folders on sys.path each contribute their own adapter module.
     entries.append((f"resources/{rel.as_posix()}", script.read_bytes()))
-    entries.append(("resources/fmus_src/common/runtime.py", (REPO / "fmus_src/common/runtime.py").read_bytes()))
+    entries.append(
+        ("resources/fmus_src/common/runtime.py", (REPO / "fmus_src/common/runtime.py").read_bytes())
+    )
     pyfmu = Path(pythonfmu.__file__).parent
     for p in sorted(pyfmu.glob("*.py")):
         entries.append((f"resources/pythonfmu/{p.name}", p.read_bytes()))

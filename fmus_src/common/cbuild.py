@@ -26,22 +26,46 @@ def fmi_headers() -> Path:
     return Path(fmpy.__file__).parent / "c-code"
 
 
-def compile_shared(sources: list[Path], output: Path, include: list[Path] | None = None,
-                   defines: dict[str, str] | None = None, link: list[str] | None = None) -> Path:
+def compile_shared(
+    sources: list[Path],
+    output: Path,
+    include: list[Path] | None = None,
+    defines: dict[str, str] | None = None,
+    link: list[str] | None = None,
+) -> Path:
     """Compile ``sources`` into the shared library ``output`` with ``cc``."""
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         raise SystemExit("No C compiler found: install gcc (Debian: apt-get install gcc).")
     inc = [f"-I{p}" for p in [fmi_headers(), *(include or [])]]
     dfs = [f"-D{k}={v}" for k, v in (defines or {}).items()]
-    cmd = [cc, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", *inc, *dfs,
-           *map(str, sources), "-o", str(output), *(link or []), "-lm"]
+    cmd = [
+        cc,
+        "-shared",
+        "-fPIC",
+        "-O2",
+        "-std=c99",
+        "-Wall",
+        *inc,
+        *dfs,
+        *map(str, sources),
+        "-o",
+        str(output),
+        *(link or []),
+        "-lm",
+    ]
     subprocess.run(cmd, check=True)
     return output
 
 
-def pack(out: Path, model_description: bytes, binary: Path, model_identifier: str,
-         fmi_major: int = 2, sources: list[Path] | None = None) -> Path:
+def pack(
+    out: Path,
+    model_description: bytes,
+    binary: Path,
+    model_identifier: str,
+    fmi_major: int = 2,
+    sources: list[Path] | None = None,
+) -> Path:
     """Zip a modelDescription, a binary and optional sources into an FMU at ``out``."""
     platform = fmpy.platform if fmi_major < 3 else fmpy.platform_tuple
     entries = [
@@ -62,8 +86,9 @@ def pack(out: Path, model_description: bytes, binary: Path, model_identifier: st
     return out
 
 
-def build_c_fmu(folder: Path, model_identifier: str, sources: list[Path], out_dir: Path,
-                fmi_major: int = 2) -> Path:
+def build_c_fmu(
+    folder: Path, model_identifier: str, sources: list[Path], out_dir: Path, fmi_major: int = 2
+) -> Path:
     """Compile and pack the C FMU in ``folder`` (its modelDescription.xml beside the sources)."""
     with tempfile.TemporaryDirectory() as tmp:
         lib = compile_shared(sources, Path(tmp) / f"{model_identifier}{fmpy.sharedLibraryExtension}")

@@ -140,10 +140,9 @@ class ComponentFmu(Fmi2Slave):
                 x = self.v[var.name]
                 if not math.isfinite(x):
                     raise FmuInputError(f"{var.causality} '{var.name}' is {x!r}; it must be finite")
-                if var.min is not None and x < var.min or var.max is not None and x > var.max:
+                if (var.min is not None and x < var.min) or (var.max is not None and x > var.max):
                     raise FmuInputError(
-                        f"{var.causality} '{var.name}' = {x!r} is outside its range "
-                        f"[{var.min}, {var.max}]"
+                        f"{var.causality} '{var.name}' = {x!r} is outside its range [{var.min}, {var.max}]"
                     )
 
     def initialize(self) -> None:

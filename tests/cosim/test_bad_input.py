@@ -1,7 +1,6 @@
 """Each kind of bad input gives a clear message and the documented exit code."""
 
 import shutil
-import subprocess
 import zipfile
 
 import pytest
@@ -20,8 +19,11 @@ def run_cli(capsys, *args):
 def thermal_ssp(tmp_path, fmus, conns=None, comps=None, name="th"):
     comps = comps or [Comp("src", "thermal_source"), Comp("dst", "thermal_sink")]
     conns = conns if conns is not None else [connection_xml("src.T", "dst.T_in")]
-    return make_ssp(tmp_path / name, ssd_text("thermal", comps, conns, stop=0.5),
-                    {"thermal_source": fmus["thermal_source"], "thermal_sink": fmus["thermal_sink"]})
+    return make_ssp(
+        tmp_path / name,
+        ssd_text("thermal", comps, conns, stop=0.5),
+        {"thermal_source": fmus["thermal_source"], "thermal_sink": fmus["thermal_sink"]},
+    )
 
 
 def test_malformed_xml(tmp_path, capsys, fmus):
@@ -36,8 +38,10 @@ def test_xxe_is_refused(tmp_path, capsys, fmus):
     secret = tmp_path / "secret.txt"
     secret.write_text("TOP SECRET")
     ssd = ssd_text("x", [Comp("src", "thermal_source")], [], stop=0.1)
-    ssd = ssd.replace('<?xml version="1.0" encoding="UTF-8"?>\n',
-                      f'<?xml version="1.0"?>\n<!DOCTYPE r [<!ENTITY xxe SYSTEM "file://{secret}">]>\n')
+    ssd = ssd.replace(
+        '<?xml version="1.0" encoding="UTF-8"?>\n',
+        f'<?xml version="1.0"?>\n<!DOCTYPE r [<!ENTITY xxe SYSTEM "file://{secret}">]>\n',
+    )
     ssd = ssd.replace('name="x"', 'name="&xxe;"', 1)
     ssp = make_ssp(tmp_path / "xxe", ssd, {"thermal_source": fmus["thermal_source"]})
     code, text = run_cli(capsys, "run", ssp, "-o", tmp_path / "o.mcap")
@@ -83,8 +87,11 @@ def test_fmu_whose_shared_library_dependency_is_missing(tmp_path, capsys):
     compile_shared([dep], tmp_path / "libcosimdep.so")
     user = tmp_path / "user.c"
     user.write_text("double cosim_dep(double);\ndouble use_dep(double x) { return cosim_dep(x); }\n")
-    lib = compile_shared([REPO / "fmus_src/linear/linear.c", user], tmp_path / "linear.so",
-                         link=[f"-L{tmp_path}", "-lcosimdep"])
+    lib = compile_shared(
+        [REPO / "fmus_src/linear/linear.c", user],
+        tmp_path / "linear.so",
+        link=[f"-L{tmp_path}", "-lcosimdep"],
+    )
     md = (REPO / "fmus_src/linear/modelDescription.xml").read_bytes()
     fmu = pack(tmp_path / "needsdep.fmu", md, lib, "linear")
     (tmp_path / "libcosimdep.so").unlink()
@@ -111,7 +118,9 @@ def test_dangling_connection(tmp_path, capsys, fmus):
 
 def test_fmu_returning_error_from_do_step(tmp_path, capsys, fmus):
     out = tmp_path / "o.mcap"
-    code, text = run_cli(capsys, "run", fmus["linear"], "--param", "fail_at=0.05", "--stop-time", "1", "-o", out)
+    code, text = run_cli(
+        capsys, "run", fmus["linear"], "--param", "fail_at=0.05", "--stop-time", "1", "-o", out
+    )
     assert code == 1
     assert "fmi2DoStep returned Error" in text and "injected failure" in text and "t = 0.05" in text
     assert read_mcap(out).channels["linear"].time[-1] == pytest.approx(0.05)
@@ -119,16 +128,38 @@ def test_fmu_returning_error_from_do_step(tmp_path, capsys, fmus):
 
 def test_fmu_raising_in_python(tmp_path, capsys, fmus):
     out = tmp_path / "o.mcap"
-    code, text = run_cli(capsys, "run", fmus["raiser"], "--param", "fail_at=0.25", "--stop-time", "1",
-                         "--step-size", "0.1", "-o", out)
+    code, text = run_cli(
+        capsys,
+        "run",
+        fmus["raiser"],
+        "--param",
+        "fail_at=0.25",
+        "--stop-time",
+        "1",
+        "--step-size",
+        "0.1",
+        "-o",
+        out,
+    )
     assert code == 1 and "RuntimeError" in text and "deliberate failure" in text
     assert len(read_mcap(out).channels["raiser"].time) == 3
 
 
 def test_nan_on_a_signal_stops_the_run_naming_it(tmp_path, capsys, fmus):
     out = tmp_path / "o.mcap"
-    code, text = run_cli(capsys, "run", fmus["raiser"], "--param", "nan_at=0.35", "--stop-time", "1",
-                         "--step-size", "0.1", "-o", out)
+    code, text = run_cli(
+        capsys,
+        "run",
+        fmus["raiser"],
+        "--param",
+        "nan_at=0.35",
+        "--stop-time",
+        "1",
+        "--step-size",
+        "0.1",
+        "-o",
+        out,
+    )
     assert code == 1 and "'raiser'" in text and "'y'" in text and "nan" in text and "t = 0.4" in text
     assert len(read_mcap(out).channels["raiser"].time) == 4  # up to the last finite sample
 

@@ -60,19 +60,38 @@ def test_single_fmu_run_matches_fmpy_reference_with_input_table(tmp_path, fmus):
     t = np.linspace(0, 1, 11)
     u = np.sin(3 * t)
     signals = np.array(list(zip(t, u, strict=True)), dtype=[("time", float), ("u", float)])
-    ref = simulate_fmu(str(fmus["linear"]), stop_time=1.0, step_size=0.01, output_interval=0.01,
-                       start_values={"k": 2.0, "b": 0.5}, input=signals, output=["y"])
-    res = cosim.simulate(fmus["linear"], stop_time=1.0, step_size=0.01, params={"linear.k": 2.0, "linear.b": 0.5},
-                         inputs={"linear.u": (t, u)})
+    ref = simulate_fmu(
+        str(fmus["linear"]),
+        stop_time=1.0,
+        step_size=0.01,
+        output_interval=0.01,
+        start_values={"k": 2.0, "b": 0.5},
+        input=signals,
+        output=["y"],
+    )
+    res = cosim.simulate(
+        fmus["linear"],
+        stop_time=1.0,
+        step_size=0.01,
+        params={"linear.k": 2.0, "linear.b": 0.5},
+        inputs={"linear.u": (t, u)},
+    )
     np.testing.assert_allclose(res["linear.time"], ref["time"], atol=1e-12)
     np.testing.assert_allclose(res["linear.y"], ref["y"], atol=1e-12)
 
 
 def test_single_python_fmu_matches_fmpy(fmus):
-    ref = simulate_fmu(str(fmus["integrator"]), stop_time=1.0, step_size=0.1, output_interval=0.1,
-                       start_values={"u": 0.5, "x0": 1.0}, output=["y"])
-    res = cosim.simulate(fmus["integrator"], stop_time=1.0, step_size=0.1,
-                         params={"integrator.u": 0.5, "integrator.x0": 1.0})
+    ref = simulate_fmu(
+        str(fmus["integrator"]),
+        stop_time=1.0,
+        step_size=0.1,
+        output_interval=0.1,
+        start_values={"u": 0.5, "x0": 1.0},
+        output=["y"],
+    )
+    res = cosim.simulate(
+        fmus["integrator"], stop_time=1.0, step_size=0.1, params={"integrator.u": 0.5, "integrator.x0": 1.0}
+    )
     np.testing.assert_allclose(res["integrator.y"], ref["y"], atol=1e-12)
     np.testing.assert_allclose(res["integrator.y"], 1.0 + 0.5 * res["integrator.time"], atol=1e-12)
 

@@ -12,11 +12,13 @@ SUPPRESS = ' suppressUnitConversion="true"'
 
 def oscillator(tmp_path, fmus, h=0.01, stop=2.0, algorithm="gauss-seidel"):
     """a' = -b, b' = a, split over two integrator FMUs: a = cos t, b = sin t."""
-    bind_a = ('<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet '
-              'version="1.0" name="a"><ssv:Parameters><ssv:Parameter name="k"><ssv:Real value="-1"/>'
-              '</ssv:Parameter><ssv:Parameter name="x0"><ssv:Real value="1"/></ssv:Parameter>'
-              '</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding>'
-              '</ssd:ParameterBindings>')
+    bind_a = (
+        "<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet "
+        'version="1.0" name="a"><ssv:Parameters><ssv:Parameter name="k"><ssv:Real value="-1"/>'
+        '</ssv:Parameter><ssv:Parameter name="x0"><ssv:Real value="1"/></ssv:Parameter>'
+        "</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding>"
+        "</ssd:ParameterBindings>"
+    )
     comps = [Comp("a", "integrator", bindings=bind_a), Comp("b", "integrator")]
     conns = [connection_xml("a.y", "b.u", SUPPRESS), connection_xml("b.y", "a.u", SUPPRESS)]
     ssd = ssd_text("osc", comps, conns, stop=stop, master=f'baseStepSize="{h}" algorithm="{algorithm}"')
@@ -48,7 +50,7 @@ def test_coupled_oscillator_matches_exact_discrete_scheme(tmp_path, fmus, algori
 
 def test_jacobi_gains_energy_gauss_seidel_does_not(tmp_path, fmus):
     h, stop = 0.05, 20.0
-    n = int(round(stop / h))
+    n = round(stop / h)
     jac = cosim.simulate(oscillator(tmp_path, fmus, h, stop, "jacobi"))
     gs = cosim.simulate(oscillator(tmp_path, fmus, h, stop, "gauss-seidel"))
     r_jac = np.hypot(jac["a.y"], jac["b.y"])
@@ -83,8 +85,13 @@ def test_unit_conversion_with_offset_and_scale_on_connections(tmp_path, fmus):
     comps = [Comp("src", "thermal_source"), Comp("dst", "thermal_sink")]
     conns = [connection_xml("src.T", "dst.T_in"), connection_xml("src.p", "dst.p_in")]
     ssd = ssd_text("thermal", comps, conns, stop=1.0, master='baseStepSize="0.25"')
-    res = cosim.simulate(make_ssp(tmp_path / "th", ssd, {"thermal_source": fmus["thermal_source"],
-                                                          "thermal_sink": fmus["thermal_sink"]}))
+    res = cosim.simulate(
+        make_ssp(
+            tmp_path / "th",
+            ssd,
+            {"thermal_source": fmus["thermal_source"], "thermal_sink": fmus["thermal_sink"]},
+        )
+    )
     t = res["src.time"]
     np.testing.assert_allclose(res["src.T"], 20.0 + t, atol=1e-12)
     np.testing.assert_allclose(res["dst.T_seen"], 20.0 + t + 273.15, atol=1e-9)  # degC -> K
@@ -94,11 +101,18 @@ def test_unit_conversion_with_offset_and_scale_on_connections(tmp_path, fmus):
 def test_linear_transformation_applies_after_unit_conversion(tmp_path, fmus):
     comps = [Comp("src", "thermal_source"), Comp("dst", "thermal_sink")]
     lt = '<ssc:LinearTransformation factor="2" offset="1"/>'
-    conns = [connection_xml("src.T", "dst.T_in", inner=lt),
-             connection_xml("src.p", "dst.p_in", SUPPRESS, inner='<ssc:LinearTransformation factor="3"/>')]
+    conns = [
+        connection_xml("src.T", "dst.T_in", inner=lt),
+        connection_xml("src.p", "dst.p_in", SUPPRESS, inner='<ssc:LinearTransformation factor="3"/>'),
+    ]
     ssd = ssd_text("thermal", comps, conns, stop=0.5, master='baseStepSize="0.25"')
-    res = cosim.simulate(make_ssp(tmp_path / "lt", ssd, {"thermal_source": fmus["thermal_source"],
-                                                          "thermal_sink": fmus["thermal_sink"]}))
+    res = cosim.simulate(
+        make_ssp(
+            tmp_path / "lt",
+            ssd,
+            {"thermal_source": fmus["thermal_source"], "thermal_sink": fmus["thermal_sink"]},
+        )
+    )
     np.testing.assert_allclose(res["dst.T_seen"], 2 * (20.0 + res["src.time"] + 273.15) + 1, atol=1e-9)
     np.testing.assert_allclose(res["dst.p_seen"], 3.0, atol=1e-15)  # no unit conversion, only x3
 
@@ -106,39 +120,49 @@ def test_linear_transformation_applies_after_unit_conversion(tmp_path, fmus):
 def test_connector_unit_differs_from_fmu_unit(tmp_path, fmus):
     # the slot says degC for the sink's input; the FMU works in K: convert at the boundary
     comps = [Comp("src", "thermal_source"), Comp("dst", "thermal_sink", [("T_in", "input", "Real", "degC")])]
-    ssd = ssd_text("thermal", comps, [connection_xml("src.T", "dst.T_in")], stop=0.5,
-                   master='baseStepSize="0.25"')
-    res = cosim.simulate(make_ssp(tmp_path / "cu", ssd, {"thermal_source": fmus["thermal_source"],
-                                                          "thermal_sink": fmus["thermal_sink"]}))
+    ssd = ssd_text(
+        "thermal", comps, [connection_xml("src.T", "dst.T_in")], stop=0.5, master='baseStepSize="0.25"'
+    )
+    res = cosim.simulate(
+        make_ssp(
+            tmp_path / "cu",
+            ssd,
+            {"thermal_source": fmus["thermal_source"], "thermal_sink": fmus["thermal_sink"]},
+        )
+    )
     np.testing.assert_allclose(res["dst.T_seen"], 20.0 + res["src.time"] + 273.15, atol=1e-9)
 
 
 def _binding(params, file=None):
     if file:
         return f'<ssd:ParameterBindings><ssd:ParameterBinding source="{file}"/></ssd:ParameterBindings>'
-    body = "".join(f'<ssv:Parameter name="{k}"><ssv:Real value="{v}"/></ssv:Parameter>' for k, v in params.items())
-    return ('<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet version="1.0" '
-            f'name="p"><ssv:Parameters>{body}</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>'
-            '</ssd:ParameterBinding></ssd:ParameterBindings>')
+    body = "".join(
+        f'<ssv:Parameter name="{k}"><ssv:Real value="{v}"/></ssv:Parameter>' for k, v in params.items()
+    )
+    return (
+        '<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet version="1.0" '
+        f'name="p"><ssv:Parameters>{body}</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>'
+        "</ssd:ParameterBinding></ssd:ParameterBindings>"
+    )
 
 
-SSV = ('<?xml version="1.0" encoding="UTF-8"?><ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/'
-       'SystemStructureParameterValues" version="1.0" name="f"><ssv:Parameters>{}</ssv:Parameters>'
-       '</ssv:ParameterSet>')
+SSV = (
+    '<?xml version="1.0" encoding="UTF-8"?><ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/'
+    'SystemStructureParameterValues" version="1.0" name="f"><ssv:Parameters>{}</ssv:Parameters>'
+    "</ssv:ParameterSet>"
+)
 
 
 def _param_system(tmp_path, fmus, system_level=False, name="pp"):
-    ssv = SSV.format('<ssv:Parameter name="k"><ssv:Real value="2"/></ssv:Parameter>'
-                     '<ssv:Parameter name="u"><ssv:Real value="1"/></ssv:Parameter>')
+    ssv = SSV.format(
+        '<ssv:Parameter name="k"><ssv:Real value="2"/></ssv:Parameter>'
+        '<ssv:Parameter name="u"><ssv:Real value="1"/></ssv:Parameter>'
+    )
     comps = [Comp("lin", "linear", bindings=_binding({}, "resources/lin.ssv"))]
     extra = ""
     if system_level:
         extra = _binding({"lin.k": 4})
     ssd = ssd_text("pp", comps, [], stop=0.1, system_extra=extra, master='baseStepSize="0.1"')
-    ssd = ssd.replace("<ssd:Elements>", "<ssd:Elements>", 1)
-    if system_level:  # ParameterBindings must follow Elements/Connections in a System
-        ssd = ssd.replace(extra + "<ssd:Elements>", "<ssd:Elements>").replace(
-            "</ssd:Connections></ssd:System>", "</ssd:Connections>" + extra + "</ssd:System>")
     return make_ssp(tmp_path / name, ssd, {"linear": fmus["linear"]}, {"resources/lin.ssv": ssv})
 
 
@@ -151,17 +175,30 @@ def test_parameter_precedence(tmp_path, fmus):
 
 
 def test_ssm_mapping_and_parameter_units(tmp_path, fmus):
-    ssv = SSV.format('<ssv:Parameter name="gain"><ssv:Real value="10"/></ssv:Parameter>'
-                     '<ssv:Parameter name="p0"><ssv:Real value="250" unit="kPa"/></ssv:Parameter>')
-    ssm = ('<?xml version="1.0" encoding="UTF-8"?><ssm:ParameterMapping xmlns:ssm="http://ssp-standard.org/'
-           'SSP1/SystemStructureParameterMapping" xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"'
-           ' version="1.0"><ssm:MappingEntry source="gain" target="rate"><ssc:LinearTransformation factor="0.5"/>'
-           '</ssm:MappingEntry></ssm:ParameterMapping>')
-    b = ('<ssd:ParameterBindings><ssd:ParameterBinding source="resources/p.ssv">'
-         '<ssd:ParameterMapping source="resources/p.ssm"/></ssd:ParameterBinding></ssd:ParameterBindings>')
-    ssd = ssd_text("map", [Comp("src", "thermal_source", bindings=b)], [], stop=1.0, master='baseStepSize="1"')
-    ssp = make_ssp(tmp_path / "map", ssd, {"thermal_source": fmus["thermal_source"]},
-                   {"resources/p.ssv": ssv, "resources/p.ssm": ssm})
+    ssv = SSV.format(
+        '<ssv:Parameter name="gain"><ssv:Real value="10"/></ssv:Parameter>'
+        '<ssv:Parameter name="p0"><ssv:Real value="250" unit="kPa"/></ssv:Parameter>'
+    )
+    ssm = (
+        '<?xml version="1.0" encoding="UTF-8"?><ssm:ParameterMapping xmlns:ssm="http://ssp-standard.org/'
+        'SSP1/SystemStructureParameterMapping" xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"'
+        ' version="1.0"><ssm:MappingEntry source="gain" target="rate">'
+        '<ssc:LinearTransformation factor="0.5"/>'
+        "</ssm:MappingEntry></ssm:ParameterMapping>"
+    )
+    b = (
+        '<ssd:ParameterBindings><ssd:ParameterBinding source="resources/p.ssv">'
+        '<ssd:ParameterMapping source="resources/p.ssm"/></ssd:ParameterBinding></ssd:ParameterBindings>'
+    )
+    ssd = ssd_text(
+        "map", [Comp("src", "thermal_source", bindings=b)], [], stop=1.0, master='baseStepSize="1"'
+    )
+    ssp = make_ssp(
+        tmp_path / "map",
+        ssd,
+        {"thermal_source": fmus["thermal_source"]},
+        {"resources/p.ssv": ssv, "resources/p.ssm": ssm},
+    )
     res = cosim.simulate(ssp)
     assert res["src.T"][-1] == pytest.approx(20.0 + 5.0 * 1.0)  # rate = 0.5 * gain
     assert res["src.p"][-1] == pytest.approx(2.5)  # 250 kPa = 2.5 bar
@@ -191,7 +228,9 @@ def test_integer_and_boolean_signals_cross_fmi_versions(tmp_path, fmus):
     bind = _binding({"b": 1.0})
     comps[2] = Comp("l3", "linear3", bindings=bind)
     ssd = ssd_text("ib", comps, conns, stop=0.5, master='baseStepSize="0.1"')
-    res = cosim.simulate(make_ssp(tmp_path / "ib", ssd, {"counter": fmus["counter"], "linear3": fmus["linear3"]}))
+    res = cosim.simulate(
+        make_ssp(tmp_path / "ib", ssd, {"counter": fmus["counter"], "linear3": fmus["linear3"]})
+    )
     # Gauss-Seidel: c1 steps first, so c2 sees c1's new count, plus 1000 for l3's "positive"
     np.testing.assert_array_equal(res["c2.echo"][1:], np.arange(1, 6) + 1000)
     assert res["l3.positive"].dtype == bool and res["l3.positive"].all()
@@ -214,14 +253,28 @@ def test_algebraic_loop_that_contracts_is_solved_at_initialization(tmp_path, fmu
 
 
 def test_nested_system_connectors_are_traced(tmp_path, fmus):
-    sub = ('<ssd:System name="inner"><ssd:Connectors><ssd:Connector name="Tin" kind="input">'
-           '<ssc:Real unit="degC"/></ssd:Connector></ssd:Connectors><ssd:Elements>'
-           '<ssd:Component name="dst" source="resources/thermal_sink.fmu"/></ssd:Elements><ssd:Connections>'
-           + connection_xml("Tin", "dst.T_in") + "</ssd:Connections></ssd:System>")
-    ssd = ssd_text("nest", [Comp("src", "thermal_source")], [connection_xml("src.T", "inner.Tin")],
-                   stop=0.5, master='baseStepSize="0.25"', subsystems=sub)
-    res = cosim.simulate(make_ssp(tmp_path / "nest", ssd, {"thermal_source": fmus["thermal_source"],
-                                                            "thermal_sink": fmus["thermal_sink"]}))
+    sub = (
+        '<ssd:System name="inner"><ssd:Connectors><ssd:Connector name="Tin" kind="input">'
+        '<ssc:Real unit="degC"/></ssd:Connector></ssd:Connectors><ssd:Elements>'
+        '<ssd:Component name="dst" source="resources/thermal_sink.fmu"/></ssd:Elements><ssd:Connections>'
+        + connection_xml("Tin", "dst.T_in")
+        + "</ssd:Connections></ssd:System>"
+    )
+    ssd = ssd_text(
+        "nest",
+        [Comp("src", "thermal_source")],
+        [connection_xml("src.T", "inner.Tin")],
+        stop=0.5,
+        master='baseStepSize="0.25"',
+        subsystems=sub,
+    )
+    res = cosim.simulate(
+        make_ssp(
+            tmp_path / "nest",
+            ssd,
+            {"thermal_source": fmus["thermal_source"], "thermal_sink": fmus["thermal_sink"]},
+        )
+    )
     np.testing.assert_allclose(res["inner.dst.T_seen"], 20.0 + res["src.time"] + 273.15, atol=1e-9)
 
 
@@ -244,8 +297,11 @@ def test_native_kernel_and_python_loop_give_identical_bits(tmp_path, fmus, monke
     ssp = oscillator(tmp_path, fmus, 0.01, 1.0, algorithm)
     comps = [Comp("c1", "counter"), Comp("c2", "counter", step=0.3), Comp("l3", "linear3")]
     conns = [connection_xml("c1.n", "c2.count_in"), connection_xml("l3.positive", "c2.flag_in")]
-    mixed = make_ssp(tmp_path / f"mixed_{algorithm}", ssd_text("m", comps, conns, stop=1.2, master=f'baseStepSize="0.1" algorithm="{algorithm}"'),
-                     {"counter": fmus["counter"], "linear3": fmus["linear3"]})
+    mixed = make_ssp(
+        tmp_path / f"mixed_{algorithm}",
+        ssd_text("m", comps, conns, stop=1.2, master=f'baseStepSize="0.1" algorithm="{algorithm}"'),
+        {"counter": fmus["counter"], "linear3": fmus["linear3"]},
+    )
     for system in (ssp, mixed):
         results = []
         for native in (True, False):
@@ -268,7 +324,13 @@ def test_loop_order_puts_the_component_without_feedthrough_first(tmp_path, fmus)
     # a controller (linear: y depends on u) declared before a plant (integrator: state output)
     comps = [Comp("ctrl", "linear"), Comp("plant", "integrator")]
     conns = [connection_xml("plant.y", "ctrl.u", SUPPRESS), connection_xml("ctrl.y", "plant.u", SUPPRESS)]
-    s = cosim.load(make_ssp(tmp_path / "fb", ssd_text("fb", comps, conns, stop=0.1), {"linear": fmus["linear"], "integrator": fmus["integrator"]}))
+    s = cosim.load(
+        make_ssp(
+            tmp_path / "fb",
+            ssd_text("fb", comps, conns, stop=0.1),
+            {"linear": fmus["linear"], "integrator": fmus["integrator"]},
+        )
+    )
     from cosim.execution import Execution
 
     with Execution(s) as ex:

@@ -16,8 +16,9 @@ def thermal(tmp_path, fmus):
     comps = [Comp("src", "thermal_source"), Comp("dst", "thermal_sink", step=0.5)]
     conns = [connection_xml("src.T", "dst.T_in"), connection_xml("src.p", "dst.p_in")]
     ssd = ssd_text("thermal", comps, conns, stop=2.0, master='baseStepSize="0.25"')
-    return make_ssp(tmp_path / "th", ssd, {"thermal_source": fmus["thermal_source"],
-                                           "thermal_sink": fmus["thermal_sink"]})
+    return make_ssp(
+        tmp_path / "th", ssd, {"thermal_source": fmus["thermal_source"], "thermal_sink": fmus["thermal_sink"]}
+    )
 
 
 def test_mcap_has_one_channel_per_component_with_values_and_metadata(tmp_path, fmus):
@@ -84,8 +85,13 @@ def test_recording_interval(tmp_path, fmus):
 
 
 def test_record_locals_and_parameters_by_glob(fmus):
-    res = cosim.simulate(fmus["integrator"], stop_time=0.2, step_size=0.1, record=["integrator.x*", "integrator.k"],
-                         params={"integrator.u": 2.0})
+    res = cosim.simulate(
+        fmus["integrator"],
+        stop_time=0.2,
+        step_size=0.1,
+        record=["integrator.x*", "integrator.k"],
+        params={"integrator.u": 2.0},
+    )
     np.testing.assert_allclose(res["integrator.x"], [0.0, 0.2, 0.4])
     assert res["integrator.x0"][0] == 0.0 and res["integrator.k"][0] == 1.0
 
@@ -93,7 +99,9 @@ def test_record_locals_and_parameters_by_glob(fmus):
 def test_failed_run_keeps_a_valid_recording_up_to_the_failure(tmp_path, fmus):
     out = tmp_path / "fail.mcap"
     with pytest.raises(FmiError, match="deliberate failure"):
-        cosim.simulate(fmus["raiser"], stop_time=1.0, step_size=0.1, output=out, params={"raiser.fail_at": 0.45})
+        cosim.simulate(
+            fmus["raiser"], stop_time=1.0, step_size=0.1, output=out, params={"raiser.fail_at": 0.45}
+        )
     rec = read_mcap(out)
     np.testing.assert_allclose(rec.channels["raiser"].time, [0.0, 0.1, 0.2, 0.3, 0.4])
     assert rec.metadata["result"]["success"] == "false"

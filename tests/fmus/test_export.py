@@ -2,12 +2,11 @@
 
 import zipfile
 
+from conftest import REPO
 from fmpy.validation import validate_fmu
 from lxml import etree
 
 from fmus_src.common.build import build
-
-from conftest import REPO
 
 
 def _md(path):

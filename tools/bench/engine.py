@@ -18,14 +18,15 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
-import cosim  # noqa: E402
 from cosim.execution import Execution, RunOptions  # noqa: E402
 from cosim.observers import McapRecorder  # noqa: E402
 from fmus_src.common.cbuild import build_c_fmu  # noqa: E402
 
-HEAD = ('<?xml version="1.0" encoding="UTF-8"?>\n<ssd:SystemStructureDescription '
-        'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
-        'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" name="chain{n}" version="1.0">\n')
+HEAD = (
+    '<?xml version="1.0" encoding="UTF-8"?>\n<ssd:SystemStructureDescription '
+    'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
+    'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" name="chain{n}" version="1.0">\n'
+)
 
 
 def chain_ssp(folder: Path, fmu: Path, n: int, stop: float) -> Path:
@@ -40,13 +41,18 @@ def chain_ssp(folder: Path, fmu: Path, n: int, stop: float) -> Path:
         '<ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector></ssd:Connectors></ssd:Component>'
         for i in range(n)
     )
-    conns = "".join(
-        f'<ssd:Connection startElement="c{i}" startConnector="y" endElement="c{i + 1}" endConnector="u"/>'
-        for i in range(n - 1)
-    ) + f'<ssd:Connection startElement="c{n - 1}" startConnector="y" endElement="c0" endConnector="u"/>'
-    ssd = (HEAD.format(n=n) + f'<ssd:System name="chain{n}"><ssd:Elements>{comps}</ssd:Elements>'
-           f"<ssd:Connections>{conns}</ssd:Connections></ssd:System>"
-           f'<ssd:DefaultExperiment startTime="0" stopTime="{stop}"/></ssd:SystemStructureDescription>\n')
+    conns = (
+        "".join(
+            f'<ssd:Connection startElement="c{i}" startConnector="y" endElement="c{i + 1}" endConnector="u"/>'
+            for i in range(n - 1)
+        )
+        + f'<ssd:Connection startElement="c{n - 1}" startConnector="y" endElement="c0" endConnector="u"/>'
+    )
+    ssd = (
+        HEAD.format(n=n) + f'<ssd:System name="chain{n}"><ssd:Elements>{comps}</ssd:Elements>'
+        f"<ssd:Connections>{conns}</ssd:Connections></ssd:System>"
+        f'<ssd:DefaultExperiment startTime="0" stopTime="{stop}"/></ssd:SystemStructureDescription>\n'
+    )
     ssp = folder / f"chain{n}.ssp"
     with zipfile.ZipFile(ssp, "w") as zf:
         zf.writestr("SystemStructure.ssd", ssd)
@@ -94,13 +100,15 @@ def main() -> None:
         for n in (5, 20):
             ssp = chain_ssp(d, fmu, n, args.steps * h)
             cs = n * args.steps
-            t_ours = best(lambda: run_cosim(ssp, args.steps, h, None), args.repeat)
-            t_rec = best(lambda: run_cosim(ssp, args.steps, h, d / "rec.mcap"), args.repeat)
-            t_py = best(lambda: run_cosim(ssp, args.steps, h, d / "rec.mcap", native=False), 1)
-            t_fmpy = best(lambda: run_fmpy(ssp, args.steps, h), max(1, args.repeat - 1))
+            t_ours = best(lambda ssp=ssp: run_cosim(ssp, args.steps, h, None), args.repeat)
+            t_rec = best(lambda ssp=ssp: run_cosim(ssp, args.steps, h, d / "rec.mcap"), args.repeat)
+            t_py = best(lambda ssp=ssp: run_cosim(ssp, args.steps, h, d / "rec.mcap", native=False), 1)
+            t_fmpy = best(lambda ssp=ssp: run_fmpy(ssp, args.steps, h), max(1, args.repeat - 1))
             u = 1e6 / cs
-            print(f"{n:>6} {t_ours * u:8.2f} {t_rec * u:8.2f} {t_py * u:8.2f} {t_fmpy * u:8.2f} "
-                  f"{t_fmpy / t_rec:17.1f}x")
+            print(
+                f"{n:>6} {t_ours * u:8.2f} {t_rec * u:8.2f} {t_py * u:8.2f} {t_fmpy * u:8.2f} "
+                f"{t_fmpy / t_rec:17.1f}x"
+            )
         print("Target (issue 2): at most 2.5 µs per component-step on the 20-FMU chain, recording included.")
 
 

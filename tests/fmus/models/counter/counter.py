@@ -13,8 +13,14 @@ class Counter(ComponentFmu):
         Var("n_done", "parameter", type="Integer", start=1000000),
         Var("flag_in", "input", type="Boolean", start=False),
         Var("count_in", "input", type="Integer", start=0),
-        Var("echo", "output", type="Integer", start=0, depends_on=("count_in", "flag_in"),
-            description="count_in + (1000 if flag_in)"),
+        Var(
+            "echo",
+            "output",
+            type="Integer",
+            start=0,
+            depends_on=("count_in", "flag_in"),
+            description="count_in + (1000 if flag_in)",
+        ),
         Var("seed", "parameter", type="Integer", start=0),
         Var("seed_out", "output", type="Integer", start=0),
     )
