@@ -18,8 +18,8 @@ PY_MODELS = ["integrator", "counter", "thermal_source", "thermal_sink", "raiser"
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """Build every test FMU (pythonfmu ones and C ones, compiled here) into a temp folder."""
-    from fmus_src.common.build import build
-    from fmus_src.common.cbuild import build_c_fmu, compile_shared, pack
+    from fmus_src.common.c_fmu import build_c_fmu, compile_shared, pack
+    from fmus_src.common.python_fmu import build
 
     out = tmp_path_factory.mktemp("fmus")
     paths = {}

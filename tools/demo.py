@@ -20,7 +20,9 @@ def main() -> int:
         print("No scenario is packed yet (scenarios/*/SystemStructure.ssd): nothing to run.")
         return 0
     if not mission.exists():
-        print("The recovery mission (scenarios/recovery.ssp) is not built yet; running the scenarios that are.")
+        print(
+            "The recovery mission (scenarios/recovery.ssp) is not built yet; running the scenarios that are."
+        )
     cosim = Path(sys.executable).with_name("cosim")
     for ssp in todo:
         out = REPO / "runs" / ssp.stem / f"{ssp.stem}.mcap"
@@ -29,8 +31,10 @@ def main() -> int:
         code = subprocess.call([str(cosim), "run", str(ssp), "--seed", "1", "-o", str(out)])
         if code != 0:
             return code
-        print(f"Recording: {out.relative_to(REPO)} (open it in Foxglove); summary: "
-              f"{out.with_name(out.stem + '.summary.json').relative_to(REPO)}")
+        print(
+            f"Recording: {out.relative_to(REPO)} (open it in Foxglove); summary: "
+            f"{out.with_name(out.stem + '.summary.json').relative_to(REPO)}"
+        )
     return 0
 
 

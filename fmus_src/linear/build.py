@@ -8,7 +8,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))
 
-from fmus_src.common.cbuild import main  # noqa: E402
+from fmus_src.common.c_fmu import main  # noqa: E402
 
 if __name__ == "__main__":
     main(HERE, "linear", [HERE / "linear.c"])

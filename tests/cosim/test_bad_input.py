@@ -80,7 +80,7 @@ def test_fmu_without_binary_for_this_platform(tmp_path, capsys, fmus):
 def test_fmu_whose_shared_library_dependency_is_missing(tmp_path, capsys):
     from conftest import REPO
 
-    from fmus_src.common.cbuild import compile_shared, pack
+    from fmus_src.common.c_fmu import compile_shared, pack
 
     dep = tmp_path / "libcosimdep.c"
     dep.write_text("double cosim_dep(double x) { return x; }\n")

@@ -6,7 +6,7 @@ from conftest import REPO
 from fmpy.validation import validate_fmu
 from lxml import etree
 
-from fmus_src.common.build import build
+from fmus_src.common.python_fmu import build
 
 
 def _md(path):

@@ -20,7 +20,7 @@ sys.path.insert(0, str(REPO))
 
 from cosim.execution import Execution, RunOptions  # noqa: E402
 from cosim.observers import McapRecorder  # noqa: E402
-from fmus_src.common.cbuild import build_c_fmu  # noqa: E402
+from fmus_src.common.c_fmu import build_c_fmu  # noqa: E402
 
 HEAD = (
     '<?xml version="1.0" encoding="UTF-8"?>\n<ssd:SystemStructureDescription '

@@ -7,7 +7,7 @@ fixed timestamps, so the same sources give the same bytes.
 
 Usage from an FMU folder's ``build.py``::
 
-    from fmus_src.common.build import main
+    from fmus_src.common.python_fmu import main
     main(__file__)
 """
 
