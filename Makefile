@@ -22,11 +22,11 @@ fmus: $(STAMP)
 	$(COSIM) build
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check cosim fmus_src tests tools
+	$(VENV)/bin/ruff check cosim components fmus_src tests tools
 	$(VENV)/bin/mypy
 
 test: fmus
-	$(VENV)/bin/ruff check cosim fmus_src tests tools
+	$(VENV)/bin/ruff check cosim components fmus_src tests tools
 	$(VENV)/bin/mypy
 	$(PY) -m pytest -q
 
@@ -35,6 +35,7 @@ demo: fmus
 
 bench: fmus
 	$(PY) tools/bench/engine.py
+	$(PY) tools/bench/vehicle.py
 
 clean:
 	rm -rf build runs scenarios/*.ssp .pytest_cache .mypy_cache .ruff_cache

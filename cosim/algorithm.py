@@ -371,12 +371,20 @@ class FixedStepAlgorithm:
 
 
 def feedthrough_components(structure: SystemStructure) -> set[str]:
-    """Components with an output that depends directly on an input (or may: undeclared)."""
+    """Components with a *connected* output that depends directly on an input.
+
+    Undeclared dependencies count as dependent on every input.
+    """
+    used: dict[str, set[str]] = {}
+    for c in structure.connections:
+        used.setdefault(c.source.component, set()).add(c.source.variable.name)
     out = set()
-    for name, c in structure.components.items():
-        deps = c.model.output_dependencies
-        has_inputs = any(v.causality == "input" for v in c.model.variables)
-        if has_inputs and (not deps or any(d is None or d for d in deps.values())):
+    for name, comp in structure.components.items():
+        if not any(v.causality == "input" for v in comp.model.variables):
+            continue
+        deps = comp.model.output_dependencies
+        outputs = used.get(name, set())
+        if any(deps.get(o, None) is None or deps.get(o) for o in outputs):
             out.add(name)
     return out
 

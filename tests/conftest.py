@@ -33,3 +33,15 @@ def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     lib1 = compile_shared([c / "linear1.c"], out / "linear1.so")
     paths["linear1"] = pack(out / "linear1.fmu", (c / "linear1.xml").read_bytes(), lib1, "linear1", 1)
     return paths
+
+
+PRODUCT_FMUS = ["ocean", "compression", "thrusters", "hydrodynamics"]
+
+
+@pytest.fixture(scope="session")
+def product_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """The mission's FMUs, built from fmus_src into a temp folder."""
+    from fmus_src.common.python_fmu import build
+
+    out = tmp_path_factory.mktemp("product_fmus")
+    return {n: build(REPO / "fmus_src" / n / f"{n}.py", out) for n in PRODUCT_FMUS}

@@ -32,6 +32,8 @@ from .runtime import ComponentFmu, Var
 REPO = Path(__file__).resolve().parents[2]
 _EPOCH = (1980, 1, 1, 0, 0, 0)
 _SKIP_DIRS = {"__pycache__", ".pytest_cache", ".mypy_cache"}
+#: modules of fmus_src/common used at build time only (everything else is bundled)
+_BUILD_ONLY = {"python_fmu.py", "c_fmu.py"}
 
 
 def _find_class(script: Path) -> type[ComponentFmu]:
@@ -200,9 +202,9 @@ def build(
     # fmus_src is a namespace package (no __init__.py) so that several FMUs' resources
     # folders on sys.path each contribute their own adapter module.
     entries.append((f"resources/{rel.as_posix()}", script.read_bytes()))
-    entries.append(
-        ("resources/fmus_src/common/runtime.py", (REPO / "fmus_src/common/runtime.py").read_bytes())
-    )
+    for f in sorted((REPO / "fmus_src/common").glob("*.py")):
+        if f.name not in _BUILD_ONLY:
+            entries.append((f"resources/fmus_src/common/{f.name}", f.read_bytes()))
     pyfmu = Path(pythonfmu.__file__).parent
     for p in sorted(pyfmu.glob("*.py")):
         entries.append((f"resources/pythonfmu/{p.name}", p.read_bytes()))

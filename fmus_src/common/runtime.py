@@ -85,6 +85,9 @@ class ComponentFmu(Fmi2Slave):
         for var in self.VARIABLES:
             self.v[var.name] = _DEFAULT[var.type] if var.start is None else var.start
             self._register(var)
+        # value reference -> name, per type, for the vectorized get/set below
+        self._names = {t: {i: v.name for i, v in enumerate(self.VARIABLES) if v.type == t} for t in _TYPES}
+        self._real_inputs = [v.name for v in self.VARIABLES if v.causality == "input" and v.type == "Real"]
 
     def _register(self, var: Var) -> None:
         name = var.name
@@ -115,17 +118,40 @@ class ComponentFmu(Fmi2Slave):
             self.initialize()
             self._dirty = False
 
-    def get_real(self, vrs: list[int]) -> list[float]:  # type: ignore[override]
+    def _get(self, kind: str, vrs: list[int], cast: Any) -> list[Any]:
         self._refresh()
-        return super().get_real(vrs)
+        names, vals = self._names[kind], self.v
+        try:
+            return [cast(vals[names[vr]]) for vr in vrs]
+        except KeyError as e:
+            raise TypeError(f"value reference {e} is not a {kind} variable") from None
+
+    def _put(self, kind: str, vrs: list[int], values: list[Any]) -> None:
+        names, vals = self._names[kind], self.v
+        try:
+            for vr, x in zip(vrs, values, strict=True):
+                vals[names[vr]] = x
+        except KeyError as e:
+            raise TypeError(f"value reference {e} is not a {kind} variable") from None
+        self._dirty = True
+
+    def get_real(self, vrs: list[int]) -> list[float]:  # type: ignore[override]
+        return self._get("Real", vrs, float)
 
     def get_integer(self, vrs: list[int]) -> list[int]:  # type: ignore[override]
-        self._refresh()
-        return super().get_integer(vrs)
+        return self._get("Integer", vrs, int)
 
     def get_boolean(self, vrs: list[int]) -> list[bool]:  # type: ignore[override]
-        self._refresh()
-        return super().get_boolean(vrs)
+        return self._get("Boolean", vrs, bool)
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:  # type: ignore[override]
+        self._put("Real", vrs, values)
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:  # type: ignore[override]
+        self._put("Integer", vrs, values)
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:  # type: ignore[override]
+        self._put("Boolean", vrs, values)
 
     def exit_initialization_mode(self) -> None:
         """Check parameters (no NaN, within range), then let the component initialize."""
@@ -159,9 +185,10 @@ class ComponentFmu(Fmi2Slave):
         message (PythonFMU delivers log messages only to instances created with
         loggingOn = true).
         """
-        for var in self.VARIABLES:
-            if var.causality == "input" and var.type == "Real" and not math.isfinite(self.v[var.name]):
-                raise FmuInputError(f"input '{var.name}' is {self.v[var.name]!r} at t = {current_time:g} s")
+        vals = self.v
+        for name in self._real_inputs:
+            if not math.isfinite(vals[name]):
+                raise FmuInputError(f"input '{name}' is {vals[name]!r} at t = {current_time:g} s")
         self.step(current_time, step_size)
         return True
 

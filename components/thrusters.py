@@ -1,0 +1,131 @@
+"""Eight thrusters.
+
+Rotor dynamics, a density-scaled asymmetric thrust map with deadband and saturation,
+the inflow (advance ratio) effect, and power draw. Thrust of one propeller
+(Stonefish's fixed-pitch model, PHYSICS.md): ``T = rho n|n| D^4 Kt (1 - J/J0)`` with
+``n`` in rev/s, advance ratio ``J = u_a / (|n| D)`` from the inflow speed ``u_a``
+along the thruster axis, ``Kt = Kt_fwd`` for n > 0 and ``Kt_rev`` (about 75 % of it)
+for n < 0. The rotor follows its command with a first-order lag (tau ~ 0.2 s),
+integrated exactly for a command held over the step. The command is the speed that
+gives the thrust setpoint in still water at the current density, so thrust scales with
+density only through the map (a real ESC controls speed, not thrust). Setpoints inside
+the deadband give zero speed; speeds are limited to ``n_max``.
+
+Power: the shaft power 2 pi n Q with Q = rho n^2 D^5 Kq, divided by the motor and
+driver efficiency.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["ThrusterParams", "Thrusters", "DEFAULT_GEOMETRY"]
+
+_S45 = math.sqrt(0.5)
+#: RexROV-like layout: 4 horizontal vectored at +-45/+-135 deg, 4 vertical (body frame
+#: FRD, m; unit axes along which positive thrust pushes the vehicle).
+DEFAULT_GEOMETRY: tuple[tuple[tuple[float, float, float], tuple[float, float, float]], ...] = (
+    ((0.70, 0.30, 0.0), (_S45, -_S45, 0.0)),
+    ((0.70, -0.30, 0.0), (_S45, _S45, 0.0)),
+    ((-0.70, 0.30, 0.0), (_S45, _S45, 0.0)),
+    ((-0.70, -0.30, 0.0), (_S45, -_S45, 0.0)),
+    ((0.50, 0.30, -0.10), (0.0, 0.0, 1.0)),
+    ((0.50, -0.30, -0.10), (0.0, 0.0, 1.0)),
+    ((-0.50, 0.30, -0.10), (0.0, 0.0, 1.0)),
+    ((-0.50, -0.30, -0.10), (0.0, 0.0, 1.0)),
+)
+
+
+@dataclass(frozen=True)
+class ThrusterParams:
+    """One thruster type (all 8 alike). SI units; speeds in rev/s."""
+
+    diameter: float = 0.10
+    kt_forward: float = 0.585
+    kt_reverse: float = 0.439
+    kq: float = 0.06
+    j0: float = 1.0
+    n_max: float = 50.0
+    deadband: float = 1.0
+    tau: float = 0.2
+    efficiency: float = 0.6
+    rho_cal: float = 1025.0
+
+
+@dataclass
+class Thrusters:
+    """The eight thrusters' state and map."""
+
+    params: ThrusterParams = field(default_factory=ThrusterParams)
+    positions: NDArray[np.float64] = field(default_factory=lambda: np.array([g[0] for g in DEFAULT_GEOMETRY]))
+    directions: NDArray[np.float64] = field(
+        default_factory=lambda: np.array([g[1] for g in DEFAULT_GEOMETRY])
+    )
+
+    def __post_init__(self) -> None:
+        p = self.params
+        if not (p.diameter > 0 and p.n_max > 0 and p.tau >= 0 and p.kt_forward > 0 and p.kt_reverse > 0):
+            raise ValueError("thruster diameter, n_max, kt_* must be positive and tau >= 0")
+        self.positions = np.asarray(self.positions, dtype=float).reshape(-1, 3)
+        self.directions = np.asarray(self.directions, dtype=float).reshape(-1, 3)
+        norms = np.linalg.norm(self.directions, axis=1)
+        if np.any(norms == 0):
+            raise ValueError("a thruster direction is the zero vector")
+        self.directions = self.directions / norms[:, None]
+        self.n = np.zeros(len(self.positions))
+        # the configuration matrix B (6 x N): wrench = B @ thrust, inflow = B.T @ nu
+        self.matrix = np.vstack([self.directions.T, np.cross(self.positions, self.directions).T])
+
+    def max_thrust(self, rho: float) -> tuple[float, float]:
+        """Largest forward and reverse still-water thrust at density ``rho`` (N)."""
+        p = self.params
+        base = rho * p.n_max**2 * p.diameter**4
+        return base * p.kt_forward, base * p.kt_reverse
+
+    def command_speed(self, setpoint: NDArray[np.float64], rho: float) -> NDArray[np.float64]:
+        """Rotor speed (rev/s) that gives ``setpoint`` (N) in still water at ``rho``."""
+        p = self.params
+        d4 = rho * p.diameter**4
+        kt = np.where(setpoint >= 0, p.kt_forward, p.kt_reverse)
+        n = np.sign(setpoint) * np.sqrt(np.abs(setpoint) / (kt * d4))
+        n[np.abs(setpoint) < p.deadband] = 0.0
+        return np.clip(n, -p.n_max, p.n_max)
+
+    def inflow(self, nu: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Inflow speed along each thruster axis (m/s) from the body velocity ``nu``."""
+        # (v + w x r) . d = v . d + w . (r x d)
+        return self.matrix.T @ nu
+
+    def thrust(self, n: NDArray[np.float64], rho: float, u_a: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Thrust (N) of rotors at speeds ``n`` with inflow ``u_a``."""
+        p = self.params
+        kt = np.where(n >= 0, p.kt_forward, p.kt_reverse)
+        an = np.abs(n)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            j = np.where(an > 1e-9, u_a * np.sign(n) / (an * p.diameter), 0.0)
+        factor = np.clip(1.0 - j / p.j0, 0.0, 1.5)
+        return rho * n * an * p.diameter**4 * kt * factor
+
+    def power(self, n: NDArray[np.float64], rho: float) -> NDArray[np.float64]:
+        """Electrical power draw (W) of each thruster."""
+        p = self.params
+        q = rho * n * n * p.diameter**5 * p.kq
+        return 2 * math.pi * np.abs(n) * q / p.efficiency
+
+    def step(
+        self, setpoint: NDArray[np.float64], rho: float, nu: NDArray[np.float64], dt: float
+    ) -> dict[str, NDArray[np.float64]]:
+        """Advance the rotors by ``dt`` s toward ``setpoint`` (N); return thrust, speed, power."""
+        cmd = self.command_speed(np.asarray(setpoint, dtype=float), rho)
+        a = math.exp(-dt / self.params.tau) if self.params.tau > 0 else 0.0
+        self.n = cmd + (self.n - cmd) * a
+        f = self.thrust(self.n, rho, self.inflow(np.asarray(nu, dtype=float)))
+        return {"thrust": f, "n": self.n.copy(), "power": self.power(self.n, rho)}
+
+    def wrench(self, thrust: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Body-frame force and moment [X, Y, Z, K, M, N] of the given thrusts."""
+        return self.matrix @ thrust

@@ -1,0 +1,55 @@
+"""Vehicle and ocean FMUs: wall time per simulated second at the scenario's rates.
+
+Each FMU alone (through cosim, inputs at their start values, at its step in the
+descent scenario), then the four coupled in scenarios/descent.ssp, with and without
+MCAP recording. Target (issue 3): the four together under 2 ms per simulated second.
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO))
+
+import cosim  # noqa: E402
+from cosim.execution import Execution, RunOptions  # noqa: E402
+from cosim.observers import McapRecorder  # noqa: E402
+
+RATES = {"ocean": 1.0, "compression": 1.0, "thrusters": 0.1, "hydrodynamics": 0.1}
+
+
+def timed(system: object, stop: float, step: float | None = None, out: Path | None = None) -> float:
+    obs = [McapRecorder(out)] if out else []
+    with Execution(system, RunOptions(stop_time=stop, step_size=step), obs) as ex:  # type: ignore[arg-type]
+        ex.initialize()
+        t0 = time.perf_counter()
+        ex.run()
+        return time.perf_counter() - t0
+
+
+def main() -> None:
+    fmus = REPO / "build" / "fmus"
+    stop = 600.0
+    print(f"wall ms per simulated second ({stop:g} s simulated)")
+    total = 0.0
+    for name, h in RATES.items():
+        system = cosim.load(fmus / f"{name}.fmu")
+        ms = timed(system, stop, h) / stop * 1e3
+        total += ms
+        print(f"  {name:14} at {1 / h:4.0f} Hz: {ms:6.3f}")
+    print(f"  {'sum':14}          {total:6.3f}")
+    ssp = REPO / "scenarios" / "descent.ssp"
+    system = cosim.load(ssp)
+    coupled = timed(system, stop) / stop * 1e3
+    with tempfile.TemporaryDirectory() as tmp:
+        rec = timed(cosim.load(ssp), stop, out=Path(tmp) / "d.mcap") / stop * 1e3
+    print(f"  descent.ssp, four coupled:        {coupled:6.3f}  (with MCAP recording: {rec:.3f})")
+    print("Target (issue 3): the four together under 2 ms per simulated second at 10 Hz.")
+
+
+if __name__ == "__main__":
+    main()
