@@ -35,9 +35,12 @@ def test_descent_speed_matches_net_weight_and_damping(tmp_path, product_fmus):
 
 
 def test_ocean_and_compression_at_1_hz_are_converged(tmp_path, product_fmus):
-    """Justifies the slow rate of the slowly varying parts: 1 Hz vs 10 Hz changes the
-    position after 300 s of descent by under 5 cm, 0.1 % of the 70 m drift (turbulence off: its random sequence
-    depends on the step by construction)."""
+    """Justify the slow rate of the slowly varying parts.
+
+    1 Hz instead of 10 Hz changes the position after 300 s of descent by under 5 cm,
+    0.1 % of the 70 m drift (turbulence off: its random sequence depends on the step
+    by construction).
+    """
     from cosim.execution import Execution, RunOptions
     from cosim.observers import MemoryRecorder
 
