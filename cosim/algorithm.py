@@ -53,10 +53,12 @@ class SignalTable:
         key = port.name
         if key not in self.slots:
             st = port.variable.signal_type
-            if st not in _DTYPE:
+            if st not in _DTYPE or not port.variable.is_scalar:
+                kind = port.variable.type + (" array" if port.variable.shape else "")
                 raise SimulationError(
-                    f"Variable '{key}' is of type {port.variable.type}; cosim exchanges Real, "
-                    "Integer and Boolean signals. Leave it unconnected or convert it in the FMU."
+                    f"Variable '{key}' is of type {kind}; "
+                    "cosim exchanges scalar Real, Integer and Boolean signals. Leave it unconnected or "
+                    "convert it in the FMU."
                 )
             self.slots[key] = (st, self.sizes[st])
             self.sizes[st] += 1
@@ -200,7 +202,7 @@ class FixedStepAlgorithm:
         for name in self.order:
             info = self.structure.components[name]
             for v in info.model.variables:
-                if v.signal_type not in _DTYPE:
+                if v.signal_type not in _DTYPE or not v.is_scalar:
                     continue
                 if v.causality in _OUTPUT_LIKE or f"{name}.{v.name}" in sources:
                     self.table.add(Port(name, v))

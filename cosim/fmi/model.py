@@ -63,6 +63,11 @@ class Variable:
     shape: tuple[int, ...] = ()
 
     @property
+    def is_scalar(self) -> bool:
+        """False for FMI 3.0 array variables, which cosim does not exchange yet."""
+        return not self.shape
+
+    @property
     def signal_type(self) -> str:
         """Real, Integer, Boolean, String, Binary or Clock."""
         return SIGNAL_TYPE.get(self.type, self.type)
@@ -193,7 +198,10 @@ def _variables(md: ModelDescription) -> list[Variable]:
         unit = v.unit or (getattr(dt, "unit", None) if dt is not None else None)
         vmin = v.min if v.min is not None else (getattr(dt, "min", None) if dt else None)
         vmax = v.max if v.max is not None else (getattr(dt, "max", None) if dt else None)
-        shape = tuple(int(d.start) for d in v.dimensions if d.start is not None) if v.dimensions else ()
+        # an array (FMI 3.0); a dimension sized by another variable is given as -1
+        shape = (
+            tuple(int(d.start) if d.start is not None else -1 for d in v.dimensions) if v.dimensions else ()
+        )
         causality = v.causality or "local"
         if causality == "internal":  # FMI 1.0 name
             causality = "local"

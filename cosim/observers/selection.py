@@ -32,7 +32,7 @@ def select_ports(
     for name, c in structure.components.items():
         ports = []
         for v in c.model.variables:
-            if v.signal_type not in ("Real", "Integer", "Boolean"):
+            if v.signal_type not in ("Real", "Integer", "Boolean") or not v.is_scalar:
                 continue
             full = f"{name}.{v.name}"
             take = outputs and v.causality == "output"
