@@ -36,6 +36,7 @@ demo: fmus
 bench: fmus
 	$(PY) tools/bench/engine.py
 	$(PY) tools/bench/vehicle.py
+	$(PY) tools/bench/sensors.py
 
 clean:
 	rm -rf build runs scenarios/*.ssp .pytest_cache .mypy_cache .ruff_cache

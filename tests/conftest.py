@@ -35,7 +35,7 @@ def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     return paths
 
 
-PRODUCT_FMUS = ["ocean", "compression", "thrusters", "hydrodynamics"]
+PRODUCT_FMUS = ["ocean", "compression", "thrusters", "hydrodynamics", "imu", "dvl", "pressure_sensor", "ins"]
 
 
 @pytest.fixture(scope="session")

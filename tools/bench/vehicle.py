@@ -22,9 +22,16 @@ from cosim.observers import McapRecorder  # noqa: E402
 RATES = {"ocean": 1.0, "compression": 1.0, "thrusters": 0.1, "hydrodynamics": 0.1}
 
 
-def timed(system: object, stop: float, step: float | None = None, out: Path | None = None) -> float:
+def timed(
+    system: object,
+    stop: float,
+    step: float | None = None,
+    out: Path | None = None,
+    params: dict[str, object] | None = None,
+) -> float:
     obs = [McapRecorder(out)] if out else []
-    with Execution(system, RunOptions(stop_time=stop, step_size=step), obs) as ex:  # type: ignore[arg-type]
+    opts = RunOptions(stop_time=stop, step_size=step, params=params or {})
+    with Execution(system, opts, obs) as ex:  # type: ignore[arg-type]
         ex.initialize()
         t0 = time.perf_counter()
         ex.run()

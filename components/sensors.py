@@ -1,0 +1,235 @@
+"""Navigation sensors at 10 Hz: IMU (FOG grade), DVL (bottom track), quartz pressure sensor.
+
+All noise comes from a seeded ``numpy.random.Generator``. Frames: body FRD, NED world.
+
+IMU: angular rate and specific force from the true motion, ``f = a - g`` in the body
+frame with the true, depth-dependent gravity; white noise given as angle/velocity
+random walk (per root-hertz), a first-order Gauss–Markov bias instability (sigma, tau),
+a turn-on bias drawn once, and temperature and pressure bias coefficients.
+
+DVL: four Janus beams at 25 deg from vertical; bottom lock only when every beam's
+slant range is inside [min_range, max_range]; beam velocity noise; the Doppler and
+time-of-flight scale error c_assumed / c_true of a DVL that assumes a sound speed.
+
+Pressure sensor: absolute pressure with a fixed offset within the accuracy class
+(fraction of full scale), slow linear drift, white noise and quantization to the
+resolution.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["ImuParams", "Imu", "DvlParams", "Dvl", "PressureParams", "PressureSensor", "specific_force"]
+
+DEG = math.pi / 180.0
+MICRO_G = 9.80665e-6
+
+
+def _rot(phi: float, theta: float, psi: float) -> NDArray[np.float64]:
+    cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+    cp, sp = math.cos(psi), math.sin(psi)
+    return np.array(
+        [
+            [cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
+            [sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf],
+            [-st, ct * sf, ct * cf],
+        ]
+    )
+
+
+def specific_force(
+    nu: NDArray[np.float64], nu_dot: NDArray[np.float64], euler: NDArray[np.float64], g: float
+) -> NDArray[np.float64]:
+    """Return the true specific force in the body frame (m/s^2): a - g, a = v_dot + w x v."""
+    u, v, w, p, q, r = (float(x) for x in nu)
+    phi, theta = float(euler[0]), float(euler[1])
+    ct = math.cos(theta)
+    # the body-frame gravity is g times the last row of R(Theta)
+    return np.array(
+        [
+            float(nu_dot[0]) + q * w - r * v + g * math.sin(theta),
+            float(nu_dot[1]) + r * u - p * w - g * ct * math.sin(phi),
+            float(nu_dot[2]) + p * v - q * u - g * ct * math.cos(phi),
+        ]
+    )
+
+
+@dataclass(frozen=True)
+class ImuParams:
+    """Navigation-grade FOG IMU (PHYSICS.md). Rates in rad/s, accelerations in m/s^2."""
+
+    gyro_arw: float = 0.005 * DEG / 60.0  # 0.005 deg/sqrt(h) in rad/sqrt(s)
+    gyro_bias_sigma: float = 0.01 * DEG / 3600.0  # 0.01 deg/h
+    gyro_bias_tau: float = 3600.0
+    gyro_turn_on: float = 0.005 * DEG / 3600.0
+    accel_vrw: float = 20.0 * MICRO_G  # 20 ug/sqrt(Hz)
+    accel_bias_sigma: float = 10.0 * MICRO_G
+    accel_bias_tau: float = 3600.0
+    accel_turn_on: float = 50.0 * MICRO_G
+    #: bias per degC from t_cal, and per MPa (no public numbers: small, documented defaults)
+    gyro_temp_coeff: float = 0.001 * DEG / 3600.0
+    accel_temp_coeff: float = 2.0 * MICRO_G
+    accel_pressure_coeff: float = 0.5 * MICRO_G
+    t_cal: float = 20.0
+    seed: int = 0
+
+
+@dataclass
+class Imu:
+    """An IMU sampled every ``dt`` seconds."""
+
+    params: ImuParams = field(default_factory=ImuParams)
+
+    def __post_init__(self) -> None:
+        p = self.params
+        if min(p.gyro_arw, p.accel_vrw, p.gyro_bias_sigma, p.accel_bias_sigma) < 0:
+            raise ValueError("IMU noise parameters must be non-negative")
+        if min(p.gyro_bias_tau, p.accel_bias_tau) <= 0:
+            raise ValueError("bias correlation times must be positive")
+        self.rng = np.random.default_rng(p.seed)
+        self.gyro_turn_on = self.rng.normal(0.0, p.gyro_turn_on, 3)
+        self.accel_turn_on = self.rng.normal(0.0, p.accel_turn_on, 3)
+        self.gyro_gm = self.rng.normal(0.0, p.gyro_bias_sigma, 3)
+        self.accel_gm = self.rng.normal(0.0, p.accel_bias_sigma, 3)
+
+    def biases(self, temperature: float, pressure: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Total gyro and accelerometer bias now (rad/s, m/s^2)."""
+        p = self.params
+        dt_c = temperature - p.t_cal
+        bg = self.gyro_turn_on + self.gyro_gm + p.gyro_temp_coeff * dt_c
+        ba = (
+            self.accel_turn_on
+            + self.accel_gm
+            + p.accel_temp_coeff * dt_c
+            + p.accel_pressure_coeff * pressure / 1e6
+        )
+        return bg, ba
+
+    def _coefficients(self, dt: float) -> tuple[float, float, float, float, float, float]:
+        if getattr(self, "_dt", None) != dt:
+            p = self.params
+            pg, pa = math.exp(-dt / p.gyro_bias_tau), math.exp(-dt / p.accel_bias_tau)
+            self._dt = dt
+            self._c = (
+                pg,
+                p.gyro_bias_sigma * math.sqrt(1 - pg * pg),
+                pa,
+                p.accel_bias_sigma * math.sqrt(1 - pa * pa),
+                p.gyro_arw / math.sqrt(dt),
+                p.accel_vrw / math.sqrt(dt),
+            )
+        return self._c
+
+    def sample(
+        self,
+        nu: NDArray[np.float64],
+        nu_dot: NDArray[np.float64],
+        euler: NDArray[np.float64],
+        g: float,
+        temperature: float,
+        pressure: float,
+        dt: float,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Advance the bias processes by ``dt`` and return (rate, specific force), body frame."""
+        pg, qg, pa, qa, ng, na = self._coefficients(dt)
+        n = self.rng.standard_normal(12)
+        self.gyro_gm = self.gyro_gm * pg + qg * n[0:3]
+        self.accel_gm = self.accel_gm * pa + qa * n[3:6]
+        bg, ba = self.biases(temperature, pressure)
+        rate = np.asarray(nu[3:6], dtype=float) + bg + ng * n[6:9]
+        force = specific_force(nu, nu_dot, euler, g) + ba + na * n[9:12]
+        return rate, force
+
+
+@dataclass(frozen=True)
+class DvlParams:
+    """Nortek DVL500-6000 class (PHYSICS.md)."""
+
+    beam_angle_deg: float = 25.0
+    min_range: float = 0.3
+    max_range: float = 200.0
+    beam_noise: float = 0.005
+    sound_speed_assumed: float = 1500.0
+    #: bound of the instrument's own scale-factor error (fraction; drawn once, uniform)
+    scale_accuracy: float = 0.001
+    seed: int = 0
+
+
+@dataclass
+class Dvl:
+    """Bottom-track velocity and altitude from four Janus beams."""
+
+    params: DvlParams = field(default_factory=DvlParams)
+
+    def __post_init__(self) -> None:
+        p = self.params
+        if not (0 < p.beam_angle_deg < 60 and 0 <= p.min_range < p.max_range and p.sound_speed_assumed > 0):
+            raise ValueError("DVL beam angle must be in (0, 60) deg, 0 <= min_range < max_range, c > 0")
+        a = math.radians(p.beam_angle_deg)
+        az = np.radians([45.0, 135.0, 225.0, 315.0])
+        self.beams = np.stack([np.sin(a) * np.cos(az), np.sin(a) * np.sin(az), np.full(4, np.cos(a))], axis=1)
+        self.pinv = np.linalg.pinv(self.beams)
+        self.rng = np.random.default_rng(p.seed)
+        self.scale_error = (
+            self.rng.uniform(-p.scale_accuracy, p.scale_accuracy) if p.scale_accuracy > 0 else 0.0
+        )
+
+    def measure(
+        self, nu: NDArray[np.float64], euler: NDArray[np.float64], altitude: float, sound_speed: float
+    ) -> tuple[NDArray[np.float64], float, bool]:
+        """Return (velocity in the body frame, altitude, valid) for a flat seabed ``altitude`` below."""
+        p = self.params
+        phi, theta = float(euler[0]), float(euler[1])
+        ct = math.cos(theta)
+        last_row = np.array([-math.sin(theta), ct * math.sin(phi), ct * math.cos(phi)])  # of R(Theta)
+        down = self.beams @ last_row  # the down component of each beam in NED
+        scale = p.sound_speed_assumed / sound_speed * (1.0 + self.scale_error)
+        with np.errstate(divide="ignore"):
+            ranges = np.where(down > 1e-6, altitude / down, np.inf)
+        valid = bool(altitude > 0 and np.all((ranges >= p.min_range) & (ranges <= p.max_range)))
+        if not valid:
+            return np.zeros(3), 0.0, False
+        v_beam = self.beams @ nu[:3] + p.beam_noise * self.rng.standard_normal(4)
+        velocity = self.pinv @ (v_beam * scale)
+        alt = float(np.mean(ranges * down)) * p.sound_speed_assumed / sound_speed
+        return velocity, alt, True
+
+
+@dataclass(frozen=True)
+class PressureParams:
+    """Quartz pressure sensor, 70 MPa full scale (PHYSICS.md)."""
+
+    full_scale: float = 70e6
+    accuracy: float = 1e-4  # fraction of full scale (0.01 % FS), bound of the fixed offset
+    resolution: float = 1e-8  # fraction of full scale
+    noise: float = 2e-8  # fraction of full scale, per sample
+    drift_per_year: float = 2e-5  # fraction of full scale
+    seed: int = 0
+
+
+@dataclass
+class PressureSensor:
+    """Absolute pressure in Pa."""
+
+    params: PressureParams = field(default_factory=PressureParams)
+
+    def __post_init__(self) -> None:
+        p = self.params
+        if not (p.full_scale > 0 and p.resolution >= 0 and p.accuracy >= 0 and p.noise >= 0):
+            raise ValueError("pressure sensor parameters must be positive")
+        self.rng = np.random.default_rng(p.seed)
+        self.offset = self.rng.uniform(-p.accuracy, p.accuracy) * p.full_scale
+
+    def measure(self, p_abs: float, t: float) -> float:
+        """Return the reading at time ``t`` (s) of absolute pressure ``p_abs`` (Pa)."""
+        p = self.params
+        drift = p.drift_per_year * p.full_scale * t / (365.25 * 86400)
+        x = p_abs + self.offset + drift + p.noise * p.full_scale * self.rng.standard_normal()
+        q = p.resolution * p.full_scale
+        x = round(x / q) * q if q > 0 else x
+        return float(min(max(x, 0.0), 1.5 * p.full_scale))

@@ -1,0 +1,46 @@
+"""Pressure sensor FMU: quartz gauge, accuracy class, resolution, noise and drift."""
+
+from components.sensors import PressureParams, PressureSensor
+from fmus_src.common.runtime import ComponentFmu, Var
+
+_P = PressureParams()
+
+
+class PressureSensorFmu(ComponentFmu):
+    """Absolute pressure reading."""
+
+    STEP_SIZE = 0.1
+    VARIABLES = (
+        Var("p_abs", "input", start=101325.0, unit="Pa", description="true absolute pressure"),
+        Var("p_meas", "output", unit="Pa", description="measured absolute pressure"),
+        Var("full_scale", "parameter", start=_P.full_scale, unit="Pa", min=1e3),
+        Var(
+            "accuracy",
+            "parameter",
+            start=_P.accuracy,
+            unit="1",
+            min=0.0,
+            description="bound of the offset, of FS",
+        ),
+        Var("resolution", "parameter", start=_P.resolution, unit="1", min=0.0, description="fraction of FS"),
+        Var("noise", "parameter", start=_P.noise, unit="1", min=0.0, description="sigma per sample, of FS"),
+        Var("drift_per_year", "parameter", start=_P.drift_per_year, unit="1", description="fraction of FS"),
+        Var("seed", "parameter", type="Integer", start=0),
+    )
+
+    def initialize(self):
+        v = self.v
+        self.model = PressureSensor(
+            PressureParams(
+                v["full_scale"],
+                v["accuracy"],
+                v["resolution"],
+                v["noise"],
+                v["drift_per_year"],
+                int(v["seed"]),
+            )
+        )
+        v["p_meas"] = self.model.measure(v["p_abs"], 0.0)
+
+    def step(self, t, dt):
+        self.v["p_meas"] = self.model.measure(self.v["p_abs"], t + dt)

@@ -1,0 +1,139 @@
+"""The INS on scripted trajectories: accuracy over a lawnmower survey with bottom lock,
+filter consistency, drift with the current during a descent without lock, depth methods."""
+
+import math
+
+import numpy as np
+import pytest
+
+from components.ins import Ins, InsParams, depth_from_pressure, euler_to_r, so3_log
+from components.ocean import Ocean
+from components.sensors import Dvl, DvlParams, Imu, ImuParams, PressureParams, PressureSensor
+
+DT = 0.1
+SEAFLOOR = 6000.0
+
+
+def lawnmower(legs=5, leg=600.0, spacing=20.0, speed=1.0):
+    """Yaw-rate schedule of a survey: straight legs joined by half-turns of radius spacing/2."""
+    radius = spacing / 2
+    t_leg, t_turn = leg / speed, math.pi * radius / speed
+    schedule = []
+    for i in range(legs):
+        schedule.append((t_leg, 0.0))
+        if i < legs - 1:
+            r = (1 if i % 2 == 0 else -1) * speed / radius
+            schedule.append((t_turn, r))
+    return schedule, speed
+
+
+def run_survey(seed, depth=5990.0, method="profile", legs=5):
+    ocean = Ocean()
+    water = ocean.properties(depth)
+    imu = Imu(ImuParams(seed=seed))
+    dvl = Dvl(DvlParams(seed=seed + 1))
+    ps = PressureSensor(PressureParams(seed=seed + 2))
+    rng = np.random.default_rng(seed + 3)
+    ins = Ins(InsParams(depth_method=method))
+    pos = np.array([0.0, 0.0, depth])
+    psi = 0.0
+    p0 = InsParams()
+    euler0 = np.array([0.0, 0.0, psi]) + rng.normal(
+        0, [p0.init_roll_pitch_sigma] * 2 + [p0.init_heading_sigma]
+    )
+    ins.initialize(pos + rng.normal(0, p0.init_position_sigma, 3), euler0)
+    schedule, u = lawnmower(legs=legs)
+    steps = [(r) for dur, r in schedule for _ in range(round(dur / DT))]
+    errors, nees, dist = [], [], 0.0
+    r_prev = 0.0
+    for r in steps:
+        nu = np.array([u, 0, 0, 0, 0, r])
+        nud = np.array([0, 0, 0, 0, 0, (r - r_prev) / DT])
+        euler = np.array([0.0, 0.0, psi])
+        omega, force = imu.sample(nu, nud, euler, water["g"], water["T"], water["p"], DT)
+        ins.predict(omega, force, DT)
+        # truth advances (midpoint heading)
+        pos = pos + euler_to_r(0, 0, psi + 0.5 * r * DT) @ np.array([u, 0, 0]) * DT
+        psi += r * DT
+        dist += u * DT
+        r_prev = r
+        v_meas, _alt, ok = dvl.measure(nu, np.array([0.0, 0.0, psi]), SEAFLOOR - pos[2], water["c"])
+        if ok:
+            ins.update_dvl(v_meas, water["c"])
+        ins.update_depth(ps.measure(water["p"] + 101325.0, 0.0))
+        e_pos = ins.pos - pos
+        e_att = so3_log(euler_to_r(0, 0, psi).T @ ins.rot)
+        e = np.concatenate([e_pos, e_att])
+        idx = [0, 1, 2, 6, 7, 8]
+        nees.append(float(e @ np.linalg.solve(ins.cov[np.ix_(idx, idx)], e)))
+        errors.append(e_pos)
+    return np.array(errors), np.array(nees), dist
+
+
+@pytest.fixture(scope="module")
+def survey():
+    return run_survey(seed=1)
+
+
+def test_horizontal_error_is_a_fraction_of_a_percent_of_distance(survey):
+    errors, _, dist = survey
+    assert dist > 3000.0
+    frac = np.hypot(*errors[-1, :2]) / dist
+    assert 0.0005 <= frac <= 0.005
+
+
+def test_filter_is_consistent_most_of_the_time(survey):
+    _, nees, _ = survey
+    upper = 16.81  # chi-square, 6 degrees of freedom, 99 %
+    assert np.mean(nees < upper) > 0.9
+    assert np.mean(nees) == pytest.approx(6.0, rel=0.6)
+
+
+def test_depth_is_accurate_with_the_profile_method(survey):
+    errors, _, _ = survey
+    assert np.abs(errors[-1000:, 2]).max() < 1.5  # sensor accuracy class: 0.7 m
+
+
+def _descent(current):
+    ocean = Ocean()
+    imu = Imu(ImuParams(seed=5))
+    ps = PressureSensor(PressureParams(seed=6))
+    ins = Ins()
+    ins.initialize(np.zeros(3), np.zeros(3))
+    pos = np.zeros(3)
+    sig = []
+    for k in range(6000):  # 600 s at 0.75 m/s down, drifting with the current, no DVL lock
+        water = ocean.properties(pos[2])
+        v = np.array([current[0], current[1], 0.75])
+        omega, force = imu.sample(
+            np.concatenate([v, np.zeros(3)]), np.zeros(6), np.zeros(3), water["g"], water["T"], water["p"], DT
+        )
+        ins.predict(omega, force, DT)
+        pos = pos + v * DT
+        ins.update_depth(ps.measure(ocean.properties(pos[2])["p"] + 101325.0, k * DT))
+        sig.append(math.sqrt(ins.cov[0, 0] + ins.cov[1, 1]))
+    return ins.pos - pos, np.array(sig)
+
+
+def test_during_a_descent_without_lock_the_error_grows_with_the_current():
+    current = np.array([0.08, -0.05])
+    still, sig = _descent(np.zeros(2))
+    drift, _ = _descent(current)
+    # a steady current is no acceleration: the IMU cannot see it, the error is current x time
+    np.testing.assert_allclose(drift[:2] - still[:2], -current * 600.0, atol=1e-6)
+    # without it, the error is the inertial drift the filter expects (accelerometer bias)
+    assert np.hypot(*still[:2]) < 3 * sig[-1]
+    assert sig[-1] > 10 * sig[10]
+
+
+@pytest.mark.parametrize(("method", "bound"), [("profile", 0.5), ("teos10", 15.0), ("unesco", 15.0)])
+def test_depth_conversions_against_the_true_profile(method, bound):
+    o = Ocean()
+    for z in (1000.0, 3000.0, 6000.0):
+        p = o.properties(z)["p"] + 101325.0
+        assert abs(depth_from_pressure(p, method, 36.0) - z) < bound
+
+
+def test_naive_conversion_is_1_6_percent_deep_at_6000_m():
+    p = Ocean().properties(6000.0)["p"] + 101325.0
+    assert depth_from_pressure(p, "naive", 36.0) / 6000.0 - 1 == pytest.approx(0.0156, abs=0.002)

@@ -1,0 +1,132 @@
+"""Sensor statistics against their parameters; DVL lock and sound-speed scale error."""
+
+import math
+
+import numpy as np
+import pytest
+
+from components.ocean import Ocean
+from components.sensors import (
+    Dvl,
+    DvlParams,
+    Imu,
+    ImuParams,
+    PressureParams,
+    PressureSensor,
+    specific_force,
+)
+
+DT = 0.1
+Z6 = np.zeros(6)
+
+
+def allan_deviation(x, dt, m):
+    """Overlapping Allan deviation of rate samples ``x`` at cluster size ``m``."""
+    theta = np.cumsum(x) * dt
+    tau = m * dt
+    d = theta[2 * m :] - 2 * theta[m:-m] + theta[: -2 * m]
+    return math.sqrt(np.mean(d * d) / (2 * tau * tau))
+
+
+def quiet(**kw):
+    base = dict(
+        gyro_bias_sigma=0.0,
+        gyro_turn_on=0.0,
+        accel_bias_sigma=0.0,
+        accel_turn_on=0.0,
+        gyro_temp_coeff=0.0,
+        accel_temp_coeff=0.0,
+        accel_pressure_coeff=0.0,
+    )
+    base.update(kw)
+    return ImuParams(**base)
+
+
+def test_gyro_white_noise_has_the_angle_random_walk_of_its_parameter():
+    imu = Imu(quiet(seed=1))
+    x = np.array([imu.sample(Z6, Z6, np.zeros(3), 9.81, 20.0, 0.0, DT)[0][0] for _ in range(120_000)])
+    arw = imu.params.gyro_arw
+    assert x.std() == pytest.approx(arw / math.sqrt(DT), rel=0.01)
+    for m in (10, 100):  # tau = 1 s, 10 s: ADEV = ARW / sqrt(tau), slope -1/2
+        assert allan_deviation(x, DT, m) == pytest.approx(arw / math.sqrt(m * DT), rel=0.05)
+
+
+def test_accelerometer_noise_and_specific_force_at_rest():
+    imu = Imu(quiet(seed=2))
+    f = np.array([imu.sample(Z6, Z6, np.zeros(3), 9.8115, 2.0, 61e6, DT)[1] for _ in range(50_000)])
+    np.testing.assert_allclose(f.mean(axis=0), [0, 0, -9.8115], atol=2e-5)  # the true, depth-dependent g
+    assert f[:, 0].std() == pytest.approx(imu.params.accel_vrw / math.sqrt(DT), rel=0.02)
+
+
+def test_specific_force_of_a_pitched_turning_vehicle():
+    nu = np.array([1.0, 0, 0, 0, 0, 0.1])  # 1 m/s forward, turning at 0.1 rad/s
+    f = specific_force(nu, Z6, np.array([0.0, 0.2, 0.0]), 9.8)
+    np.testing.assert_allclose(f, [9.8 * math.sin(0.2), 0.1 * 1.0, -9.8 * math.cos(0.2)], atol=1e-12)
+
+
+def test_bias_instability_is_gauss_markov_with_its_sigma_and_time_constant():
+    imu = Imu(ImuParams(gyro_bias_sigma=1e-4, gyro_bias_tau=5.0, seed=3))
+    xs = []
+    for _ in range(100_000):
+        imu.sample(Z6, Z6, np.zeros(3), 9.81, 20.0, 0.0, DT)
+        xs.append(imu.gyro_gm[1])
+    x = np.array(xs)
+    assert x.std() == pytest.approx(1e-4, rel=0.05)
+    assert np.corrcoef(x[:-1], x[1:])[0, 1] == pytest.approx(math.exp(-DT / 5.0), abs=0.002)
+
+
+def test_temperature_and_pressure_bias_terms():
+    imu = Imu(quiet(gyro_temp_coeff=1e-6, accel_temp_coeff=1e-4, accel_pressure_coeff=2e-5))
+    bg, ba = imu.biases(temperature=2.0, pressure=60e6)
+    np.testing.assert_allclose(bg, -18e-6)
+    np.testing.assert_allclose(ba, -18e-4 + 60 * 2e-5)
+
+
+def test_same_seed_same_samples_other_seed_other_samples():
+    def series(seed):
+        imu = Imu(ImuParams(seed=seed))
+        return np.array([imu.sample(Z6, Z6, np.zeros(3), 9.81, 20.0, 0.0, DT)[0] for _ in range(100)])
+
+    assert np.array_equal(series(5), series(5)) and not np.array_equal(series(5), series(6))
+
+
+def test_dvl_locks_only_within_range():
+    dvl = Dvl()
+    nu = np.array([0.5, 0, 0.2, 0, 0, 0])
+    assert not dvl.measure(nu, np.zeros(3), 500.0, 1500.0)[2]  # the upper descent: no lock
+    assert not dvl.measure(nu, np.zeros(3), 181.5 + 1.0, 1500.0)[2]  # slant range just over 200 m
+    assert dvl.measure(nu, np.zeros(3), 150.0, 1500.0)[2]
+    assert not dvl.measure(nu, np.zeros(3), 0.2, 1500.0)[2]  # too close
+    assert not dvl.measure(nu, np.array([0.0, 1.4, 0.0]), 20.0, 1500.0)[2]  # pitched: a beam looks up
+
+
+def test_dvl_sound_speed_scale_error_at_6000_m_is_about_4_percent():
+    c = Ocean().properties(6000.0)["c"]
+    dvl = Dvl(DvlParams(beam_noise=0.0, scale_accuracy=0.0))
+    v, alt, ok = dvl.measure(np.array([1.0, 0.5, 0.1, 0, 0, 0]), np.zeros(3), 3.0, c)
+    assert ok
+    np.testing.assert_allclose(v, np.array([1.0, 0.5, 0.1]) * 1500.0 / c, rtol=1e-12)
+    assert 1500.0 / c - 1 == pytest.approx(-0.039, abs=0.003)
+    assert alt == pytest.approx(3.0 * 1500.0 / c, rel=1e-12)
+
+
+def test_dvl_velocity_noise_follows_from_beam_noise_and_geometry():
+    dvl = Dvl(DvlParams(seed=4))
+    vs = np.array([dvl.measure(Z6, np.zeros(3), 10.0, 1500.0)[0] for _ in range(40_000)])
+    a = math.radians(25.0)
+    expected = 0.005 / np.array([math.sqrt(4 * 0.5) * math.sin(a)] * 2 + [2 * math.cos(a)])
+    np.testing.assert_allclose(vs.std(axis=0), expected, rtol=0.03)
+
+
+def test_pressure_sensor_accuracy_resolution_and_drift():
+    p = PressureParams(noise=0.0)
+    s = PressureSensor(p)
+    x = s.measure(61.4e6, 0.0)
+    assert abs(x - 61.4e6) <= p.accuracy * p.full_scale + p.resolution * p.full_scale
+    assert x / (p.resolution * p.full_scale) == pytest.approx(
+        round(x / (p.resolution * p.full_scale)), abs=1e-6
+    )
+    year = 365.25 * 86400
+    assert s.measure(61.4e6, year) - x == pytest.approx(
+        p.drift_per_year * p.full_scale, abs=p.resolution * p.full_scale
+    )
