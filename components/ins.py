@@ -100,6 +100,8 @@ class _ProfileDepth:
             o = Ocean(OceanParams(latitude_deg=latitude, seafloor_depth=10800.0))
             cls._tables[latitude] = (o.p, o.z)
         p, z = cls._tables[latitude]
+        if p_sea <= 0.0:  # above the surface (a negative sensor offset): extend the first segment
+            return float(p_sea * (z[1] - z[0]) / (p[1] - p[0]))
         return float(np.interp(p_sea, p, z))
 
 
@@ -137,6 +139,8 @@ class InsParams:
     dvl_sound_speed_assumed: float = 1500.0
     correct_sound_speed: bool = True
     pressure_noise: float = 1.4
+    #: floor of the depth measurement's standard deviation (m): lever arm, dynamic pressure
+    depth_sigma_floor: float = 0.01
     pressure_bias_sigma: float = 7000.0 / math.sqrt(3)
     depth_method: str = "profile"
     init_position_sigma: float = 2.0
@@ -291,15 +295,34 @@ class Ins:
         z = depth_from_pressure(p_abs, p.depth_method, p.latitude_deg)
         sz = p.pressure_noise / (1030.0 * 9.8)
         if self._compiled is not None:
-            xn, cov = self._compiled["depth"](self.xn, self.cov.ravel(), np.array([z, sz**2 + 1e-6]))
+            xn, cov = self._compiled["depth"](
+                self.xn, self.cov.ravel(), np.array([z, sz**2 + p.depth_sigma_floor**2])
+            )
             self.xn[:] = xn
             self.cov = cov.reshape(N, N).copy()
             return z
         h = np.zeros((1, N))
         h[0, 2] = 1.0
         h[0, 16] = 1.0
-        self._update(np.array([z - (self.pos[2] + self.bz)]), h, np.array([[sz**2 + 1e-6]]))
+        self._update(np.array([z - (self.pos[2] + self.bz)]), h, np.array([[sz**2 + p.depth_sigma_floor**2]]))
         return z
+
+    def update_level(self, roll: float, pitch: float, sigma: float) -> None:
+        """Fuse roll and pitch from the gravity-referenced AHRS (rad), standard deviation ``sigma``.
+
+        A free-inertial mechanization on a flat Earth has no Schuler loop, so a tilt error
+        would grow position errors without bound; levelling against the AHRS keeps the
+        tilt at the AHRS's accuracy, as Schuler tuning and level damping do in a real INS.
+        """
+        e0 = r_to_euler(self.rot)
+        h = np.zeros((2, N))
+        eps = 1e-7
+        for j in range(3):  # Jacobian of (roll, pitch) with respect to the body rotation error
+            d = np.zeros(3)
+            d[j] = eps
+            h[:, 6 + j] = (r_to_euler(self.rot @ so3_exp(d))[:2] - e0[:2]) / eps
+        res = np.array([roll, pitch]) - e0[:2]
+        self._update(res, h, np.eye(2) * sigma**2)
 
     def update_position(self, north: float, east: float, sigma: float) -> None:
         """Fuse a horizontal position fix (m) with standard deviation ``sigma``."""

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from .errors import FmiError, SignalError, SimulationError
 from .fmi import IoGroup, Slave, StepOutcome, Variable
-from .graph import feedthrough_loops, step_order
+from .graph import feedthrough_loops, step_order, strongly_connected
 from .system import Port, ResolvedConnection, SystemStructure
 from .time import TimeGrid
 
@@ -373,21 +373,29 @@ class FixedStepAlgorithm:
 
 
 def feedthrough_components(structure: SystemStructure) -> set[str]:
-    """Components with a *connected* output that depends directly on an input.
+    """Components that feed another component of their own loop through a direct feed-through.
 
-    Undeclared dependencies count as dependent on every input.
+    Only outputs connected to a component in the same strongly connected component
+    (loop) count: feeding a sensor outside the loop from an acceleration output does not
+    make a plant a feed-through component of the loop. Undeclared dependencies count
+    as dependent on every input.
     """
-    used: dict[str, set[str]] = {}
+    names = list(structure.components)
+    edges: dict[str, set[str]] = {n: set() for n in names}
     for c in structure.connections:
-        used.setdefault(c.source.component, set()).add(c.source.variable.name)
+        if c.source.component != c.target.component:
+            edges[c.source.component].add(c.target.component)
+    scc_of = {n: i for i, scc in enumerate(strongly_connected(names, edges)) for n in scc}
     out = set()
-    for name, comp in structure.components.items():
-        if not any(v.causality == "input" for v in comp.model.variables):
+    for c in structure.connections:
+        a, b = c.source.component, c.target.component
+        if a == b or scc_of[a] != scc_of[b]:
             continue
-        deps = comp.model.output_dependencies
-        outputs = used.get(name, set())
-        if any(deps.get(o, None) is None or deps.get(o) for o in outputs):
-            out.add(name)
+        model = structure.components[a].model
+        deps = model.output_dependencies.get(c.source.variable.name)
+        has_inputs = any(v.causality == "input" for v in model.variables)
+        if has_inputs and (deps is None or deps):
+            out.add(a)
     return out
 
 

@@ -88,6 +88,15 @@ class InsFmu(ComponentFmu):
         Var("init_heading_sigma", "parameter", start=_P.init_heading_sigma, unit="rad", min=1e-9),
         Var("init_roll_pitch_sigma", "parameter", start=_P.init_roll_pitch_sigma, unit="rad", min=1e-9),
         Var("fix_sigma", "parameter", start=2.0, unit="m", min=1e-3),
+        Var(
+            "level_sigma",
+            "parameter",
+            start=0.02 * math.pi / 180,
+            unit="rad",
+            min=1e-9,
+            description="roll/pitch accuracy assumed for the AHRS levelling (fused at level_rate)",
+        ),
+        Var("level_rate", "parameter", start=1.0, unit="Hz", min=0.0, description="0 turns levelling off"),
     )
 
     def initialize(self):
@@ -144,4 +153,9 @@ class InsFmu(ComponentFmu):
         v["depth_meas"] = m.update_depth(v["p_meas"])
         if v["fix.valid"]:
             m.update_position(v["fix.n"], v["fix.e"], v["fix_sigma"])
+        rate = v["level_rate"]
+        if rate > 0:
+            k = round((t + dt) * rate * 1e6)
+            if k % 1_000_000 == 0:  # on whole periods of 1/level_rate
+                m.update_level(v["attitude.phi"], v["attitude.theta"], v["level_sigma"])
         self._publish()

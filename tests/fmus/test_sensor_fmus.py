@@ -77,6 +77,7 @@ def test_ins_fmu_matches_component(product_fmus):
         "dvl.x": 0.5,
         "dvl.valid": True,
         "p_meas": 101325.0 + 1e6,
+        "level_rate": 0.0,
         "c": 1490.0,
         "attitude.psi": 0.3,
     }

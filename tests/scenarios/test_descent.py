@@ -31,7 +31,24 @@ def test_descent_speed_matches_net_weight_and_damping(tmp_path, product_fmus):
     assert z[-1] > 200.0
     assert math.hypot(res["hydrodynamics.eta.x"][-1], res["hydrodynamics.eta.y"][-1]) > 10.0  # drifted
     rec = read_mcap(out)
-    assert set(rec.channels) == {"ocean", "compression", "thrusters", "hydrodynamics"}
+    assert set(rec.channels) == {
+        "ocean",
+        "compression",
+        "thrusters",
+        "hydrodynamics",
+        "imu",
+        "dvl",
+        "pressure_sensor",
+        "ins",
+    }
+    # no bottom lock on the way down; the INS follows the depth, and drifts horizontally
+    # within what its covariance says (free-inertial, levelled against the AHRS)
+    assert not res["dvl.valid"].any()
+    ins_t = res["ins.time"]
+    z_true = np.interp(ins_t, t, z)
+    assert np.abs(res["ins.eta_hat.z"] - z_true)[-100:].max() < 1.5
+    n_err = res["ins.eta_hat.x"][-1] - np.interp(ins_t[-1], t, res["hydrodynamics.eta.x"])
+    assert abs(n_err) < 3 * res["ins.sigma.n"][-1]
 
 
 def test_ocean_and_compression_at_1_hz_are_converged(tmp_path, product_fmus):

@@ -1,0 +1,202 @@
+"""Write a SystemStructure.ssd from a short Python description, taking every connector's
+kind, type and unit from the built FMUs (so the SSD's contract matches them).
+
+Used to (re)write the scenario sources under scenarios/; run after `cosim build`:
+
+    python tools/ssdgen.py descent
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from cosim.fmi import load_model  # noqa: E402
+from cosim.units import BASE_UNITS, BUILTIN_UNITS  # noqa: E402
+
+
+@dataclass
+class Scenario:
+    """Components (name -> (fmu, step)), connections, experiment and a description."""
+
+    name: str
+    description: str
+    components: dict[str, tuple[str, float]]
+    connections: list[tuple[str, str, str, str]] = field(default_factory=list)
+    stop_time: float = 600.0
+    base_step: float = 0.1
+    parameter_file: str | None = None
+
+    def connect(self, src: str, dst: str, *names: str, rename: dict[str, str] | None = None) -> None:
+        """Connect ``src.n`` to ``dst.n`` (or ``dst.rename[n]``) for each name."""
+        for n in names:
+            self.connections.append((src, n, dst, (rename or {}).get(n, n)))
+
+
+def write(s: Scenario, fmus: Path, folder: Path) -> Path:
+    models = {n: load_model(fmus / f"{f}.fmu") for n, (f, _) in s.components.items()}
+    used: dict[str, list[str]] = {n: [] for n in s.components}
+    for a, ac, b, bc in s.connections:
+        used[a].append(ac)
+        used[b].append(bc)
+    out = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        f"<!-- {s.description} -->",
+        '<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"',
+        '    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"',
+        f'    xmlns:cosim="urn:cosim:ssp:1" name="{s.name}" version="1.0">',
+        f'  <ssd:System name="{s.name}">',
+    ]
+    if s.parameter_file:
+        out += [
+            "    <ssd:ParameterBindings>",
+            f'      <ssd:ParameterBinding source="{s.parameter_file}"/>',
+            "    </ssd:ParameterBindings>",
+        ]
+    out.append("    <ssd:Elements>")
+    units: set[str] = set()
+    for n, (f, step) in s.components.items():
+        out.append(f'      <ssd:Component name="{n}" source="resources/{f}.fmu">')
+        out.append("        <ssd:Connectors>")
+        for c in dict.fromkeys(used[n]):
+            v = models[n].by_name[c]
+            unit = f' unit="{v.unit}"' if v.unit else ""
+            if v.unit:
+                units.add(v.unit)
+            out.append(
+                f'          <ssd:Connector name={quoteattr(c)} kind="{v.causality}">'
+                f"<ssc:{v.signal_type}{unit}/></ssd:Connector>"
+            )
+        out.append("        </ssd:Connectors>")
+        out.append(
+            '        <ssd:Annotations><ssc:Annotation type="org.cosim">'
+            f'<cosim:Component stepSize="{step}"/></ssc:Annotation></ssd:Annotations>'
+        )
+        out.append("      </ssd:Component>")
+    out.append("    </ssd:Elements>")
+    out.append("    <ssd:Connections>")
+    for a, ac, b, bc in s.connections:
+        out.append(
+            f'      <ssd:Connection startElement="{a}" startConnector={quoteattr(ac)} '
+            f'endElement="{b}" endConnector={quoteattr(bc)}/>'
+        )
+    out += ["    </ssd:Connections>", "  </ssd:System>", "  <ssd:Units>"]
+    for u in sorted(units):
+        d = BUILTIN_UNITS[u]
+        attrs = " ".join(f'{b}="{e}"' for b, e in zip(BASE_UNITS, d.exponents, strict=True) if e)
+        attrs += f' factor="{d.factor!r}"' if d.factor != 1.0 else ""
+        attrs += f' offset="{d.offset!r}"' if d.offset != 0.0 else ""
+        out.append(f'    <ssc:Unit name="{u}"><ssc:BaseUnit {attrs.strip()}/></ssc:Unit>')
+    out += [
+        "  </ssd:Units>",
+        f'  <ssd:DefaultExperiment startTime="0" stopTime="{s.stop_time}">',
+        '    <ssd:Annotations><ssc:Annotation type="org.cosim">'
+        f'<cosim:Master baseStepSize="{s.base_step}" algorithm="gauss-seidel"/>'
+        "</ssc:Annotation></ssd:Annotations>",
+        "  </ssd:DefaultExperiment>",
+        "</ssd:SystemStructureDescription>",
+    ]
+    folder.mkdir(parents=True, exist_ok=True)
+    target = folder / "SystemStructure.ssd"
+    target.write_text("\n".join(out) + "\n")
+    return target
+
+
+NU = ("nu.u", "nu.v", "nu.w", "nu.p", "nu.q", "nu.r")
+
+
+def vehicle(s: Scenario) -> None:
+    """Ocean, compression, thrusters and hydrodynamics, wired together."""
+    s.connect("hydrodynamics", "ocean", "eta.x", "eta.y", "eta.z")
+    s.connect("ocean", "compression", "p", "rho", "T", "g")
+    s.connect("ocean", "thrusters", "rho")
+    s.connect("hydrodynamics", "thrusters", *NU)
+    s.connect("thrusters", "hydrodynamics", *(f"thrust[{i}]" for i in range(1, 9)))
+    s.connect("ocean", "hydrodynamics", "current.n", "current.e", "current.d", "rho", "g")
+    s.connect("compression", "hydrodynamics", "m", "B", "rB.x", "rB.y", "rB.z", "rG.x", "rG.y", "rG.z")
+
+
+def navigation(s: Scenario) -> None:
+    """IMU, DVL, pressure sensor and INS on the vehicle's true motion."""
+    s.connect(
+        "hydrodynamics",
+        "imu",
+        *NU,
+        *(n.replace("nu.", "nudot.") for n in NU),
+        "eta.phi",
+        "eta.theta",
+        "eta.psi",
+    )
+    s.connect("ocean", "imu", "g", "T", "p")
+    s.connect("hydrodynamics", "dvl", "nu.u", "nu.v", "nu.w", "eta.phi", "eta.theta")
+    s.connect("ocean", "dvl", "altitude", "c")
+    s.connect("ocean", "pressure_sensor", "p_abs")
+    s.connect(
+        "imu",
+        "ins",
+        "omega.x",
+        "omega.y",
+        "omega.z",
+        "f.x",
+        "f.y",
+        "f.z",
+        "attitude.phi",
+        "attitude.theta",
+        "attitude.psi",
+    )
+    s.connect(
+        "dvl",
+        "ins",
+        "v.x",
+        "v.y",
+        "v.z",
+        "valid",
+        rename={"v.x": "dvl.x", "v.y": "dvl.y", "v.z": "dvl.z", "valid": "dvl.valid"},
+    )
+    s.connect("pressure_sensor", "ins", "p_meas")
+    s.connect("ocean", "ins", "c")
+
+
+def descent() -> Scenario:
+    s = Scenario(
+        "descent",
+        "The vehicle sinks under its descent weight from the surface, drifting with the current, and "
+        "navigates (IMU, DVL, pressure, INS) without bottom lock. Parameters: resources/descent.ssv.",
+        {
+            "ocean": ("ocean", 0.1),
+            "compression": ("compression", 1.0),
+            "thrusters": ("thrusters", 0.1),
+            "hydrodynamics": ("hydrodynamics", 0.1),
+            "imu": ("imu", 0.1),
+            "dvl": ("dvl", 0.1),
+            "pressure_sensor": ("pressure_sensor", 0.1),
+            "ins": ("ins", 0.1),
+        },
+        stop_time=600.0,
+        parameter_file="resources/descent.ssv",
+    )
+    vehicle(s)
+    navigation(s)
+    return s
+
+
+SCENARIOS = {"descent": descent}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("names", nargs="+", choices=sorted(SCENARIOS))
+    ap.add_argument("--fmus", type=Path, default=REPO / "build" / "fmus")
+    args = ap.parse_args()
+    for n in args.names:
+        print(write(SCENARIOS[n](), args.fmus, REPO / "scenarios" / n))
+
+
+if __name__ == "__main__":
+    main()
