@@ -186,18 +186,19 @@ class Dvl:
         p = self.params
         phi, theta = float(euler[0]), float(euler[1])
         ct = math.cos(theta)
-        last_row = np.array([-math.sin(theta), ct * math.sin(phi), ct * math.cos(phi)])  # of R(Theta)
-        down = self.beams @ last_row  # the down component of each beam in NED
-        scale = p.sound_speed_assumed / sound_speed * (1.0 + self.scale_error)
-        with np.errstate(divide="ignore"):
-            ranges = np.where(down > 1e-6, altitude / down, np.inf)
-        valid = bool(altitude > 0 and np.all((ranges >= p.min_range) & (ranges <= p.max_range)))
-        if not valid:
+        # the down component, in NED, of each beam: the beams dotted with R's last row
+        r0, r1, r2 = -math.sin(theta), ct * math.sin(phi), ct * math.cos(phi)
+        b = self.beams
+        down = b[:, 0] * r0 + b[:, 1] * r1 + b[:, 2] * r2
+        if not altitude > 0 or down.min() <= 1e-6:
             return np.zeros(3), 0.0, False
-        v_beam = self.beams @ nu[:3] + p.beam_noise * self.rng.standard_normal(4)
-        velocity = self.pinv @ (v_beam * scale)
-        alt = float(np.mean(ranges * down)) * p.sound_speed_assumed / sound_speed
-        return velocity, alt, True
+        ranges = altitude / down
+        if ranges.min() < p.min_range or ranges.max() > p.max_range:
+            return np.zeros(3), 0.0, False
+        c_ratio = p.sound_speed_assumed / sound_speed
+        v_beam = b @ nu[:3] + p.beam_noise * self.rng.standard_normal(4)
+        velocity = self.pinv @ v_beam * (c_ratio * (1.0 + self.scale_error))
+        return velocity, altitude * c_ratio, True
 
 
 @dataclass(frozen=True)

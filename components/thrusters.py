@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -79,6 +80,8 @@ class Thrusters:
         self.n = np.zeros(len(self.positions))
         # the configuration matrix B (6 x N): wrench = B @ thrust, inflow = B.T @ nu
         self.matrix = np.vstack([self.directions.T, np.cross(self.positions, self.directions).T])
+        self._compiled: Any = None
+        self._u = np.zeros(24)
 
     def max_thrust(self, rho: float) -> tuple[float, float]:
         """Largest forward and reverse still-water thrust at density ``rho`` (N)."""
@@ -105,8 +108,7 @@ class Thrusters:
         p = self.params
         kt = np.where(n >= 0, p.kt_forward, p.kt_reverse)
         an = np.abs(n)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            j = np.where(an > 1e-9, u_a * np.sign(n) / (an * p.diameter), 0.0)
+        j = u_a * np.sign(n) / (np.maximum(an, 1e-9) * p.diameter)  # 0 where the rotor stands still
         factor = np.clip(1.0 - j / p.j0, 0.0, 1.5)
         return rho * n * an * p.diameter**4 * kt * factor
 
@@ -119,7 +121,26 @@ class Thrusters:
     def step(
         self, setpoint: NDArray[np.float64], rho: float, nu: NDArray[np.float64], dt: float
     ) -> dict[str, NDArray[np.float64]]:
-        """Advance the rotors by ``dt`` s toward ``setpoint`` (N); return thrust, speed, power."""
+        """Advance the rotors by ``dt`` s toward ``setpoint`` (N); return thrust, speed, power.
+
+        Runs the compiled CasADi version of :meth:`step_reference` (the same mathematics).
+        """
+        if self._compiled is None:
+            self._compiled = _compile(self)
+        u = self._u
+        u[0:8] = self.n
+        u[8:16] = setpoint
+        u[16] = rho
+        u[17:23] = nu
+        u[23] = dt
+        (y,) = self._compiled(u)
+        self.n = y[0:8].copy()
+        return {"thrust": y[8:16].copy(), "n": self.n.copy(), "power": y[16:24].copy()}
+
+    def step_reference(
+        self, setpoint: NDArray[np.float64], rho: float, nu: NDArray[np.float64], dt: float
+    ) -> dict[str, NDArray[np.float64]]:
+        """Do :meth:`step` in numpy: the readable reference the compiled version is tested against."""
         cmd = self.command_speed(np.asarray(setpoint, dtype=float), rho)
         a = math.exp(-dt / self.params.tau) if self.params.tau > 0 else 0.0
         self.n = cmd + (self.n - cmd) * a
@@ -129,3 +150,32 @@ class Thrusters:
     def wrench(self, thrust: NDArray[np.float64]) -> NDArray[np.float64]:
         """Body-frame force and moment [X, Y, Z, K, M, N] of the given thrusts."""
         return self.matrix @ thrust
+
+
+def _compile(th: Thrusters) -> Any:
+    """Compile the thruster step: a CasADi function of [n, setpoint, rho, nu, dt]."""
+    import casadi as ca
+
+    from .codegen import CompiledFunction
+
+    p = th.params
+    if len(th.positions) != 8:
+        raise ValueError("the compiled thruster step is built for 8 thrusters")
+    u = ca.SX.sym("u", 24)
+    n, sp, rho, nu, dt = u[0:8], u[8:16], u[16], u[17:23], u[23]
+    d4 = rho * p.diameter**4
+    kt_sp = ca.if_else(sp >= 0, p.kt_forward, p.kt_reverse)
+    cmd = ca.sign(sp) * ca.sqrt(ca.fabs(sp) / (kt_sp * d4))
+    cmd = ca.if_else(ca.fabs(sp) < p.deadband, 0.0, cmd)
+    cmd = ca.fmin(ca.fmax(cmd, -p.n_max), p.n_max)
+    decay = ca.exp(-dt / p.tau) if p.tau > 0 else 0.0
+    n_new = cmd + (n - cmd) * decay
+    u_a = ca.DM(th.matrix.T) @ nu
+    an = ca.fabs(n_new)
+    kt = ca.if_else(n_new >= 0, p.kt_forward, p.kt_reverse)
+    j = u_a * ca.sign(n_new) / (ca.fmax(an, 1e-9) * p.diameter)
+    factor = ca.fmin(ca.fmax(1.0 - j / p.j0, 0.0), 1.5)
+    thrust = rho * n_new * an * p.diameter**4 * kt * factor
+    q = rho * n_new * n_new * p.diameter**5 * p.kq
+    power = 2 * math.pi * an * q / p.efficiency
+    return CompiledFunction(ca.Function("thruster_step", [u], [ca.vertcat(n_new, thrust, power)]))

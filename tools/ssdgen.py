@@ -186,6 +186,23 @@ def descent() -> Scenario:
     return s
 
 
+def vehicle_only() -> Scenario:
+    """The four vehicle and ocean FMUs alone (for the benchmark)."""
+    s = Scenario(
+        "vehicle",
+        "Ocean, compression, thrusters and hydrodynamics only.",
+        {
+            "ocean": ("ocean", 0.1),
+            "compression": ("compression", 1.0),
+            "thrusters": ("thrusters", 0.1),
+            "hydrodynamics": ("hydrodynamics", 0.1),
+        },
+        stop_time=600.0,
+    )
+    vehicle(s)
+    return s
+
+
 SCENARIOS = {"descent": descent}
 
 

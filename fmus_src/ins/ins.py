@@ -130,26 +130,29 @@ class InsFmu(ComponentFmu):
 
     def _publish(self):
         v, m = self.v, self.model
-        for i, a in enumerate("xyz"):
-            v[f"eta_hat.{a}"] = float(m.pos[i])
-        euler = m.euler
-        for i, a in enumerate(_EULER):
-            v[f"eta_hat.{a}"] = float(euler[i])
-        for i, a in enumerate("ned"):
-            v[f"vel.{a}"] = float(m.vel[i])
-            v[f"sigma.{a}"] = math.sqrt(max(m.cov[i, i], 0.0))
-        vb = m.rot.T @ m.vel
-        for i, a in enumerate("uvw"):
-            v[f"nu_hat.{a}"] = float(vb[i])
-        v["sigma.psi"] = math.sqrt(max(m.cov[8, 8], 0.0))
+        x = m.xn.tolist()
+        rot = m.xn[6:15].reshape(3, 3)
+        phi = math.atan2(x[13], x[14])
+        theta = -math.asin(max(-1.0, min(1.0, x[12])))
+        psi = math.atan2(x[9], x[6])
+        v["eta_hat.x"], v["eta_hat.y"], v["eta_hat.z"] = x[0], x[1], x[2]
+        v["eta_hat.phi"], v["eta_hat.theta"], v["eta_hat.psi"] = phi, theta, psi
+        v["vel.n"], v["vel.e"], v["vel.d"] = x[3], x[4], x[5]
+        d = m.cov.diagonal()
+        v["sigma.n"], v["sigma.e"], v["sigma.d"] = (math.sqrt(max(float(d[i]), 0.0)) for i in range(3))
+        v["sigma.psi"] = math.sqrt(max(float(d[8]), 0.0))
+        vb = (rot.T @ m.xn[3:6]).tolist()
+        v["nu_hat.u"], v["nu_hat.v"], v["nu_hat.w"] = vb
         v["dvl_in_use"] = m.dvl_used
 
     def step(self, t, dt):
         v, m = self.v, self.model
-        m.predict(np.array([v[f"omega.{a}"] for a in "xyz"]), np.array([v[f"f.{a}"] for a in "xyz"]), dt)
+        m.predict(
+            np.array([v["omega.x"], v["omega.y"], v["omega.z"]]), np.array([v["f.x"], v["f.y"], v["f.z"]]), dt
+        )
         m.dvl_used = False
         if v["dvl.valid"]:
-            m.update_dvl(np.array([v[f"dvl.{a}"] for a in "xyz"]), v["c"])
+            m.update_dvl(np.array([v["dvl.x"], v["dvl.y"], v["dvl.z"]]), v["c"])
         v["depth_meas"] = m.update_depth(v["p_meas"])
         if v["fix.valid"]:
             m.update_position(v["fix.n"], v["fix.e"], v["fix_sigma"])

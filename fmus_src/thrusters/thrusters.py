@@ -65,14 +65,14 @@ class ThrustersFmu(ComponentFmu):
     def _nu(self):
         return np.array([self.v[n] for n in _NU])
 
-    def _publish(self, thrust, n):
+    def _publish(self, thrust, n, power=None):
         v = self.v
         for i in _IDX:
             v[f"thrust[{i}]"] = float(thrust[i - 1])
             v[f"n[{i}]"] = float(n[i - 1])
-        v["power"] = float(self.model.power(n, v["rho"]).sum())
+        v["power"] = float((self.model.power(n, v["rho"]) if power is None else power).sum())
 
     def step(self, t, dt):
         sp = np.array([self.v[f"thrust_sp[{i}]"] for i in _IDX])
         out = self.model.step(sp, self.v["rho"], self._nu(), dt)
-        self._publish(out["thrust"], out["n"])
+        self._publish(out["thrust"], out["n"], out["power"])

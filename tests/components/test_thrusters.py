@@ -56,3 +56,16 @@ def test_wrench_of_the_vectored_layout():
     assert w[0] == pytest.approx(4 * 10 * math.sqrt(0.5))  # pure surge
     assert abs(w[1]) < 1e-12 and abs(w[5]) < 1e-12
     assert th.wrench(np.array([0, 0, 0, 0, 5.0, 5.0, 5.0, 5.0]))[2] == pytest.approx(20.0)
+
+
+def test_compiled_step_equals_numpy_reference():
+    a, b = Thrusters(), Thrusters()
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        sp = rng.normal(0, 80, 8)
+        sp[0] = 0.5  # inside the deadband
+        nu = rng.normal(0, 0.3, 6)
+        rho = 1020 + 40 * rng.random()
+        x, y = a.step(sp, rho, nu, 0.1), b.step_reference(sp, rho, nu, 0.1)
+        for k in ("thrust", "n", "power"):
+            np.testing.assert_allclose(x[k], y[k], rtol=1e-12, atol=1e-12)

@@ -19,7 +19,7 @@ import cosim  # noqa: E402
 from cosim.execution import Execution, RunOptions  # noqa: E402
 from cosim.observers import McapRecorder  # noqa: E402
 
-RATES = {"ocean": 1.0, "compression": 1.0, "thrusters": 0.1, "hydrodynamics": 0.1}
+RATES = {"ocean": 0.1, "compression": 1.0, "thrusters": 0.1, "hydrodynamics": 0.1}  # as in scenarios/descent
 
 
 def timed(
@@ -49,12 +49,20 @@ def main() -> None:
         total += ms
         print(f"  {name:14} at {1 / h:4.0f} Hz: {ms:6.3f}")
     print(f"  {'sum':14}          {total:6.3f}")
-    ssp = REPO / "scenarios" / "descent.ssp"
-    system = cosim.load(ssp)
-    coupled = timed(system, stop) / stop * 1e3
+    sys.path.insert(0, str(REPO / "tools"))
+    from ssdgen import vehicle_only, write
+
     with tempfile.TemporaryDirectory() as tmp:
-        rec = timed(cosim.load(ssp), stop, out=Path(tmp) / "d.mcap") / stop * 1e3
-    print(f"  descent.ssp, four coupled:        {coupled:6.3f}  (with MCAP recording: {rec:.3f})")
+        folder = Path(tmp) / "vehicle"
+        write(vehicle_only(), fmus, folder)
+        (folder / "resources").mkdir()
+        for name in RATES:
+            (folder / "resources" / f"{name}.fmu").write_bytes((fmus / f"{name}.fmu").read_bytes())
+        coupled = timed(cosim.load(folder), stop) / stop * 1e3
+        rec = timed(cosim.load(folder), stop, out=Path(tmp) / "d.mcap") / stop * 1e3
+    print(f"  the four coupled (SSP):          {coupled:6.3f}  (with MCAP recording: {rec:.3f})")
+    full = timed(cosim.load(REPO / "scenarios" / "descent.ssp"), stop) / stop * 1e3
+    print(f"  scenarios/descent.ssp (8 FMUs, with sensors and INS): {full:.3f}")
     print("Target (issue 3): the four together under 2 ms per simulated second at 10 Hz.")
 
 
