@@ -35,13 +35,32 @@ def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     return paths
 
 
-PRODUCT_FMUS = ["ocean", "compression", "thrusters", "hydrodynamics", "imu", "dvl", "pressure_sensor", "ins"]
+PRODUCT_FMUS = [
+    "ocean",
+    "compression",
+    "thrusters",
+    "hydrodynamics",
+    "imu",
+    "dvl",
+    "pressure_sensor",
+    "ins",
+    "vehicle_controller",
+    "allocation_pinv",
+]
 
 
 @pytest.fixture(scope="session")
 def product_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """The mission's FMUs, built from fmus_src into a temp folder."""
+    import importlib.util
+
     from fmus_src.common.python_fmu import build
 
     out = tmp_path_factory.mktemp("product_fmus")
-    return {n: build(REPO / "fmus_src" / n / f"{n}.py", out) for n in PRODUCT_FMUS}
+    fmus = {n: build(REPO / "fmus_src" / n / f"{n}.py", out) for n in PRODUCT_FMUS}
+    spec = importlib.util.spec_from_file_location("allocation_build", REPO / "fmus_src/allocation/build.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    fmus["allocation"] = module.build(out)
+    return fmus

@@ -32,8 +32,9 @@ def compile_shared(
     include: list[Path] | None = None,
     defines: dict[str, str] | None = None,
     link: list[str] | None = None,
+    executable: bool = False,
 ) -> Path:
-    """Compile ``sources`` into the shared library ``output`` with ``cc``."""
+    """Compile ``sources`` into the shared library (or, with ``executable``, program) ``output``."""
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         raise SystemExit("No C compiler found: install gcc (Debian: apt-get install gcc).")
@@ -41,8 +42,7 @@ def compile_shared(
     dfs = [f"-D{k}={v}" for k, v in (defines or {}).items()]
     cmd = [
         cc,
-        "-shared",
-        "-fPIC",
+        *([] if executable else ["-shared", "-fPIC"]),
         "-O2",
         "-std=c99",
         "-Wall",
