@@ -46,6 +46,7 @@ PRODUCT_FMUS = [
     "ins",
     "vehicle_controller",
     "allocation_pinv",
+    "arm_controller",
 ]
 
 

@@ -84,3 +84,39 @@ def test_vehicle_controller_fmu_matches_component(product_fmus):
     assert res["tau.X"][-1] == pytest.approx(tau[0], rel=1e-12)
     assert res["tau.Z"][-1] == pytest.approx(tau[2], rel=1e-12)
     assert res["tau.N"][-1] == pytest.approx(tau[5], rel=1e-12)
+
+
+def test_arm_controller_fmu_matches_component_and_flags_unreachable_targets(product_fmus):
+    from components.arm_control import ArmController
+
+    start = {
+        "mode": 1,
+        "target.x": 0.9,
+        "target.y": 0.2,
+        "target.z": 0.8,
+        "q[1]": 0.0,
+        "q[2]": -1.2,
+        "q[3]": -2.6,
+    }
+    res = simulate_fmu(
+        str(product_fmus["arm_controller"]),
+        stop_time=2.0,
+        step_size=0.1,
+        start_values=start,
+        output=["q_des[1]", "q_des[2]", "q_des[3]", "reachable"],
+    )
+    c = ArmController()
+    c.reset(np.array([0.0, -1.2, -2.6]))
+    c.set_target(np.array([0.9, 0.2, 0.8]))
+    for _ in range(20 * 10):
+        c.step(np.array([0.0, -1.2, -2.6]), np.zeros(3), 0.01)
+    np.testing.assert_allclose([res[f"q_des[{j}]"][-1] for j in (1, 2, 3)], c.q_des, rtol=1e-12)
+    assert res["reachable"][-1]
+    far = simulate_fmu(
+        str(product_fmus["arm_controller"]),
+        stop_time=0.3,
+        step_size=0.1,
+        start_values={**start, "target.x": 3.0},
+        output=["reachable", "q_des[1]"],
+    )
+    assert not far["reachable"][-1] and np.isfinite(far["q_des[1]"]).all()

@@ -1,0 +1,85 @@
+"""Geometric IK (eqs. 1-3) and the acceleration feed-forward law (eq. 4)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from components.arm_control import ArmController, ArmGeometry, Quintic, fk, ik
+
+G = ArmGeometry()
+
+
+def test_ik_of_thousands_of_reachable_targets_returns_them_through_fk():
+    rng = np.random.default_rng(0)
+    n = 0
+    while n < 5000:
+        q = np.array([rng.uniform(-math.pi, math.pi), rng.uniform(-1.2, 1.8), rng.uniform(-2.9, -0.05)])
+        target = fk(q, G)
+        q_ik, ok = ik(target, G)
+        if not ok:
+            continue
+        assert np.max(np.abs(fk(q_ik, G) - target)) < 1e-9
+        n += 1
+
+
+def test_targets_outside_the_workspace_are_flagged_not_nan():
+    for target in ([1.5, 0, 0], [0.0, 0.0, 0.05], [0, 0.95, 0.1]):
+        q, ok = ik(np.array(target), G)
+        assert not ok and np.all(np.isfinite(q))
+
+
+def test_elbow_down_branch_as_in_the_paper():
+    q, ok = ik(np.array([0.6, 0.0, 0.3]), G)
+    assert ok and q[2] < 0
+
+
+def _track(feed_forward, q0=np.zeros(3), goal=np.array([1.0, -0.5, -1.2]), dt=0.01, seconds=8.0):
+    c = ArmController(feed_forward=feed_forward, min_duration=4.0)
+    c.reset(q0)
+    c.plan(goal)
+    q, qd = q0.copy(), np.zeros(3)
+    errs = []
+    for _ in range(round(seconds / dt)):
+        qt, _, _ = c.trajectory.at(c.t_traj)
+        errs.append(np.max(np.abs(q - qt)))
+        qdd = c.step(q, qd, dt)  # a double-integrator joint: the command is the acceleration
+        qd = qd + qdd * dt
+        q = q + qd * dt
+    return np.array(errs), q
+
+
+def test_feed_forward_removes_most_of_the_lag():
+    with_ff, q_end = _track(True)
+    without, _ = _track(False)
+    assert with_ff.max() < 0.05 * without.max()
+    np.testing.assert_allclose(q_end, [1.0, -0.5, -1.2], atol=1e-3)
+
+
+def test_tracking_error_decays_as_the_gains_predict():
+    # from an initial offset with a resting target: e'' + kv e' + kp e = 0 (critically damped for 8/16)
+    c = ArmController()
+    c.reset(np.zeros(3))
+    dt = 0.001
+    q, qd = np.array([0.1, 0.0, 0.0]), np.zeros(3)
+    es = []
+    for _ in range(3000):
+        qdd = c.step(q, qd, dt)
+        qd = qd + qdd * dt
+        q = q + qd * dt
+        es.append(q[0])
+    t = np.arange(1, 3001) * dt
+    analytic = 0.1 * (1 + 4 * t) * np.exp(-4 * t)  # roots -4, -4
+    assert np.max(np.abs(np.array(es) - analytic)) < 2e-4
+
+
+def test_quintic_is_rest_to_rest_and_respects_the_speed_limit():
+    c = ArmController(max_speed=0.5)
+    c.reset(np.zeros(3))
+    c.plan(np.array([1.5, 0.0, 0.0]))
+    traj = c.trajectory
+    speeds = [np.max(np.abs(traj.at(t)[1])) for t in np.linspace(0, traj.duration, 500)]
+    assert max(speeds) == pytest.approx(0.5, rel=1e-3)
+    q, v, a = traj.at(traj.duration)
+    assert np.allclose(q, [1.5, 0, 0]) and not v.any() and not a.any()
+    assert isinstance(traj, Quintic)
