@@ -1,5 +1,7 @@
-"""Manipulator control of the study (section 3.1): geometric IK (eqs. 1-3), a quintic
-joint trajectory and the acceleration-level feed-forward law (eq. 4).
+"""Manipulator control of the study (section 3.1).
+
+Geometric IK (eqs. 1-3), a quintic joint trajectory and the acceleration-level
+feed-forward law (eq. 4).
 
 The arm base frame is parallel to the vehicle body frame (FRD: x forward, y starboard,
 z down) at the base's mounting point; the vehicle-frame target is shifted into it. With
@@ -108,7 +110,7 @@ class ArmController:
         self.q_goal = self.q_des.copy()
 
     def to_base(self, target_body: NDArray[np.float64]) -> NDArray[np.float64]:
-        """A body-frame point in the arm base frame."""
+        """Return a body-frame point in the arm base frame."""
         return np.asarray(target_body, dtype=float) - np.array(self.geometry.base)
 
     def set_target(self, target_body: NDArray[np.float64]) -> bool:

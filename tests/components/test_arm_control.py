@@ -34,7 +34,8 @@ def test_elbow_down_branch_as_in_the_paper():
     assert ok and q[2] < 0
 
 
-def _track(feed_forward, q0=np.zeros(3), goal=np.array([1.0, -0.5, -1.2]), dt=0.01, seconds=8.0):
+def _track(feed_forward, dt=0.01, seconds=8.0):
+    q0, goal = np.zeros(3), np.array([1.0, -0.5, -1.2])
     c = ArmController(feed_forward=feed_forward, min_duration=4.0)
     c.reset(q0)
     c.plan(goal)
