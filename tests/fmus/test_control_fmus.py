@@ -120,3 +120,16 @@ def test_arm_controller_fmu_matches_component_and_flags_unreachable_targets(prod
         output=["reachable", "q_des[1]"],
     )
     assert not far["reachable"][-1] and np.isfinite(far["q_des[1]"]).all()
+
+
+def test_mission_fmu_runs_the_state_machine_and_times_out(product_fmus):
+    res = simulate_fmu(
+        str(product_fmus["mission"]),
+        stop_time=10.0,
+        step_size=0.1,
+        start_values={"eta_hat.z": 5950.0, "altitude": 50.0, "altitude_valid": True, "init_time": 1.0},
+        output=["phase", "release_weight", "wp.z"],
+    )
+    assert list(dict.fromkeys(res["phase"])) == [0, 1, 2]  # init, descent, approach (seabed in range)
+    assert res["release_weight"][-1]
+    assert res["wp.z"][-1] == pytest.approx(5950.0 + 50.0 - 3.0)  # survey altitude above the DVL seabed

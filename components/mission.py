@@ -1,0 +1,326 @@
+"""The mission manager: the phase state machine and planner of the recovery.
+
+Phases, in order (code: name): 0 init, 1 descent, 2 approach, 3 survey, 4 centre,
+5 hover, 6 deploy, 7 reach, 8 suction, 9 lift, 10 transport, 11 release, 12 stow,
+13 done; 99 failed. Every phase has a timeout that ends the mission as failed, with
+the phase and the reason on the outputs.
+
+- descent: sink (the descent weight) until the DVL reports the seabed within
+  ``release_altitude``; then drop the weight.
+- approach: go to ``survey_altitude`` above the seabed (DVL altitude, not pressure).
+- survey: a lawnmower of ``lanes`` lanes of ``lane_length`` m, ``lane_spacing`` apart,
+  at constant altitude, heading along each lane, at ``survey_speed``.
+- centre: on a detection, fix the target's position (estimate + camera offset) and
+  move above it; hover: settle within ``hover_tolerance`` for ``settle_time`` s at
+  ``grasp_altitude``.
+- deploy / reach / suction / lift / transport / release / stow: the arm goes to a
+  pre-grasp point above the target, down to it, the pump starts, the attachment is
+  confirmed, the cup lifts, carries the target to the basket, lets go, stows.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["Phase", "MissionParams", "Mission", "MissionInputs", "MissionOutputs", "FAILURES"]
+
+
+class Phase:
+    """Phase codes."""
+
+    INIT, DESCENT, APPROACH, SURVEY, CENTRE, HOVER, DEPLOY, REACH = 0, 1, 2, 3, 4, 5, 6, 7
+    SUCTION, LIFT, TRANSPORT, RELEASE, STOW, DONE, FAILED = 8, 9, 10, 11, 12, 13, 99
+    NAMES = {
+        0: "init",
+        1: "descent",
+        2: "approach",
+        3: "survey",
+        4: "centre",
+        5: "hover",
+        6: "deploy",
+        7: "reach",
+        8: "suction",
+        9: "lift",
+        10: "transport",
+        11: "release",
+        12: "stow",
+        13: "done",
+        99: "failed",
+    }
+
+
+#: failure codes: 0 none, otherwise the phase code that timed out, plus these
+FAILURES = {0: "none", 100: "target lost", 101: "target unreachable", 102: "attachment lost"}
+
+
+@dataclass(frozen=True)
+class MissionParams:
+    """Mission plan and tolerances (SI; angles in rad)."""
+
+    release_altitude: float = 60.0
+    survey_altitude: float = 3.0
+    grasp_altitude: float = 1.4
+    lane_length: float = 40.0
+    lane_spacing: float = 4.0
+    lanes: int = 6
+    survey_speed: float = 0.4
+    waypoint_tolerance: float = 0.5
+    hover_tolerance: float = 0.10
+    settle_time: float = 20.0
+    pre_grasp_clearance: float = 0.15
+    contact_overshoot: float = 0.02
+    lift_height: float = 0.30
+    basket: tuple[float, float, float] = (0.30, 0.35, 0.55)
+    arm_tolerance: float = 0.02
+    init_time: float = 5.0
+    timeouts: dict[int, float] = field(
+        default_factory=lambda: {
+            Phase.INIT: 60.0,
+            Phase.DESCENT: 14400.0,
+            Phase.APPROACH: 1200.0,
+            Phase.SURVEY: 3600.0,
+            Phase.CENTRE: 300.0,
+            Phase.HOVER: 300.0,
+            Phase.DEPLOY: 120.0,
+            Phase.REACH: 120.0,
+            Phase.SUCTION: 60.0,
+            Phase.LIFT: 60.0,
+            Phase.TRANSPORT: 120.0,
+            Phase.RELEASE: 60.0,
+            Phase.STOW: 120.0,
+        }
+    )
+
+
+@dataclass
+class MissionInputs:
+    """What the mission sees each step."""
+
+    t: float
+    pose: NDArray[np.float64]  # x, y, z, psi (INS estimate)
+    altitude: float = 0.0
+    altitude_valid: bool = False
+    detected: bool = False
+    target_offset: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))  # vehicle frame
+    arm_done: bool = True
+    arm_reachable: bool = True
+    ee: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))  # end effector, vehicle frame
+    grasped: bool = False
+
+
+@dataclass
+class MissionOutputs:
+    """What the mission commands."""
+
+    waypoint: NDArray[np.float64] = field(default_factory=lambda: np.zeros(4))
+    release_weight: bool = False
+    arm_mode: int = 2
+    arm_target: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    suction: bool = False
+    phase: int = Phase.INIT
+    done: bool = False
+    failed: bool = False
+    failure: int = 0
+
+
+@dataclass
+class Mission:
+    """The state machine; call :meth:`step` every control period."""
+
+    params: MissionParams = field(default_factory=MissionParams)
+
+    def __post_init__(self) -> None:
+        self.out = MissionOutputs()
+        self.phase_start = 0.0
+        self.settled_since: float | None = None
+        self.lane_points: list[NDArray[np.float64]] = []
+        self.lane_index = 0
+        self.target_world: NDArray[np.float64] | None = None
+        self.target_vehicle: NDArray[np.float64] | None = None
+        self.seabed: float | None = None
+        self.history: list[tuple[int, float]] = [(Phase.INIT, 0.0)]
+
+    # -- helpers --------------------------------------------------------------------------
+    def _go(self, phase: int, t: float) -> None:
+        self.out.phase = phase
+        self.phase_start = t
+        self.settled_since = None
+        self.history.append((phase, t))
+
+    def _fail(self, code: int, t: float) -> None:
+        self.out.failure = code
+        self.out.failed = True
+        self.out.suction = False
+        self._go(Phase.FAILED, t)
+
+    def _depth_at(self, altitude: float) -> float:
+        assert self.seabed is not None
+        return self.seabed - altitude
+
+    def _lawnmower(self, start: NDArray[np.float64], z: float) -> list[NDArray[np.float64]]:
+        p = self.params
+        pts = []
+        for k in range(p.lanes):
+            east = start[1] + k * p.lane_spacing
+            north0, north1 = (
+                (start[0], start[0] + p.lane_length) if k % 2 == 0 else (start[0] + p.lane_length, start[0])
+            )
+            psi = 0.0 if k % 2 == 0 else math.pi
+            pts.append(np.array([north0, east, z, psi]))
+            pts.append(np.array([north1, east, z, psi]))
+        return pts
+
+    def _close(self, pose: NDArray[np.float64], wp: NDArray[np.float64], tol: float) -> bool:
+        return float(np.hypot(pose[0] - wp[0], pose[1] - wp[1])) < tol and abs(pose[2] - wp[2]) < tol
+
+    def _settled(self, ok: bool, t: float) -> bool:
+        if not ok:
+            self.settled_since = None
+            return False
+        if self.settled_since is None:
+            self.settled_since = t
+        return t - self.settled_since >= self.params.settle_time
+
+    # -- the machine ----------------------------------------------------------------------
+    def step(self, i: MissionInputs) -> MissionOutputs:
+        """Advance the state machine with this step's inputs."""
+        p, o = self.params, self.out
+        ph = o.phase
+        if ph in (Phase.DONE, Phase.FAILED):
+            return o
+        if i.altitude_valid:
+            self.seabed = float(i.pose[2] + i.altitude)
+        timeout = p.timeouts.get(ph)
+        if timeout is not None and i.t - self.phase_start > timeout:
+            self._fail(ph, i.t)
+            return o
+        if ph == Phase.INIT:
+            o.waypoint = np.array([i.pose[0], i.pose[1], i.pose[2], i.pose[3]])
+            if i.t >= p.init_time:
+                self._go(Phase.DESCENT, i.t)
+        elif ph == Phase.DESCENT:
+            o.waypoint = np.array([o.waypoint[0], o.waypoint[1], i.pose[2] + 50.0, o.waypoint[3]])
+            if i.altitude_valid and i.altitude < p.release_altitude:
+                o.release_weight = True
+                self._go(Phase.APPROACH, i.t)
+        elif ph == Phase.APPROACH:
+            if self.seabed is not None:
+                o.waypoint = np.array(
+                    [o.waypoint[0], o.waypoint[1], self._depth_at(p.survey_altitude), o.waypoint[3]]
+                )
+                if self._settled(self._close(i.pose, o.waypoint, p.waypoint_tolerance), i.t) or (
+                    self.settled_since is not None and i.t - self.settled_since > 5.0
+                ):
+                    self.lane_points = self._lawnmower(np.array(i.pose[:2]), o.waypoint[2])
+                    self.lane_index = 0
+                    o.waypoint = self.lane_points[0].copy()
+                    self._go(Phase.SURVEY, i.t)
+        elif ph == Phase.SURVEY:
+            if i.detected:
+                c, s = math.cos(i.pose[3]), math.sin(i.pose[3])
+                off = i.target_offset
+                self.target_world = np.array(
+                    [i.pose[0] + c * off[0] - s * off[1], i.pose[1] + s * off[0] + c * off[1]]
+                )
+                o.waypoint = np.array([self.target_world[0], self.target_world[1], o.waypoint[2], i.pose[3]])
+                self._go(Phase.CENTRE, i.t)
+            else:
+                if self.seabed is not None:
+                    for wp in self.lane_points:
+                        wp[2] = self._depth_at(p.survey_altitude)
+                wp = self.lane_points[self.lane_index]
+                o.waypoint = self._carrot(i.pose, wp)
+                if self._close(i.pose, wp, p.waypoint_tolerance):
+                    self.lane_index += 1
+                    if self.lane_index >= len(self.lane_points):
+                        self._fail(100, i.t)  # surveyed the whole area: no target
+        elif ph == Phase.CENTRE:
+            if i.detected:
+                c, s = math.cos(i.pose[3]), math.sin(i.pose[3])
+                off = i.target_offset
+                est = np.array([i.pose[0] + c * off[0] - s * off[1], i.pose[1] + s * off[0] + c * off[1]])
+                self.target_world = (
+                    0.8 * self.target_world + 0.2 * est if self.target_world is not None else est
+                )
+            assert self.target_world is not None
+            z = self._depth_at(p.grasp_altitude) if self.seabed is not None else o.waypoint[2]
+            o.waypoint = np.array([self.target_world[0], self.target_world[1], z, o.waypoint[3]])
+            if self._settled(self._close(i.pose, o.waypoint, p.hover_tolerance * 3), i.t):
+                self._go(Phase.HOVER, i.t)
+        elif ph == Phase.HOVER:
+            if i.detected:
+                self.target_vehicle = np.array(i.target_offset, dtype=float)
+            if self._settled(self._close(i.pose, o.waypoint, p.hover_tolerance), i.t):
+                if self.target_vehicle is None:
+                    self._fail(100, i.t)
+                    return o
+                self._go(Phase.DEPLOY, i.t)
+        elif ph == Phase.DEPLOY:
+            assert self.target_vehicle is not None
+            o.arm_mode = 1
+            o.arm_target = self.target_vehicle - np.array([0.0, 0.0, p.pre_grasp_clearance])
+            if not i.arm_reachable:
+                self._fail(101, i.t)
+            elif (
+                i.arm_done
+                and i.t - self.phase_start > 0.5
+                and np.linalg.norm(i.ee - o.arm_target) < p.arm_tolerance
+            ):
+                self._go(Phase.REACH, i.t)
+        elif ph == Phase.REACH:
+            assert self.target_vehicle is not None
+            o.arm_target = self.target_vehicle + np.array([0.0, 0.0, p.contact_overshoot])
+            o.suction = True
+            if i.grasped:
+                self._go(Phase.SUCTION, i.t)
+        elif ph == Phase.SUCTION:
+            if not i.grasped:
+                self._fail(102, i.t)
+            elif i.t - self.phase_start >= 2.0:  # confirmed: held for 2 s
+                self._go(Phase.LIFT, i.t)
+        elif ph == Phase.LIFT:
+            assert self.target_vehicle is not None
+            o.arm_target = self.target_vehicle - np.array([0.0, 0.0, p.lift_height])
+            if not i.grasped:
+                self._fail(102, i.t)
+            elif (
+                i.arm_done
+                and i.t - self.phase_start > 0.5
+                and np.linalg.norm(i.ee - o.arm_target) < p.arm_tolerance * 2
+            ):
+                self._go(Phase.TRANSPORT, i.t)
+        elif ph == Phase.TRANSPORT:
+            o.arm_target = np.array(p.basket)
+            if not i.grasped:
+                self._fail(102, i.t)
+            elif (
+                i.arm_done
+                and i.t - self.phase_start > 0.5
+                and np.linalg.norm(i.ee - o.arm_target) < p.arm_tolerance * 2
+            ):
+                self._go(Phase.RELEASE, i.t)
+        elif ph == Phase.RELEASE:
+            o.suction = False
+            if not i.grasped and i.t - self.phase_start >= 2.0:
+                o.arm_mode = 2
+                self._go(Phase.STOW, i.t)
+        elif ph == Phase.STOW:
+            o.arm_mode = 2
+            if i.arm_done and i.t - self.phase_start > 0.5:
+                o.done = True
+                self._go(Phase.DONE, i.t)
+        return o
+
+    def _carrot(self, pose: NDArray[np.float64], wp: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Return a waypoint at most survey_speed x 4 s ahead on the way to ``wp`` (paces the survey)."""
+        d = np.array([wp[0] - pose[0], wp[1] - pose[1]])
+        dist = float(np.hypot(*d))
+        reach = self.params.survey_speed * 4.0
+        if dist <= reach:
+            return wp.copy()
+        k = reach / dist
+        return np.array([pose[0] + k * d[0], pose[1] + k * d[1], wp[2], wp[3]])

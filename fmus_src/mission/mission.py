@@ -1,0 +1,115 @@
+"""Mission FMU: the recovery's phase state machine and planner."""
+
+import numpy as np
+
+from components.mission import Mission, MissionInputs, MissionParams, Phase
+from fmus_src.common.runtime import ComponentFmu, Var
+
+_P = MissionParams()
+_SCALARS = (
+    ("release_altitude", "m"),
+    ("survey_altitude", "m"),
+    ("grasp_altitude", "m"),
+    ("lane_length", "m"),
+    ("lane_spacing", "m"),
+    ("survey_speed", "m/s"),
+    ("waypoint_tolerance", "m"),
+    ("hover_tolerance", "m"),
+    ("settle_time", "s"),
+    ("pre_grasp_clearance", "m"),
+    ("contact_overshoot", "m"),
+    ("lift_height", "m"),
+    ("arm_tolerance", "m"),
+    ("init_time", "s"),
+)
+
+
+class MissionFmu(ComponentFmu):
+    """Navigation, detection and arm state in; waypoint, arm target, suction and phase out."""
+
+    STEP_SIZE = 0.1
+    VARIABLES = (
+        *(
+            Var(f"eta_hat.{a}", "input", start=0.0, unit=u)
+            for a, u in (("x", "m"), ("y", "m"), ("z", "m"), ("psi", "rad"))
+        ),
+        Var("altitude", "input", start=0.0, unit="m", description="DVL altitude"),
+        Var("altitude_valid", "input", type="Boolean", start=False, description="DVL bottom lock"),
+        Var("detected", "input", type="Boolean", start=False, description="camera detection"),
+        *(
+            Var(f"target.{a}", "input", start=0.0, unit="m", description="target, vehicle frame")
+            for a in "xyz"
+        ),
+        Var("arm_done", "input", type="Boolean", start=True),
+        Var("arm_reachable", "input", type="Boolean", start=True),
+        *(
+            Var(f"ee.{a}", "input", start=0.0, unit="m", description="end effector, vehicle frame")
+            for a in "xyz"
+        ),
+        Var("grasped", "input", type="Boolean", start=False),
+        *(
+            Var(f"wp.{a}", "output", unit=u, description="waypoint, NED")
+            for a, u in (("x", "m"), ("y", "m"), ("z", "m"), ("psi", "rad"))
+        ),
+        Var("release_weight", "output", type="Boolean", start=False),
+        Var("arm_mode", "output", type="Integer", start=2, description="0 hold, 1 target, 2 stow"),
+        *(Var(f"arm_target.{a}", "output", unit="m", description="vehicle frame") for a in "xyz"),
+        Var("suction", "output", type="Boolean", start=False),
+        Var(
+            "phase",
+            "output",
+            type="Integer",
+            start=0,
+            description=", ".join(f"{k} {v}" for k, v in Phase.NAMES.items()),
+        ),
+        Var("done", "output", type="Boolean", start=False),
+        Var("failed", "output", type="Boolean", start=False),
+        Var(
+            "failure",
+            "output",
+            type="Integer",
+            start=0,
+            description="0 none; a phase code (timed out); 100 target "
+            "lost, 101 unreachable, 102 attachment lost",
+        ),
+        *(Var(n, "parameter", start=getattr(_P, n), unit=u, min=0.0) for n, u in _SCALARS),
+        Var("lanes", "parameter", type="Integer", start=_P.lanes, min=1),
+        *(
+            Var(f"basket.{a}", "parameter", start=b, unit="m", description="basket, vehicle frame")
+            for a, b in zip("xyz", _P.basket, strict=True)
+        ),
+    )
+
+    def initialize(self):
+        v = self.v
+        kw = {n: v[n] for n, _ in _SCALARS}
+        self.model = Mission(
+            MissionParams(lanes=int(v["lanes"]), basket=tuple(v[f"basket.{a}"] for a in "xyz"), **kw)
+        )
+        self._publish()
+
+    def _publish(self):
+        v, o = self.v, self.model.out
+        for a, x in zip(("x", "y", "z", "psi"), o.waypoint, strict=True):
+            v[f"wp.{a}"] = float(x)
+        for a, x in zip("xyz", o.arm_target, strict=True):
+            v[f"arm_target.{a}"] = float(x)
+        v["release_weight"], v["arm_mode"], v["suction"] = o.release_weight, int(o.arm_mode), o.suction
+        v["phase"], v["done"], v["failed"], v["failure"] = int(o.phase), o.done, o.failed, int(o.failure)
+
+    def step(self, t, dt):
+        v = self.v
+        i = MissionInputs(
+            t + dt,
+            np.array([v["eta_hat.x"], v["eta_hat.y"], v["eta_hat.z"], v["eta_hat.psi"]]),
+            v["altitude"],
+            bool(v["altitude_valid"]),
+            bool(v["detected"]),
+            np.array([v[f"target.{a}"] for a in "xyz"]),
+            bool(v["arm_done"]),
+            bool(v["arm_reachable"]),
+            np.array([v[f"ee.{a}"] for a in "xyz"]),
+            bool(v["grasped"]),
+        )
+        self.model.step(i)
+        self._publish()

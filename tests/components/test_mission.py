@@ -1,0 +1,144 @@
+"""The mission state machine on scripted inputs: every transition and every timeout."""
+
+import numpy as np
+import pytest
+
+from components.mission import Mission, MissionInputs, MissionParams, Phase
+
+SEABED = 6000.0
+TARGET = np.array([30.0, 8.0])  # world north, east: unknown to the mission
+
+
+class World:
+    """An ideal vehicle that is where it is told to be, a camera that sees the target
+    below it, and an arm that reaches instantly and grasps when the cup is on."""
+
+    def __init__(self, mission, grasp=True, reachable=True):
+        self.m, self.pose, self.t = mission, np.array([0.0, 0.0, 0.0, 0.0]), 0.0
+        self.grasp, self.reachable, self.grasped = grasp, reachable, False
+
+    def inputs(self):
+        alt = SEABED - self.pose[2]
+        rel = TARGET - self.pose[:2]
+        c, s = np.cos(self.pose[3]), np.sin(self.pose[3])
+        off = np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1], alt])
+        seen = alt < 5.0 and np.hypot(*rel) < 1.5
+        o = self.m.out
+        return MissionInputs(
+            self.t,
+            self.pose.copy(),
+            alt,
+            alt < 200.0,
+            bool(seen),
+            off,
+            True,
+            self.reachable,
+            o.arm_target.copy(),
+            self.grasped,
+        )
+
+    def step(self, dt=0.1, follow=True):
+        out = self.m.step(self.inputs())
+        if follow:
+            wp = out.waypoint
+            self.pose = np.array(
+                [wp[0], wp[1], self.pose[2] + np.clip(wp[2] - self.pose[2], -2.0, 2.0), wp[3]]
+            )
+        self.grasped = (
+            (self.grasp
+            and out.suction
+            and out.phase in (Phase.REACH, Phase.SUCTION, Phase.LIFT, Phase.TRANSPORT))
+            or (self.grasped and out.suction)
+        )
+        self.t += dt
+        return out
+
+
+def run(world, until=20000.0, **kw):
+    seen = []
+    while world.t < until:
+        out = world.step(**kw)
+        if not seen or seen[-1] != out.phase:
+            seen.append(out.phase)
+        if out.done or out.failed:
+            break
+    return seen
+
+
+def test_every_phase_in_order_to_done():
+    m = Mission()
+    w = World(m)
+    phases = run(w)
+    assert phases == [
+        Phase.INIT,
+        Phase.DESCENT,
+        Phase.APPROACH,
+        Phase.SURVEY,
+        Phase.CENTRE,
+        Phase.HOVER,
+        Phase.DEPLOY,
+        Phase.REACH,
+        Phase.SUCTION,
+        Phase.LIFT,
+        Phase.TRANSPORT,
+        Phase.RELEASE,
+        Phase.STOW,
+        Phase.DONE,
+    ]
+    assert m.out.release_weight and m.out.done and not m.out.failed
+    assert np.allclose(m.target_world, TARGET, atol=1e-6)
+
+
+def test_descent_uses_the_dvl_altitude_not_the_depth():
+    m = Mission()
+    w = World(m)
+    while m.out.phase != Phase.APPROACH:
+        w.step()
+    assert SEABED - w.pose[2] < m.params.release_altitude + 2.0
+
+
+@pytest.mark.parametrize(
+    "phase",
+    [
+        Phase.INIT,
+        Phase.DESCENT,
+        Phase.APPROACH,
+        Phase.SURVEY,
+        Phase.CENTRE,
+        Phase.HOVER,
+        Phase.DEPLOY,
+        Phase.REACH,
+        Phase.SUCTION,
+        Phase.LIFT,
+        Phase.TRANSPORT,
+        Phase.RELEASE,
+        Phase.STOW,
+    ],
+)
+def test_each_phase_times_out_into_failed(phase):
+    timeouts = {p: 1e9 for p in MissionParams().timeouts}
+    timeouts[phase] = 0.0  # this phase times out immediately
+    m = Mission(MissionParams(timeouts=timeouts))
+    w = World(m)
+    run(w)
+    assert m.out.failed and m.out.failure == phase and m.out.phase == Phase.FAILED
+
+
+def test_a_survey_without_target_fails_as_target_lost():
+    global TARGET
+    saved, TARGET = TARGET, np.array([500.0, 500.0])
+    try:
+        m = Mission()
+        run(World(m))
+        assert m.out.failed and m.out.failure == 100
+    finally:
+        TARGET = saved
+
+
+def test_unreachable_target_and_lost_attachment_fail_with_their_reason():
+    m = Mission()
+    run(World(m, reachable=False))
+    assert m.out.failure == 101
+    m = Mission()
+    run(World(m, grasp=False), until=20000.0)
+    assert m.out.failed and m.out.failure == Phase.REACH  # the cup never holds: the reach phase times out
