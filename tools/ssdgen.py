@@ -203,7 +203,46 @@ def vehicle_only() -> Scenario:
     return s
 
 
-SCENARIOS = {"descent": descent}
+def control(s: Scenario, allocation: str = "allocation") -> None:
+    """The vehicle controller on the INS estimate, its wrench allocated onto the thrusters."""
+    s.connect("ins", "vehicle_controller", "eta_hat.x", "eta_hat.y", "eta_hat.z", "eta_hat.psi")
+    s.connect("vehicle_controller", allocation, "tau.X", "tau.Y", "tau.Z", "tau.K", "tau.M", "tau.N")
+    s.connect(allocation, "thrusters", *(f"thrust_sp[{i}]" for i in range(1, 9)))
+
+
+def station_keeping(allocation: str = "allocation") -> Scenario:
+    name = "station_keeping" if allocation == "allocation" else f"station_keeping_{allocation}"
+    s = Scenario(
+        name,
+        f"The vehicle holds a point 1.4 m above the seabed at 6000 m against the current: INS on IMU, DVL "
+        f"and pressure; world-frame PID; thrust allocation by {allocation}. Parameters: resources/station.ssv.",
+        {
+            "ocean": ("ocean", 0.1),
+            "compression": ("compression", 1.0),
+            "thrusters": ("thrusters", 0.1),
+            "hydrodynamics": ("hydrodynamics", 0.1),
+            "imu": ("imu", 0.1),
+            "dvl": ("dvl", 0.1),
+            "pressure_sensor": ("pressure_sensor", 0.1),
+            "ins": ("ins", 0.1),
+            "vehicle_controller": ("vehicle_controller", 0.1),
+            allocation: (allocation, 0.1),
+        },
+        stop_time=120.0,
+        parameter_file="resources/station.ssv",
+    )
+    vehicle(s)
+    navigation(s)
+    control(s, allocation)
+    s.connect("compression", "vehicle_controller", "net", rename={"net": "ff.Z"})
+    return s
+
+
+SCENARIOS = {
+    "descent": descent,
+    "station_keeping": station_keeping,
+    "station_keeping_pinv": lambda: station_keeping("allocation_pinv"),
+}
 
 
 def main() -> None:

@@ -45,11 +45,10 @@ class World:
                 [wp[0], wp[1], self.pose[2] + np.clip(wp[2] - self.pose[2], -2.0, 2.0), wp[3]]
             )
         self.grasped = (
-            (self.grasp
+            self.grasp
             and out.suction
-            and out.phase in (Phase.REACH, Phase.SUCTION, Phase.LIFT, Phase.TRANSPORT))
-            or (self.grasped and out.suction)
-        )
+            and out.phase in (Phase.REACH, Phase.SUCTION, Phase.LIFT, Phase.TRANSPORT)
+        ) or (self.grasped and out.suction)
         self.t += dt
         return out
 
