@@ -214,8 +214,9 @@ def station_keeping(allocation: str = "allocation") -> Scenario:
     name = "station_keeping" if allocation == "allocation" else f"station_keeping_{allocation}"
     s = Scenario(
         name,
-        f"The vehicle holds a point 1.4 m above the seabed at 6000 m against the current: INS on IMU, DVL "
-        f"and pressure; world-frame PID; thrust allocation by {allocation}. Parameters: resources/station.ssv.",
+        "The vehicle holds a point 1.4 m above the seabed at 6000 m against the current: INS on IMU, DVL "
+        f"and pressure; world-frame PID; thrust allocation by {allocation}. "
+        "Parameters: resources/station.ssv.",
         {
             "ocean": ("ocean", 0.1),
             "compression": ("compression", 1.0),

@@ -3,9 +3,9 @@ allocation and with the Python pseudo-inverse behind the same contract."""
 
 import numpy as np
 import pytest
+from conftest import REPO
 
 import cosim
-from conftest import REPO
 from cosim.cli.build import pack_scenario
 
 
