@@ -307,6 +307,42 @@ class Ins:
         self._update(np.array([z - (self.pos[2] + self.bz)]), h, np.array([[sz**2 + p.depth_sigma_floor**2]]))
         return z
 
+    def step(
+        self,
+        omega: NDArray[np.float64],
+        force: NDArray[np.float64],
+        dt: float,
+        v_body: NDArray[np.float64] | None,
+        sound_speed: float | None,
+        p_abs: float,
+    ) -> float:
+        """Predict, fuse the DVL velocity (None: no bottom lock) and the depth, in one call.
+
+        The same as :meth:`predict`, :meth:`update_dvl` and :meth:`update_depth` in turn;
+        returns the depth measured.
+        """
+        p = self.params
+        z = depth_from_pressure(p_abs, p.depth_method, p.latitude_deg)
+        self.dvl_used = v_body is not None
+        if self._compiled is None:
+            self.predict(omega, force, dt)
+            if v_body is not None:
+                self.update_dvl(v_body, sound_speed)
+            self.update_depth(p_abs)
+            return z
+        y = np.zeros(3) if v_body is None else np.asarray(v_body, dtype=float)
+        if v_body is not None and p.correct_sound_speed and sound_speed:
+            y = y * sound_speed / p.dvl_sound_speed_assumed
+        u = np.concatenate([omega, force, [dt, self.gravity()]])
+        sz = p.pressure_noise / (1030.0 * 9.8)
+        zm = np.array([z, sz**2 + p.depth_sigma_floor**2])
+        xn, cov, _ = self._compiled["step"](
+            self.xn, self.cov.ravel(), u, y, np.array([float(v_body is not None)]), zm
+        )
+        self.xn[:] = xn
+        self.cov = cov.reshape(N, N).copy()
+        return z
+
     def update_level(self, roll: float, pitch: float, sigma: float) -> None:
         """Fuse roll and pitch from the gravity-referenced AHRS (rad), standard deviation ``sigma``.
 

@@ -125,8 +125,17 @@ def build_functions(params) -> dict[str, CompiledFunction]:  # type: ignore[no-u
     hz[0, 16] = 1.0
     x_z, p_z, _ = _update(xn, pc, zm[0] - (pos[2] + bz), hz, zm[1])
     depth = ca.Function("ins_depth", [xn, pv, zm], [x_z, ca.reshape(p_z.T, N * N, 1)])
+    # -- one whole step: predict, the DVL update if ``valid``, the depth update -------------
+    flag = ca.SX.sym("valid")
+    x1, p1 = predict(xn, pv, u)
+    x2, p2, nis2 = dvl(x1, p1, y)
+    x2 = ca.if_else(flag, x2, x1)
+    p2 = ca.if_else(flag, p2, p1)
+    x3, p3 = depth(x2, p2, zm)
+    step = ca.Function("ins_step", [xn, pv, u, y, flag, zm], [x3, p3, ca.if_else(flag, nis2, 0.0)])
     return {
         "predict": CompiledFunction(predict),
         "dvl": CompiledFunction(dvl),
         "depth": CompiledFunction(depth),
+        "step": CompiledFunction(step),
     }

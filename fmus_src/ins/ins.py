@@ -147,13 +147,10 @@ class InsFmu(ComponentFmu):
 
     def step(self, t, dt):
         v, m = self.v, self.model
-        m.predict(
-            np.array([v["omega.x"], v["omega.y"], v["omega.z"]]), np.array([v["f.x"], v["f.y"], v["f.z"]]), dt
-        )
-        m.dvl_used = False
-        if v["dvl.valid"]:
-            m.update_dvl(np.array([v["dvl.x"], v["dvl.y"], v["dvl.z"]]), v["c"])
-        v["depth_meas"] = m.update_depth(v["p_meas"])
+        dvl = np.array([v["dvl.x"], v["dvl.y"], v["dvl.z"]]) if v["dvl.valid"] else None
+        omega = np.array([v["omega.x"], v["omega.y"], v["omega.z"]])
+        force = np.array([v["f.x"], v["f.y"], v["f.z"]])
+        v["depth_meas"] = m.step(omega, force, dt, dvl, v["c"], v["p_meas"])
         if v["fix.valid"]:
             m.update_position(v["fix.n"], v["fix.e"], v["fix_sigma"])
         rate = v["level_rate"]

@@ -137,3 +137,18 @@ def test_depth_conversions_against_the_true_profile(method, bound):
 def test_naive_conversion_is_1_6_percent_deep_at_6000_m():
     p = Ocean().properties(6000.0)["p"] + 101325.0
     assert depth_from_pressure(p, "naive", 36.0) / 6000.0 - 1 == pytest.approx(0.0156, abs=0.002)
+
+
+def test_fused_compiled_step_equals_the_numpy_reference():
+    a, b = Ins(), Ins(compiled=False)
+    for ins in (a, b):
+        ins.initialize(np.array([1.0, 2.0, 3.0]), np.array([0.01, -0.02, 0.3]))
+    rng = np.random.default_rng(0)
+    for k in range(300):
+        w = rng.normal(size=3) * 0.01
+        f = np.array([0.01, 0.02, -9.8]) + rng.normal(size=3) * 0.01
+        y = np.array([0.5, 0.01, 0.02]) + rng.normal(size=3) * 0.005
+        for ins in (a, b):
+            ins.step(w, f, 0.1, y if k % 3 else None, 1520.0, 101325.0 + 3e4)
+    np.testing.assert_allclose(a.xn, b.xn, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(a.cov, b.cov, rtol=0, atol=1e-8 * np.abs(b.cov).max())
