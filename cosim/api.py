@@ -1,9 +1,9 @@
 """The Python API: load a system, override parameters, run it, get arrays back.
 
 >>> import cosim
->>> system = cosim.load("scenarios/thermal.ssp")          # doctest: +SKIP
->>> res = cosim.simulate(system, stop_time=10, params={"heater.P": 500})  # doctest: +SKIP
->>> res["room.T"], res["room.time"]                        # doctest: +SKIP
+>>> system = cosim.load("scenarios/station_keeping.ssp")   # doctest: +SKIP
+>>> res = cosim.simulate(system, stop_time=60, seed=1)     # doctest: +SKIP
+>>> res["hydrodynamics.eta.x"], res["hydrodynamics.time"]  # doctest: +SKIP
 """
 
 from __future__ import annotations
