@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .codegen import CompiledFunction
+from .frames import rotation
 
 __all__ = ["HydroParams", "Hydrodynamics", "rotation", "kinetic_energy"]
 
@@ -53,19 +54,6 @@ def _rotation_sx(phi: ca.SX, theta: ca.SX, psi: ca.SX) -> ca.SX:
         ca.horzcat(cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st),
         ca.horzcat(sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf),
         ca.horzcat(-st, ct * sf, ct * cf),
-    )
-
-
-def rotation(phi: float, theta: float, psi: float) -> NDArray[np.float64]:
-    """Body-to-NED rotation matrix R(Theta), ZYX Euler angles."""
-    cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
-    return np.array(
-        [
-            [cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
-            [sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf],
-            [-st, ct * sf, ct * cf],
-        ]
     )
 
 

@@ -30,6 +30,7 @@ import gsw
 import numpy as np
 from numpy.typing import NDArray
 
+from .frames import euler_of, rotation
 from .ocean import Ocean, OceanParams
 from .sensors import DEG, MICRO_G
 
@@ -65,30 +66,9 @@ def so3_log(r: NDArray[np.float64]) -> NDArray[np.float64]:
     return th / (2 * math.sin(th)) * v
 
 
-def euler_to_r(phi: float, theta: float, psi: float) -> NDArray[np.float64]:
-    """Body-to-NED rotation from ZYX Euler angles."""
-    cf, sf, ct, st, cp, sp = (
-        math.cos(phi),
-        math.sin(phi),
-        math.cos(theta),
-        math.sin(theta),
-        math.cos(psi),
-        math.sin(psi),
-    )
-    return np.array(
-        [
-            [cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
-            [sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf],
-            [-st, ct * sf, ct * cf],
-        ]
-    )
-
-
-def r_to_euler(r: NDArray[np.float64]) -> NDArray[np.float64]:
-    """ZYX Euler angles (phi, theta, psi) of a body-to-NED rotation."""
-    return np.array(
-        [math.atan2(r[2, 1], r[2, 2]), -math.asin(max(-1.0, min(1.0, r[2, 0]))), math.atan2(r[1, 0], r[0, 0])]
-    )
+#: ZYX Euler angles to and from rotation matrices (kept under the names the tests use)
+euler_to_r = rotation
+r_to_euler = euler_of
 
 
 class _ProfileDepth:

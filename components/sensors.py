@@ -30,18 +30,6 @@ DEG = math.pi / 180.0
 MICRO_G = 9.80665e-6
 
 
-def _rot(phi: float, theta: float, psi: float) -> NDArray[np.float64]:
-    cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
-    return np.array(
-        [
-            [cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
-            [sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf],
-            [-st, ct * sf, ct * cf],
-        ]
-    )
-
-
 def specific_force(
     nu: NDArray[np.float64], nu_dot: NDArray[np.float64], euler: NDArray[np.float64], g: float
 ) -> NDArray[np.float64]:

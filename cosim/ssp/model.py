@@ -12,6 +12,7 @@ from pathlib import Path
 from ..units import Unit
 
 __all__ = [
+    "SIGNAL_TYPES",
     "Annotation",
     "LinearTransformation",
     "Connector",
@@ -25,6 +26,21 @@ __all__ = [
     "MasterSettings",
     "SystemStructureDescription",
 ]
+
+
+#: SSP/SSV value element name -> the signal type cosim stores it as (SSP 1.0 and 2.0 names)
+SIGNAL_TYPES = {
+    "Real": "Real",
+    "Float64": "Real",
+    "Float32": "Real",
+    "Integer": "Integer",
+    "Int32": "Integer",
+    "Int64": "Integer",
+    "Boolean": "Boolean",
+    "String": "String",
+    "Enumeration": "Integer",
+    "Binary": "Binary",
+}
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ from ..archive import CACHE
 from ..errors import SspError
 from .annotations import component_step, master_settings, read_annotations
 from .model import (
+    SIGNAL_TYPES,
     Component,
     Connection,
     Connector,
@@ -30,18 +31,7 @@ __all__ = ["open_ssp", "read_ssd"]
 
 log = logging.getLogger(__name__)
 
-_CONNECTOR_TYPES = {
-    "Real": "Real",
-    "Float64": "Real",
-    "Float32": "Real",
-    "Integer": "Integer",
-    "Int32": "Integer",
-    "Int64": "Integer",
-    "Boolean": "Boolean",
-    "String": "String",
-    "Enumeration": "Integer",
-    "Binary": "Binary",
-}
+_CONNECTOR_TYPES = SIGNAL_TYPES
 _KINDS = {
     "input",
     "output",

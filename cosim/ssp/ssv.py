@@ -7,23 +7,13 @@ from pathlib import Path
 from lxml import etree
 
 from ..errors import SspError
-from .model import LinearTransformation, MappingEntry, ParameterValue
+from .model import SIGNAL_TYPES, LinearTransformation, MappingEntry, ParameterValue
 from .units_xml import read_units
 from .xml import NS, local, parse_xml
 
 __all__ = ["read_parameter_set", "read_mapping", "read_transformation", "load_xml_file"]
 
-_TYPES = {
-    "Real": "Real",
-    "Float64": "Real",
-    "Float32": "Real",
-    "Integer": "Integer",
-    "Int32": "Integer",
-    "Int64": "Integer",
-    "Boolean": "Boolean",
-    "String": "String",
-    "Enumeration": "Integer",
-}
+_TYPES = {k: v for k, v in SIGNAL_TYPES.items() if k != "Binary"}
 
 
 def load_xml_file(path: Path, what: str) -> etree._Element:
