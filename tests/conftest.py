@@ -47,6 +47,7 @@ PRODUCT_FMUS = [
     "vehicle_controller",
     "allocation_pinv",
     "arm_controller",
+    "arm",
     "mission",
 ]
 

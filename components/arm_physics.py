@@ -1,0 +1,423 @@
+"""The arm, its suction cup, the starfish, the seabed and the sample basket in pybullet.
+
+One pybullet physics client (DIRECT mode) per instance. The world frame is NED (gravity
+along +z); the arm's base is a fixed-base multibody teleported each step to the mount
+point on the vehicle, whose pose comes in as an input (the fictitious forces of the
+vehicle's slow motion on the arm are neglected). Joints are position- and
+velocity-controlled motors tracking the arm controller's setpoints with a torque limit.
+Each link gets buoyancy and quadratic drag; so does the starfish.
+
+Suction: a fixed constraint (the study's "glue") is created only when the pump is on,
+the cup touches the starfish, the cup axis is within ``align_tolerance`` of the
+starfish's normal and the cup approaches slower than ``max_approach_speed``. The cup
+lets go when the pump stops or when the load on the constraint exceeds the holding
+force dP * pi r^2.
+
+The wrench the arm exerts on the vehicle at the mount point is computed from the link
+motions: F = sum_i (m_i g + F_buoyancy,i + F_drag,i - m_i a_i), M = sum_i r_i x F_i,
+in the body frame. While the arm is stowed, braked and holds nothing, the physics is not
+stepped (quiescent mode): the same static wrench is computed from the cached link
+positions, rotated with the vehicle's attitude.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pybullet as pb
+from numpy.typing import NDArray
+
+from .frames import rotation
+
+__all__ = ["ArmPhysicsParams", "ArmPhysics"]
+
+
+@dataclass(frozen=True)
+class ArmPhysicsParams:
+    """Arm, cup, target and basket (PHYSICS.md). SI units, NED world, FRD body."""
+
+    l1: float = 0.50
+    l2: float = 0.40
+    radius1: float = 0.045
+    radius2: float = 0.040
+    m1: float = 4.0
+    m2: float = 3.0
+    cup_mass: float = 0.3
+    cup_radius: float = 0.03
+    cup_length: float = 0.05
+    buoyancy_fraction: float = 0.6  # buoyancy of the links / their weight (in 1025 kg/m^3 water)
+    base: tuple[float, float, float] = (0.45, 0.0, 0.30)
+    max_torque: tuple[float, float, float] = (200.0, 200.0, 120.0)
+    drag_cd: float = 1.0
+    holding_pressure: float = 50e3
+    align_tolerance_deg: float = 15.0
+    max_approach_speed: float = 0.10
+    contact_distance: float = 0.015
+    target_radius: float = 0.10
+    target_thickness: float = 0.02
+    target_mass: float = 0.3
+    target_density: float = 1100.0
+    target: tuple[float, float] = (30.0, 8.0)  # north, east on the seabed
+    seafloor_depth: float = 6000.0
+    basket: tuple[float, float, float] = (0.30, 0.35, 0.55)  # centre of the tray floor, body frame
+    basket_size: float = 0.30
+    time_step: float = 1.0 / 240.0
+
+    @property
+    def holding_force(self) -> float:
+        """Holding force of the cup, dP * pi r^2 (N)."""
+        return self.holding_pressure * math.pi * self.cup_radius**2
+
+
+def _quat(r: NDArray[np.float64]) -> list[float]:
+    """Quaternion (x, y, z, w) of a rotation matrix."""
+    m = r
+    w = math.sqrt(max(0.0, 1 + m[0, 0] + m[1, 1] + m[2, 2])) / 2
+    x = math.copysign(math.sqrt(max(0.0, 1 + m[0, 0] - m[1, 1] - m[2, 2])) / 2, m[2, 1] - m[1, 2])
+    y = math.copysign(math.sqrt(max(0.0, 1 - m[0, 0] + m[1, 1] - m[2, 2])) / 2, m[0, 2] - m[2, 0])
+    z = math.copysign(math.sqrt(max(0.0, 1 - m[0, 0] - m[1, 1] + m[2, 2])) / 2, m[1, 0] - m[0, 1])
+    return [x, y, z, w]
+
+
+@dataclass
+class ArmPhysics:
+    """The pybullet scene of one arm."""
+
+    params: ArmPhysicsParams = field(default_factory=ArmPhysicsParams)
+    q0: tuple[float, float, float] = (0.0, -1.2, -2.6)
+
+    def __post_init__(self) -> None:
+        p = self.params
+        self.cid = pb.connect(pb.DIRECT)
+        c = self.cid
+        pb.setGravity(0, 0, 9.81, physicsClientId=c)
+        pb.setTimeStep(p.time_step, physicsClientId=c)
+        self._build_arm()
+        self._build_scene()
+        self.rho = 1025.0
+        self.g = 9.81
+        self.pose = np.zeros(6)
+        self.constraint: int | None = None
+        #: the suction conditions at the last check (touching, aligned, slow, speed)
+        self.last_check: dict[str, float | bool] = {}
+        self.grasped = False
+        self.quiescent = False
+        self._settled_steps = 0
+        self._prev_vel: NDArray[np.float64] | None = None
+        self.wrench = np.zeros(6)
+        self.place(np.zeros(6))
+
+    # -- scene ----------------------------------------------------------------------------
+    def _build_arm(self) -> None:
+        p, c = self.params, self.cid
+        col1 = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=p.radius1, height=p.l1, physicsClientId=c)
+        col2 = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=p.radius2, height=p.l2, physicsClientId=c)
+        cup = pb.createCollisionShape(
+            pb.GEOM_CYLINDER,
+            radius=p.cup_radius,
+            height=p.cup_length,
+            collisionFramePosition=[0, 0, p.cup_length / 2],
+            physicsClientId=c,
+        )
+        # links along their local x: a cylinder's axis is z, so turn it onto x
+        onto_x = pb.getQuaternionFromEuler([0, math.pi / 2, 0])
+        self.link_masses = [0.5, p.m1, p.m2, p.cup_mass]  # shoulder yaw housing, upper arm, forearm, cup
+        self.link_volumes = [p.buoyancy_fraction * m / 1025.0 for m in self.link_masses]
+        self.link_areas = [0.01, 2 * p.radius1 * p.l1, 2 * p.radius2 * p.l2, math.pi * p.cup_radius**2]
+        sphere = pb.createCollisionShape(pb.GEOM_SPHERE, radius=0.05, physicsClientId=c)
+        self.arm = pb.createMultiBody(
+            baseMass=0.0,
+            baseCollisionShapeIndex=-1,
+            linkMasses=self.link_masses,
+            linkCollisionShapeIndices=[sphere, col1, col2, cup],
+            linkVisualShapeIndices=[-1, -1, -1, -1],
+            linkPositions=[[0, 0, 0], [0, 0, 0], [p.l1, 0, 0], [p.l2, 0, 0]],
+            linkOrientations=[[0, 0, 0, 1]] * 4,
+            linkInertialFramePositions=[
+                [0, 0, 0],
+                [p.l1 / 2, 0, 0],
+                [p.l2 / 2, 0, 0],
+                [0, 0, p.cup_length / 2],
+            ],
+            linkInertialFrameOrientations=[[0, 0, 0, 1], onto_x, onto_x, [0, 0, 0, 1]],
+            linkParentIndices=[0, 1, 2, 3],
+            linkJointTypes=[pb.JOINT_REVOLUTE, pb.JOINT_REVOLUTE, pb.JOINT_REVOLUTE, pb.JOINT_FIXED],
+            linkJointAxis=[[0, 0, 1], [0, -1, 0], [0, -1, 0], [1, 0, 0]],
+            useMaximalCoordinates=False,
+            physicsClientId=c,
+        )
+        for j in range(4):
+            pb.changeDynamics(self.arm, j, linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
+        # only the cup collides: the arm's own links would otherwise touch the vehicle-fixed
+        # basket and each other at the joints
+        for j in range(3):
+            pb.setCollisionFilterGroupMask(self.arm, j, 0, 0, physicsClientId=c)
+        for j, q in enumerate(self.q0):
+            pb.resetJointState(self.arm, j, q, physicsClientId=c)
+
+    def _build_scene(self) -> None:
+        p, c = self.params, self.cid
+        ground = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[500, 500, 1.0], physicsClientId=c)
+        self.seabed = pb.createMultiBody(
+            0.0, ground, basePosition=[0, 0, p.seafloor_depth + 1.0], physicsClientId=c
+        )
+        disc = pb.createCollisionShape(
+            pb.GEOM_CYLINDER, radius=p.target_radius, height=p.target_thickness, physicsClientId=c
+        )
+        self.target = pb.createMultiBody(
+            p.target_mass,
+            disc,
+            basePosition=[p.target[0], p.target[1], p.seafloor_depth - p.target_thickness / 2],
+            physicsClientId=c,
+        )
+        pb.changeDynamics(self.target, -1, lateralFriction=0.8, physicsClientId=c)
+        s, h = p.basket_size / 2, 0.06
+        shapes = [[s, s, 0.005], [0.005, s, h], [0.005, s, h], [s, 0.005, h], [s, 0.005, h]]
+        offsets = [[0, 0, 0.005], [s, 0, -h], [-s, 0, -h], [0, s, -h], [0, -s, -h]]
+        cols = [pb.createCollisionShape(pb.GEOM_BOX, halfExtents=e, physicsClientId=c) for e in shapes]
+        self.basket = pb.createMultiBody(
+            0.0,
+            -1,
+            linkMasses=[0.0] * 5,
+            linkCollisionShapeIndices=cols,
+            linkVisualShapeIndices=[-1] * 5,
+            linkPositions=offsets,
+            linkOrientations=[[0, 0, 0, 1]] * 5,
+            linkInertialFramePositions=[[0, 0, 0]] * 5,
+            linkInertialFrameOrientations=[[0, 0, 0, 1]] * 5,
+            linkParentIndices=[0] * 5,
+            linkJointTypes=[pb.JOINT_FIXED] * 5,
+            linkJointAxis=[[0, 0, 1]] * 5,
+            physicsClientId=c,
+        )
+
+    def close(self) -> None:
+        """Disconnect the physics client."""
+        if self.cid is not None and self.cid >= 0:
+            try:
+                pb.disconnect(self.cid)
+            finally:
+                self.cid = -1
+
+    # -- frames ---------------------------------------------------------------------------
+    def place(self, pose: NDArray[np.float64]) -> None:
+        """Move the arm base and the basket with the vehicle (pose x, y, z, phi, theta, psi)."""
+        p, c = self.params, self.cid
+        self.pose = np.array(pose, dtype=float)
+        r = rotation(*self.pose[3:])
+        self.r_body = r
+        base = self.pose[:3] + r @ np.array(p.base)
+        q = _quat(r)
+        pb.resetBasePositionAndOrientation(self.arm, base.tolist(), q, physicsClientId=c)
+        basket = self.pose[:3] + r @ np.array(p.basket)
+        pb.resetBasePositionAndOrientation(self.basket, basket.tolist(), q, physicsClientId=c)
+        self.mount = base
+
+    def to_body(self, world_point: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Express a world (NED) point in the vehicle body frame."""
+        return self.r_body.T @ (np.asarray(world_point) - self.pose[:3])
+
+    # -- state ----------------------------------------------------------------------------
+    def joints(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Joint angles, rates and applied motor torques."""
+        st = pb.getJointStates(self.arm, [0, 1, 2], physicsClientId=self.cid)
+        return (np.array([s[0] for s in st]), np.array([s[1] for s in st]), np.array([s[3] for s in st]))
+
+    def cup_pose(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """World position of the cup's face and its axis (unit vector).
+
+        The cup sits at the wrist at right angles to the forearm (along the forearm's
+        local z): with the forearm level it points straight down. With no wrist joint,
+        that is what lets the 3-DOF arm on the paper's elbow branch meet the seabed
+        square on.
+        """
+        ls = pb.getLinkState(self.arm, 3, computeForwardKinematics=True, physicsClientId=self.cid)
+        pos, orn = np.array(ls[4]), ls[5]
+        axis = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)[:, 2]
+        return pos + axis * self.params.cup_length, axis
+
+    def object_pose(self) -> NDArray[np.float64]:
+        """World position of the starfish."""
+        return np.array(pb.getBasePositionAndOrientation(self.target, physicsClientId=self.cid)[0])
+
+    def in_basket(self) -> bool:
+        """Whether the starfish is free (not held) inside the basket's walls."""
+        if self.grasped:
+            return False
+        p = self.params
+        rel = self.to_body(self.object_pose()) - np.array(p.basket)
+        s = p.basket_size / 2
+        return bool(abs(rel[0]) < s and abs(rel[1]) < s and -0.12 < rel[2] < 0.02)
+
+    def _link_states(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        ls = pb.getLinkStates(self.arm, [0, 1, 2, 3], computeLinkVelocity=True, physicsClientId=self.cid)
+        return np.array([s[0] for s in ls]), np.array([s[6] for s in ls])
+
+    # -- forces ---------------------------------------------------------------------------
+    def _fluid_forces(self, pos: NDArray[np.float64], vel: NDArray[np.float64]) -> NDArray[np.float64]:
+        p = self.params
+        forces = []
+        for i in range(4):
+            fb = np.array([0.0, 0.0, -self.rho * self.link_volumes[i] * self.g])
+            v = vel[i]
+            fd = -0.5 * self.rho * p.drag_cd * self.link_areas[i] * np.linalg.norm(v) * v
+            forces.append(fb + fd)
+        return np.array(forces)
+
+    def _object_forces(self) -> NDArray[np.float64]:
+        p = self.params
+        vol = p.target_mass / p.target_density
+        v = np.array(pb.getBaseVelocity(self.target, physicsClientId=self.cid)[0])
+        area = math.pi * p.target_radius**2
+        return (
+            np.array([0.0, 0.0, -self.rho * vol * self.g])
+            - 0.5 * self.rho * 1.2 * area * np.linalg.norm(v) * v
+        )
+
+    def _wrench(
+        self, pos: NDArray[np.float64], ext: NDArray[np.float64], acc: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Wrench on the vehicle at the mount, body frame."""
+        g = np.array([0.0, 0.0, self.g])
+        f_total = np.zeros(3)
+        m_total = np.zeros(3)
+        for i, m in enumerate(self.link_masses):
+            f = m * g + ext[i] - m * acc[i]
+            f_total += f
+            m_total += np.cross(pos[i] - self.mount, f)
+        if self.grasped:
+            op = self.object_pose()
+            f = self.params.target_mass * g + self._object_forces()
+            f_total += f
+            m_total += np.cross(op - self.mount, f)
+        rt = self.r_body.T
+        m_mount = rt @ m_total
+        # the moment about the vehicle's body origin
+        m_origin = m_mount + np.cross(np.array(self.params.base), rt @ f_total)
+        return np.concatenate([rt @ f_total, m_origin])
+
+    # -- suction --------------------------------------------------------------------------
+    def _suction(self, on: bool) -> None:
+        p, c = self.params, self.cid
+        if self.constraint is not None:
+            if not on or self._load() > p.holding_force:
+                pb.removeConstraint(self.constraint, physicsClientId=c)
+                self.constraint = None
+                self.grasped = False
+            return
+        if not on:
+            return
+        face, axis = self.cup_pose()
+        obj = self.object_pose()
+        # the disc's top face centre and its normal (up: -z in NED, turned with the disc)
+        orn = pb.getBasePositionAndOrientation(self.target, physicsClientId=c)[1]
+        normal = -np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)[:, 2]
+        top = obj + normal * p.target_thickness / 2
+        rel = face - top
+        lateral = float(np.linalg.norm(rel - (rel @ normal) * normal))
+        touching = (
+            abs(float(rel @ normal)) <= p.contact_distance and lateral <= p.target_radius - p.cup_radius
+        )
+        aligned = float(axis @ -normal) >= math.cos(math.radians(p.align_tolerance_deg))
+        ls = pb.getLinkState(self.arm, 3, computeLinkVelocity=True, physicsClientId=c)
+        v_rel = np.array(ls[6]) - np.array(pb.getBaseVelocity(self.target, physicsClientId=c)[0])
+        speed = float(np.linalg.norm(v_rel))
+        slow = speed <= p.max_approach_speed
+        self.last_check = {"touching": touching, "aligned": aligned, "slow": slow, "speed": speed}
+        if touching and aligned and slow:
+            # the suction draws the starfish onto the face: its top on the cup face, its
+            # normal along the cup axis (the parent frame is the cup's centre of mass)
+            self.constraint = pb.createConstraint(
+                self.arm,
+                3,
+                self.target,
+                -1,
+                pb.JOINT_FIXED,
+                [0, 0, 0],
+                [0, 0, (p.cup_length + p.target_thickness) / 2],
+                [0, 0, 0],
+                physicsClientId=c,
+            )
+            pb.changeConstraint(self.constraint, maxForce=2 * p.holding_force, physicsClientId=c)
+            self.grasped = True
+
+    def _load(self) -> float:
+        """Tensile load on the cup (N).
+
+        The constraint's reaction (world frame, the force the starfish transmits to the
+        cup) along the cup axis. Pressing the starfish against the seabed is compression
+        and does not count; weight in water, drag and a pull from anything holding the
+        starfish down do.
+        """
+        st = pb.getConstraintState(self.constraint, physicsClientId=self.cid)
+        _, axis = self.cup_pose()
+        return max(0.0, float(np.asarray(st[:3]) @ axis))
+
+    # -- stepping -------------------------------------------------------------------------
+    def step(
+        self,
+        dt: float,
+        q_des: NDArray[np.float64],
+        qd_des: NDArray[np.float64],
+        suction: bool,
+        pose: NDArray[np.float64],
+        rho: float,
+        g: float,
+    ) -> None:
+        """Advance ``dt`` seconds: move with the vehicle, track the setpoints, apply the fluid."""
+        p, c = self.params, self.cid
+        self.rho, self.g = rho, g
+        self.place(pose)
+        q, qd, _ = self.joints()
+        settled = (
+            not suction
+            and not self.grasped
+            and float(np.max(np.abs(q - q_des))) < 1e-3
+            and float(np.max(np.abs(qd_des))) == 0.0
+            and float(np.max(np.abs(qd))) < 1e-3
+        )
+        self._settled_steps = self._settled_steps + 1 if settled else 0
+        self.quiescent = self._settled_steps > 10
+        if self.quiescent:
+            pos, _ = self._link_states()
+            ext = self._fluid_forces(pos, np.zeros((4, 3)))
+            self.wrench = self._wrench(pos, ext, np.zeros((4, 3)))
+            return
+        pb.setJointMotorControlArray(
+            self.arm,
+            [0, 1, 2],
+            pb.POSITION_CONTROL,
+            targetPositions=list(q_des),
+            targetVelocities=list(qd_des),
+            forces=list(p.max_torque),
+            positionGains=[0.3] * 3,
+            velocityGains=[1.0] * 3,
+            physicsClientId=c,
+        )
+        n = max(1, round(dt / p.time_step))
+        acc = np.zeros((4, 3))
+        pos = vel = None
+        for _ in range(n):
+            pos, vel = self._link_states()
+            ext = self._fluid_forces(pos, vel)
+            for i in range(4):
+                pb.applyExternalForce(
+                    self.arm, i, ext[i].tolist(), pos[i].tolist(), pb.WORLD_FRAME, physicsClientId=c
+                )
+            pb.applyExternalForce(
+                self.target,
+                -1,
+                self._object_forces().tolist(),
+                self.object_pose().tolist(),
+                pb.WORLD_FRAME,
+                physicsClientId=c,
+            )
+            pb.stepSimulation(physicsClientId=c)
+            self._suction(suction)
+            _, v_new = self._link_states()
+            acc = (v_new - vel) / p.time_step
+        assert pos is not None and vel is not None
+        pos, vel = self._link_states()
+        self.wrench = self._wrench(pos, self._fluid_forces(pos, vel), acc)

@@ -1,0 +1,139 @@
+"""Arm physics FMU: the pybullet arm on the moving vehicle, its suction cup, the starfish,
+the seabed and the sample basket; the arm's reaction wrench on the vehicle."""
+
+import numpy as np
+
+from components.arm_physics import ArmPhysics, ArmPhysicsParams
+from fmus_src.common.runtime import ComponentFmu, Var
+
+_P = ArmPhysicsParams()
+_J = (1, 2, 3)
+STOW = (0.0, -1.2, -2.6)
+_ETA = (("x", "m"), ("y", "m"), ("z", "m"), ("phi", "rad"), ("theta", "rad"), ("psi", "rad"))
+_TAU = (("X", "N"), ("Y", "N"), ("Z", "N"), ("K", "N.m"), ("M", "N.m"), ("N", "N.m"))
+
+
+class ArmFmu(ComponentFmu):
+    """Joint setpoints, suction and the vehicle pose in; joints, cup, starfish and wrench out.
+
+    The physics runs at 240 Hz inside each communication step; while the arm is stowed,
+    braked and empty it is not stepped (``quiescent``), and the static wrench is rotated
+    with the vehicle.
+    """
+
+    STEP_SIZE = 0.1
+    VARIABLES = (
+        *(Var(f"q_des[{j}]", "input", start=STOW[j - 1], unit="rad") for j in _J),
+        *(Var(f"qd_des[{j}]", "input", start=0.0, unit="rad/s") for j in _J),
+        Var("suction", "input", type="Boolean", start=False, description="pump on"),
+        *(Var(f"eta.{n}", "input", start=0.0, unit=u, description="vehicle pose, NED") for n, u in _ETA),
+        Var("rho", "input", start=1025.0, unit="kg/m3"),
+        Var("g", "input", start=9.81, unit="m/s2"),
+        *(Var(f"q[{j}]", "output", start=STOW[j - 1], unit="rad") for j in _J),
+        *(Var(f"qd[{j}]", "output", start=0.0, unit="rad/s") for j in _J),
+        *(Var(f"ee.{a}", "output", start=0.0, unit="m", description="cup face, world NED") for a in "xyz"),
+        *(
+            Var(f"ee_body.{a}", "output", start=0.0, unit="m", description="cup face, vehicle frame")
+            for a in "xyz"
+        ),
+        Var("grasped", "output", type="Boolean", start=False),
+        *(
+            Var(f"object.{a}", "output", start=0.0, unit="m", description="starfish, world NED")
+            for a in "xyz"
+        ),
+        *(
+            Var(f"object_body.{a}", "output", start=0.0, unit="m", description="starfish, vehicle frame")
+            for a in "xyz"
+        ),
+        Var(
+            "in_basket", "output", type="Boolean", start=False, description="the starfish lies in the basket"
+        ),
+        *(
+            Var(
+                f"tau_arm.{n}",
+                "output",
+                start=0.0,
+                unit=u,
+                description="arm reaction on the vehicle, body frame",
+            )
+            for n, u in _TAU
+        ),
+        Var("quiescent", "output", type="Boolean", start=True, description="physics not stepped"),
+        *(
+            Var(f"q0[{j}]", "parameter", start=STOW[j - 1], unit="rad", description="initial joint angle")
+            for j in _J
+        ),
+        Var("target.n", "parameter", start=_P.target[0], unit="m", description="starfish on the seabed"),
+        Var("target.e", "parameter", start=_P.target[1], unit="m"),
+        Var("seafloor_depth", "parameter", start=_P.seafloor_depth, unit="m", min=0.0),
+        Var("holding_pressure", "parameter", start=_P.holding_pressure, unit="Pa", min=0.0),
+        Var("cup_radius", "parameter", start=_P.cup_radius, unit="m", min=1e-3),
+        Var("max_approach_speed", "parameter", start=_P.max_approach_speed, unit="m/s", min=0.0),
+        Var("align_tolerance", "parameter", start=_P.align_tolerance_deg, unit="deg", min=0.0, max=90.0),
+        Var("target_mass", "parameter", start=_P.target_mass, unit="kg", min=1e-3),
+        *(
+            Var(f"base.{a}", "parameter", start=b, unit="m", description="arm base, vehicle frame")
+            for a, b in zip("xyz", _P.base, strict=True)
+        ),
+    )
+
+    def initialize(self):
+        v = self.v
+        params = ArmPhysicsParams(
+            target=(v["target.n"], v["target.e"]),
+            seafloor_depth=v["seafloor_depth"],
+            holding_pressure=v["holding_pressure"],
+            cup_radius=v["cup_radius"],
+            max_approach_speed=v["max_approach_speed"],
+            align_tolerance_deg=v["align_tolerance"],
+            target_mass=v["target_mass"],
+            base=tuple(v[f"base.{a}"] for a in "xyz"),
+        )
+        old = getattr(self, "arm", None)
+        if old is not None:  # initialize is idempotent: a fresh scene from the latest parameters
+            old.close()
+        self.arm = ArmPhysics(params, q0=tuple(v[f"q0[{j}]"] for j in _J))
+        self.arm.place(self._pose())
+        self._publish()
+
+    def _pose(self):
+        return np.array([self.v[f"eta.{n}"] for n, _ in _ETA])
+
+    def _publish(self):
+        v, a = self.v, self.arm
+        q, qd, _ = a.joints()
+        face, _ = a.cup_pose()
+        obj = a.object_pose()
+        for j in _J:
+            v[f"q[{j}]"] = float(q[j - 1])
+            v[f"qd[{j}]"] = float(qd[j - 1])
+        for i, ax in enumerate("xyz"):
+            v[f"ee.{ax}"] = float(face[i])
+            v[f"object.{ax}"] = float(obj[i])
+        fb, ob = a.to_body(face), a.to_body(obj)
+        for i, ax in enumerate("xyz"):
+            v[f"ee_body.{ax}"] = float(fb[i])
+            v[f"object_body.{ax}"] = float(ob[i])
+        for i, (n, _) in enumerate(_TAU):
+            v[f"tau_arm.{n}"] = float(a.wrench[i])
+        v["grasped"] = bool(a.grasped)
+        v["in_basket"] = bool(a.in_basket())
+        v["quiescent"] = bool(a.quiescent)
+
+    def step(self, t, dt):
+        v = self.v
+        self.arm.step(
+            dt,
+            np.array([v[f"q_des[{j}]"] for j in _J]),
+            np.array([v[f"qd_des[{j}]"] for j in _J]),
+            bool(v["suction"]),
+            self._pose(),
+            v["rho"],
+            v["g"],
+        )
+        self._publish()
+
+    def terminate(self):
+        arm = getattr(self, "arm", None)
+        if arm is not None:
+            arm.close()

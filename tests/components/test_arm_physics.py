@@ -1,0 +1,197 @@
+"""The pybullet arm: statics against the analytic wrench, each suction condition, the
+holding-force limit, setpoint tracking, independent instances and determinism."""
+
+import math
+
+import numpy as np
+import pybullet as pb
+import pytest
+
+from components.arm_control import ArmGeometry, ik
+from components.arm_physics import ArmPhysics, ArmPhysicsParams
+from components.frames import rotation
+
+RHO, G = 1054.9, 9.81
+P = ArmPhysicsParams()
+TOP = np.array([P.target[0], P.target[1], P.seafloor_depth - P.target_thickness])
+WRIST = np.array([0.4, 0.0, 0.5])  # wrist over the starfish, arm base frame
+POSE = np.concatenate([TOP - np.array(P.base) - WRIST - [0, 0, P.cup_length], np.zeros(3)])
+Q_PRE = ik(WRIST - [0, 0, 0.1], ArmGeometry())[0]
+Q_CONTACT = ik(WRIST + np.array([0, 0, 0.01]), ArmGeometry())[0]
+
+
+def hold(arm, q, seconds, suction=False, pose=POSE):
+    for _ in range(round(seconds / 0.1)):
+        arm.step(0.1, q, np.zeros(3), suction, pose, RHO, G)
+
+
+def approach(arm, duration=4.0, suction=True, pose=POSE, end=Q_CONTACT):
+    """Lower the cup onto the starfish along a joint-space line; True once grasped."""
+    n = round(duration / 0.1)
+    rate = (end - Q_PRE) / duration
+    for k in range(n + 1):
+        q = Q_PRE + (end - Q_PRE) * k / n
+        arm.step(0.1, q, rate if k < n else np.zeros(3), suction, pose, RHO, G)
+        if arm.grasped:
+            return True
+    return False
+
+
+def lift(arm, duration=4.0, suction=True):
+    """Raise the cup back to the pre-grasp pose along a joint-space line."""
+    n = round(duration / 0.1)
+    for k in range(1, n + 1):
+        arm.step(
+            0.1,
+            Q_CONTACT + (Q_PRE - Q_CONTACT) * k / n,
+            (Q_PRE - Q_CONTACT) / duration,
+            suction,
+            POSE,
+            RHO,
+            G,
+        )
+    hold(arm, Q_PRE, 1.0, suction)
+
+
+@pytest.fixture
+def arm():
+    a = ArmPhysics(P, q0=tuple(Q_PRE))
+    hold(a, Q_PRE, 6.0)
+    yield a
+    a.close()
+
+
+def test_static_wrench_is_the_weight_in_water_of_the_links():
+    # still water, arm braked: F = sum m g (1 - buoyancy fraction * rho/1025) straight down,
+    # M = sum r x F about the vehicle origin
+    a = ArmPhysics(P)
+    try:
+        q = np.array(a.q0)
+        hold(a, q, 3.0)
+        masses = np.array(a.link_masses)
+        wet = masses * G - RHO * np.array(a.link_volumes) * G
+        np.testing.assert_allclose(a.wrench[:3], [0, 0, wet.sum()], rtol=0.01, atol=0.01 * wet.sum())
+        pos = np.array([s[0] for s in pb.getLinkStates(a.arm, [0, 1, 2, 3], physicsClientId=a.cid)])
+        m = sum(np.cross(a.to_body(r), [0, 0, w]) for r, w in zip(pos, wet, strict=True))
+        np.testing.assert_allclose(a.wrench[3:], m, atol=0.01 * np.abs(m).max())
+    finally:
+        a.close()
+
+
+def test_static_wrench_turns_with_the_vehicle():
+    pose = np.array([0, 0, 100.0, 0.1, -0.2, 0.7])
+    a = ArmPhysics(P)
+    try:
+        hold(a, np.array(a.q0), 3.0, pose=pose)
+        assert a.quiescent
+        wet = (np.array(a.link_masses) - RHO * np.array(a.link_volumes)) * G
+        f_world = rotation(*pose[3:]) @ a.wrench[:3]
+        np.testing.assert_allclose(f_world, [0, 0, wet.sum()], atol=0.01 * wet.sum())
+    finally:
+        a.close()
+
+
+def test_joints_track_a_setpoint(arm):
+    q = Q_PRE + np.array([0.3, 0.2, -0.2])
+    hold(arm, q, 5.0)
+    assert np.abs(arm.joints()[0] - q).max() < 0.02
+
+
+def test_grasp_when_slow_aligned_touching_and_pumping(arm):
+    assert approach(arm)
+    lift(arm)
+    assert arm.grasped
+    face, axis = arm.cup_pose()
+    # the suction has drawn the starfish onto the cup face
+    assert np.linalg.norm(arm.object_pose() - (face + axis * P.target_thickness / 2)) < 0.005
+    assert arm.object_pose()[2] < TOP[2] - 0.05  # lifted off the seabed
+
+
+def test_no_grasp_without_the_pump(arm):
+    assert not approach(arm, suction=False)
+
+
+def test_no_grasp_when_too_fast(arm):
+    # driven 5 cm into the seabed in 0.5 s: the cup meets the starfish too fast to seal
+    end = ik(WRIST + np.array([0, 0, 0.05]), ArmGeometry())[0]
+    n = round(0.5 / P.time_step)
+    for k in range(1, n + 1):
+        arm.step(P.time_step, Q_PRE + (end - Q_PRE) * k / n, (end - Q_PRE) / 0.5, True, POSE, RHO, G)
+        if arm.last_check.get("touching"):
+            break
+    assert arm.last_check["speed"] > 2 * P.max_approach_speed
+    assert not arm.grasped
+
+
+def test_no_grasp_when_misaligned():
+    # the vehicle pitched by 25 degrees tilts the cup away from the starfish's normal
+    a = ArmPhysics(P, q0=tuple(Q_PRE))
+    try:
+        pose = POSE.copy()
+        pose[4] = math.radians(25)
+        hold(a, Q_PRE, 3.0, pose=pose)
+        for k in range(60):
+            a.step(0.1, Q_PRE + (Q_CONTACT - Q_PRE) * min(1.0, k / 40), np.zeros(3), True, pose, RHO, G)
+            assert not a.grasped
+    finally:
+        a.close()
+
+
+def test_no_grasp_out_of_reach(arm):
+    hold(arm, Q_PRE, 5.0, suction=True)  # 10 cm above the starfish, pump on
+    assert not arm.grasped
+
+
+def test_a_jerked_lift_tears_the_starfish_off(arm):
+    # a step to the pre-grasp pose: the drag and inertia of the starfish exceed dP * pi r^2
+    assert approach(arm)
+    hold(arm, Q_PRE, 1.0, suction=True)
+    assert not arm.grasped
+
+
+def test_pump_off_releases(arm):
+    assert approach(arm)
+    lift(arm)
+    assert arm.grasped
+    hold(arm, Q_PRE, 0.2, suction=False)
+    assert not arm.grasped
+
+
+@pytest.mark.parametrize(("pull", "held"), [(0.8, True), (1.2, False)])
+def test_the_cup_lets_go_above_the_holding_force(arm, pull, held):
+    assert approach(arm)
+    lift(arm)
+    assert arm.grasped
+    force = pull * P.holding_force  # dP * pi r^2 = 141 N
+    for _ in range(20):
+        pb.applyExternalForce(
+            arm.target, -1, [0, 0, force], arm.object_pose().tolist(), pb.WORLD_FRAME, physicsClientId=arm.cid
+        )
+        arm.step(P.time_step, Q_PRE, np.zeros(3), True, POSE, RHO, G)
+    assert arm.grasped is held
+
+
+def test_instances_are_independent_and_deterministic():
+    a, b = ArmPhysics(P, q0=tuple(Q_PRE)), ArmPhysics(P, q0=tuple(Q_PRE))
+    try:
+        assert a.cid != b.cid
+        hold(a, Q_PRE, 2.0)
+        hold(b, Q_PRE, 2.0)
+        assert approach(a)
+        hold(b, Q_PRE + 0.2, 1.0)
+        assert not b.grasped
+        b.close()
+        lift(a)  # closing one leaves the other running
+        assert a.grasped
+    finally:
+        a.close()
+        b.close()
+    runs = []
+    for _ in range(2):
+        c = ArmPhysics(P, q0=tuple(Q_PRE))
+        hold(c, Q_PRE, 2.0)
+        approach(c)
+        runs.append((c.wrench.copy(), c.object_pose()))
+        c.close()
+    assert runs[0][0].tobytes() == runs[1][0].tobytes()
+    assert runs[0][1].tobytes() == runs[1][1].tobytes()
