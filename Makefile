@@ -37,6 +37,7 @@ bench: fmus
 	$(PY) tools/bench/engine.py
 	$(PY) tools/bench/vehicle.py
 	$(PY) tools/bench/sensors.py
+	$(PY) tools/bench/arm.py
 
 clean:
 	rm -rf build runs scenarios/*.ssp .pytest_cache .mypy_cache .ruff_cache

@@ -24,11 +24,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import pybullet as pb
 from numpy.typing import NDArray
 
+from .arm_control import ArmGeometry
 from .frames import rotation
 
 __all__ = ["ArmPhysicsParams", "ArmPhysics"]
@@ -38,8 +40,8 @@ __all__ = ["ArmPhysicsParams", "ArmPhysics"]
 class ArmPhysicsParams:
     """Arm, cup, target and basket (PHYSICS.md). SI units, NED world, FRD body."""
 
-    l1: float = 0.50
-    l2: float = 0.40
+    l1: float = ArmGeometry.l1
+    l2: float = ArmGeometry.l2
     radius1: float = 0.045
     radius2: float = 0.040
     m1: float = 4.0
@@ -48,8 +50,10 @@ class ArmPhysicsParams:
     cup_radius: float = 0.03
     cup_length: float = 0.05
     buoyancy_fraction: float = 0.6  # buoyancy of the links / their weight (in 1025 kg/m^3 water)
-    base: tuple[float, float, float] = (0.45, 0.0, 0.30)
+    base: tuple[float, float, float] = ArmGeometry.base
     max_torque: tuple[float, float, float] = (200.0, 200.0, 120.0)
+    q_min: tuple[float, float, float] = ArmGeometry.q_min
+    q_max: tuple[float, float, float] = ArmGeometry.q_max
     drag_cd: float = 1.0
     holding_pressure: float = 50e3
     align_tolerance_deg: float = 15.0
@@ -105,7 +109,8 @@ class ArmPhysics:
         self.grasped = False
         self.quiescent = False
         self._settled_steps = 0
-        self._prev_vel: NDArray[np.float64] | None = None
+        self._q_des_prev: NDArray[np.float64] | None = None
+        self._sleep: dict[str, Any] = {}
         self.wrench = np.zeros(6)
         self.place(np.zeros(6))
 
@@ -150,6 +155,10 @@ class ArmPhysics:
         )
         for j in range(4):
             pb.changeDynamics(self.arm, j, linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
+        for j in range(3):  # the joint stops
+            pb.changeDynamics(
+                self.arm, j, jointLowerLimit=p.q_min[j], jointUpperLimit=p.q_max[j], physicsClientId=c
+            )
         # only the cup collides: the arm's own links would otherwise touch the vehicle-fixed
         # basket and each other at the joints
         for j in range(3):
@@ -222,6 +231,8 @@ class ArmPhysics:
     # -- state ----------------------------------------------------------------------------
     def joints(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Joint angles, rates and applied motor torques."""
+        if self.quiescent:
+            return self._sleep["joints"]
         st = pb.getJointStates(self.arm, [0, 1, 2], physicsClientId=self.cid)
         return (np.array([s[0] for s in st]), np.array([s[1] for s in st]), np.array([s[3] for s in st]))
 
@@ -233,6 +244,9 @@ class ArmPhysics:
         that is what lets the 3-DOF arm on the paper's elbow branch meet the seabed
         square on.
         """
+        if self.quiescent:
+            s = self._sleep
+            return self.pose[:3] + self.r_body @ s["face"], self.r_body @ s["axis"]
         ls = pb.getLinkState(self.arm, 3, computeForwardKinematics=True, physicsClientId=self.cid)
         pos, orn = np.array(ls[4]), ls[5]
         axis = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)[:, 2]
@@ -240,6 +254,9 @@ class ArmPhysics:
 
     def object_pose(self) -> NDArray[np.float64]:
         """World position of the starfish."""
+        if self.quiescent:
+            s = self._sleep
+            return self.pose[:3] + self.r_body @ s["object"] if s["in_basket"] else s["object"].copy()
         return np.array(pb.getBasePositionAndOrientation(self.target, physicsClientId=self.cid)[0])
 
     def in_basket(self) -> bool:
@@ -279,7 +296,14 @@ class ArmPhysics:
     def _wrench(
         self, pos: NDArray[np.float64], ext: NDArray[np.float64], acc: NDArray[np.float64]
     ) -> NDArray[np.float64]:
-        """Wrench on the vehicle at the mount, body frame."""
+        """Wrench on the vehicle about its body origin, body frame.
+
+        The arm's free body: each link's weight, buoyancy and drag less its inertial force,
+        the contact forces on the cup (pressing on the seabed or the starfish) and, while
+        the starfish is held, the constraint's reaction (its weight in water, drag and
+        inertia, as pybullet transmits them to the cup).
+        """
+        c = self.cid
         g = np.array([0.0, 0.0, self.g])
         f_total = np.zeros(3)
         m_total = np.zeros(3)
@@ -287,11 +311,14 @@ class ArmPhysics:
             f = m * g + ext[i] - m * acc[i]
             f_total += f
             m_total += np.cross(pos[i] - self.mount, f)
-        if self.grasped:
-            op = self.object_pose()
-            f = self.params.target_mass * g + self._object_forces()
+        for cp in pb.getContactPoints(bodyA=self.arm, linkIndexA=3, physicsClientId=c):
+            f = cp[9] * np.array(cp[7])  # normal force along the normal on B (towards A)
             f_total += f
-            m_total += np.cross(op - self.mount, f)
+            m_total += np.cross(np.array(cp[5]) - self.mount, f)
+        if self.constraint is not None:
+            f = np.array(pb.getConstraintState(self.constraint, physicsClientId=c)[:3])
+            f_total += f
+            m_total += np.cross(self.object_pose() - self.mount, f)
         rt = self.r_body.T
         m_mount = rt @ m_total
         # the moment about the vehicle's body origin
@@ -304,6 +331,7 @@ class ArmPhysics:
         if self.constraint is not None:
             if not on or self._load() > p.holding_force:
                 pb.removeConstraint(self.constraint, physicsClientId=c)
+                pb.setCollisionFilterPair(self.arm, self.target, 3, -1, 1, physicsClientId=c)
                 self.constraint = None
                 self.grasped = False
             return
@@ -341,6 +369,8 @@ class ArmPhysics:
                 physicsClientId=c,
             )
             pb.changeConstraint(self.constraint, maxForce=2 * p.holding_force, physicsClientId=c)
+            # held, the starfish and cup are one body: their contact would fight the constraint
+            pb.setCollisionFilterPair(self.arm, self.target, 3, -1, 0, physicsClientId=c)
             self.grasped = True
 
     def _load(self) -> float:
@@ -354,6 +384,52 @@ class ArmPhysics:
         st = pb.getConstraintState(self.constraint, physicsClientId=self.cid)
         _, axis = self.cup_pose()
         return max(0.0, float(np.asarray(st[:3]) @ axis))
+
+    # -- quiescent mode -------------------------------------------------------------------
+    def _fall_asleep(self, q_des: NDArray[np.float64], raw: tuple[float, ...]) -> None:
+        """Cache what the braked arm's outputs and static wrench need, in the body frame."""
+        pos, _ = self._link_states()
+        r = np.array([self.to_body(x) for x in pos])
+        m, v = np.array(self.link_masses), np.array(self.link_volumes)
+        face, axis = self.cup_pose()
+        obj = self.object_pose()
+        in_basket = self.in_basket()
+        self._sleep = {
+            "q_des_raw": raw,
+            "joints": self.joints(),
+            "m": float(m.sum()),
+            "v": float(v.sum()),
+            "m_r": (m @ r).tolist(),
+            "v_r": (v @ r).tolist(),
+            "face": self.to_body(face),
+            "axis": self.r_body.T @ axis,
+            "object": self.to_body(obj) if in_basket else obj,
+            "in_basket": in_basket,
+        }
+        self.quiescent = True
+
+    def _quiet_wrench(self) -> NDArray[np.float64]:
+        """Compute the static wrench: weight less buoyancy of each link, along world down.
+
+        F = g (sum m - rho sum V) c and M = g (sum m r - rho sum V r) x c, with c = R^T e_z.
+        """
+        s, (cx, cy, cz) = self._sleep, self.r_body[2].tolist()
+        g, rho = self.g, self.rho
+        k = g * (s["m"] - rho * s["v"])
+        sx, sy, sz = (g * (a - rho * b) for a, b in zip(s["m_r"], s["v_r"], strict=True))
+        return np.array([k * cx, k * cy, k * cz, sy * cz - sz * cy, sz * cx - sx * cz, sx * cy - sy * cx])
+
+    def _wake(self, pose: NDArray[np.float64]) -> None:
+        """Leave quiescent mode: the arm and basket to the vehicle, a basketed starfish with them."""
+        s = self._sleep
+        self.quiescent = False
+        self._settled_steps = 0
+        self.place(pose)
+        if s["in_basket"]:
+            orn = pb.getBasePositionAndOrientation(self.target, physicsClientId=self.cid)[1]
+            world = self.pose[:3] + self.r_body @ s["object"]
+            pb.resetBasePositionAndOrientation(self.target, world.tolist(), orn, physicsClientId=self.cid)
+            pb.resetBaseVelocity(self.target, [0, 0, 0], [0, 0, 0], physicsClientId=self.cid)
 
     # -- stepping -------------------------------------------------------------------------
     def step(
@@ -369,21 +445,27 @@ class ArmPhysics:
         """Advance ``dt`` seconds: move with the vehicle, track the setpoints, apply the fluid."""
         p, c = self.params, self.cid
         self.rho, self.g = rho, g
-        self.place(pose)
-        q, qd, _ = self.joints()
-        settled = (
-            not suction
-            and not self.grasped
-            and float(np.max(np.abs(q - q_des))) < 1e-3
-            and float(np.max(np.abs(qd_des))) == 0.0
-            and float(np.max(np.abs(qd))) < 1e-3
-        )
-        self._settled_steps = self._settled_steps + 1 if settled else 0
-        self.quiescent = self._settled_steps > 10
         if self.quiescent:
-            pos, _ = self._link_states()
-            ext = self._fluid_forces(pos, np.zeros((4, 3)))
-            self.wrench = self._wrench(pos, ext, np.zeros((4, 3)))
+            raw = tuple(map(float, q_des))
+            if not suction and not any(qd_des) and raw == self._sleep["q_des_raw"]:
+                self.pose = np.array(pose, dtype=float)
+                self.r_body = rotation(*self.pose[3:])
+                self.wrench = self._quiet_wrench()
+                return
+            self._wake(pose)
+        raw = tuple(map(float, q_des))
+        q_des = np.clip(np.asarray(q_des, dtype=float), p.q_min, p.q_max)
+        qd_des = np.asarray(qd_des, dtype=float)
+        braked = not suction and not self.grasped and not qd_des.any()
+        self.place(pose)
+        _, qd, _ = self.joints()
+        settled = braked and self._q_des_prev is not None and np.array_equal(q_des, self._q_des_prev)
+        settled = settled and float(np.max(np.abs(qd))) < 1e-3
+        self._q_des_prev = q_des.copy()
+        self._settled_steps = self._settled_steps + 1 if settled else 0
+        if self._settled_steps > 10:
+            self._fall_asleep(q_des, raw)
+            self.wrench = self._quiet_wrench()
             return
         pb.setJointMotorControlArray(
             self.arm,

@@ -31,6 +31,7 @@ class ArmFmu(ComponentFmu):
         Var("g", "input", start=9.81, unit="m/s2"),
         *(Var(f"q[{j}]", "output", start=STOW[j - 1], unit="rad") for j in _J),
         *(Var(f"qd[{j}]", "output", start=0.0, unit="rad/s") for j in _J),
+        *(Var(f"torque[{j}]", "output", start=0.0, unit="N.m", description="joint motor torque") for j in _J),
         *(Var(f"ee.{a}", "output", start=0.0, unit="m", description="cup face, world NED") for a in "xyz"),
         *(
             Var(f"ee_body.{a}", "output", start=0.0, unit="m", description="cup face, vehicle frame")
@@ -94,6 +95,7 @@ class ArmFmu(ComponentFmu):
             old.close()
         self.arm = ArmPhysics(params, q0=tuple(v[f"q0[{j}]"] for j in _J))
         self.arm.place(self._pose())
+        self._asleep = False
         self._publish()
 
     def _pose(self):
@@ -101,12 +103,24 @@ class ArmFmu(ComponentFmu):
 
     def _publish(self):
         v, a = self.v, self.arm
-        q, qd, _ = a.joints()
+        if a.quiescent and self._asleep:  # joints and body-frame points are as cached
+            face, obj = a.cup_pose()[0].tolist(), a.object_pose()
+            ob = a.to_body(obj).tolist()
+            for i, ax in enumerate("xyz"):
+                v[f"ee.{ax}"] = face[i]
+                v[f"object.{ax}"] = float(obj[i])
+                v[f"object_body.{ax}"] = ob[i]
+            for (n, _), x in zip(_TAU, a.wrench.tolist(), strict=True):
+                v[f"tau_arm.{n}"] = x
+            return
+        self._asleep = a.quiescent
+        q, qd, torque = a.joints()
         face, _ = a.cup_pose()
         obj = a.object_pose()
         for j in _J:
             v[f"q[{j}]"] = float(q[j - 1])
             v[f"qd[{j}]"] = float(qd[j - 1])
+            v[f"torque[{j}]"] = float(torque[j - 1])
         for i, ax in enumerate("xyz"):
             v[f"ee.{ax}"] = float(face[i])
             v[f"object.{ax}"] = float(obj[i])

@@ -195,3 +195,54 @@ def test_instances_are_independent_and_deterministic():
         c.close()
     assert runs[0][0].tobytes() == runs[1][0].tobytes()
     assert runs[0][1].tobytes() == runs[1][1].tobytes()
+
+
+def test_holding_a_starfish_adds_its_weight_in_water():
+    # a dense "starfish" (a stone, 1 kg at 2500 kg/m^3) so its 5.7 N weight in water stands out
+    p = ArmPhysicsParams(target_mass=1.0, target_density=2500.0)
+    a = ArmPhysics(p, q0=tuple(Q_PRE))
+    try:
+        hold(a, Q_PRE, 4.0)
+        assert approach(a)
+        lift(a)
+        hold(a, Q_PRE, 3.0, suction=True)
+        assert a.grasped
+        held = a.wrench.copy()
+        obj = a.to_body(a.object_pose())
+        a.step(0.1, Q_PRE, np.zeros(3), False, POSE, RHO, G)  # pump off, the stone drops
+        hold(a, Q_PRE, 3.0)
+        empty = a.wrench.copy()
+        w = p.target_mass * G * (1 - RHO / p.target_density)
+        np.testing.assert_allclose(held[:3] - empty[:3], [0, 0, w], atol=0.01 * w)
+        np.testing.assert_allclose(held[3:] - empty[3:], np.cross(obj, [0, 0, w]), atol=0.02 * w)
+    finally:
+        a.close()
+
+
+def test_joint_limits_hold_against_setpoints_beyond_them(arm):
+    hold(arm, np.array([0.0, 3.0, 0.8]), 6.0)  # beyond q_max of joints 2 and 3
+    q = arm.joints()[0]
+    assert q[1] <= P.q_max[1] + 0.01 and q[2] <= P.q_max[2] + 0.01
+
+
+def test_quiescent_mode_gives_the_full_physics_wrench_and_follows_the_vehicle():
+    a = ArmPhysics(P)
+    try:
+        q = np.array(a.q0)
+        for _ in range(11):  # braked, not yet quiescent
+            a.step(0.1, q, np.zeros(3), False, POSE, RHO, G)
+        assert not a.quiescent
+        full = a.wrench.copy()
+        face = a.to_body(a.cup_pose()[0])
+        a.step(0.1, q, np.zeros(3), False, POSE, RHO, G)
+        assert a.quiescent
+        np.testing.assert_allclose(a.wrench, full, atol=1e-3)
+        moved = POSE + np.array([1.0, -2.0, -3.0, 0.1, 0.05, 1.0])
+        a.step(0.1, q, np.zeros(3), False, moved, RHO, G)
+        assert a.quiescent
+        np.testing.assert_allclose(a.to_body(a.cup_pose()[0]), face, atol=1e-12)
+        a.step(0.1, q, np.zeros(3), True, moved, RHO, G)  # the pump wakes it, where it was
+        assert not a.quiescent
+        assert np.linalg.norm(a.to_body(a.cup_pose()[0]) - face) < 0.005
+    finally:
+        a.close()
