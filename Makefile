@@ -38,6 +38,7 @@ bench: fmus
 	$(PY) tools/bench/vehicle.py
 	$(PY) tools/bench/sensors.py
 	$(PY) tools/bench/arm.py
+	$(PY) tools/bench/camera.py
 
 clean:
 	rm -rf build runs scenarios/*.ssp .pytest_cache .mypy_cache .ruff_cache

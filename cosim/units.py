@@ -127,6 +127,7 @@ BUILTIN_UNITS: dict[str, Unit] = {
         _u("kg/s", kg=1, s=-1),
         _u("kg/m", kg=1, m=-1),
         _u("kg.m2/s", kg=1, m=2, s=-1),
+        _u("1/m", m=-1),
         _u("1/s", s=-1),
         _u("1/s2", s=-2),
         _u("N/m", kg=1, s=-2),

@@ -48,6 +48,7 @@ PRODUCT_FMUS = [
     "allocation_pinv",
     "arm_controller",
     "arm",
+    "camera",
     "mission",
 ]
 

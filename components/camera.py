@@ -1,0 +1,326 @@
+"""The down-looking camera and its starfish detector.
+
+A pybullet TinyRenderer view of the seabed and the starfish, lit by the vehicle's spot
+light through attenuating, backscattering water.
+
+Rendering gives the scene's albedo (flat ambient lighting) and the depth buffer; the
+underwater image is then formed per pixel (Jaffe-McGlamery style, single scattering,
+light co-located with the camera):
+
+    signal_k   = albedo_k * cone(alpha) * cos(alpha) * (R_ref / R)^2 * exp(-2 c_k R)
+    backscat_k = beta_k * cone(alpha) * (1 - exp(-2 c_k R))
+    sensor_k   = wb_k * (signal_k + backscat_k) + noise
+    pixel_k    = gain * sensor_k   (8 bits)
+
+with R the range along the pixel's ray, alpha its angle off the optical axis (the light's
+axis too), c_k the Beer-Lambert attenuation per channel (red is absorbed fastest),
+cone(alpha) the spot light's soft-edged cone, and wb_k = exp(2 c_k R_ref) the white
+balance a pilot sets at the working range. Noise is read noise plus shot noise, from a
+seeded generator; auto exposure then brings the frame's 90th percentile to
+``exposure_target`` within ``min_gain`` to ``max_gain`` (a far seabed cannot be
+brightened without limit), and the result is quantized to 8 bits. The incidence on the
+surface is taken as cos(alpha) (camera axis roughly normal to the seabed).
+
+Detection is colour segmentation against the frame itself: pixels whose red chromaticity
+r / (r + g + b) exceeds the frame's median by a margin and that are lit, labelled into
+connected blobs (scipy.ndimage); the largest blob of at least ``min_area_px`` is the
+starfish. Its centroid's ray, levelled with the vehicle's roll and pitch, meets the
+seabed at the DVL altitude: that is the position in the vehicle frame.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
+from numpy.typing import NDArray
+from scipy import ndimage
+
+from .frames import rotation
+
+__all__ = ["CameraParams", "Camera", "Detection"]
+
+
+@dataclass(frozen=True)
+class CameraParams:
+    """Camera, light, water and detector (PHYSICS.md: HFOV ~55 deg, c ~0.2-0.5 /m)."""
+
+    width: int = 128
+    height: int = 96
+    hfov_deg: float = 55.0
+    mount: tuple[float, float, float] = (0.30, 0.0, 0.35)  # body frame, under the hull
+    near: float = 0.05
+    far: float = 30.0
+    light_half_angle_deg: float = 30.0
+    light_edge_deg: float = 8.0
+    attenuation: tuple[float, float, float] = (0.45, 0.12, 0.09)  # c for R, G, B (1/m)
+    backscatter: tuple[float, float, float] = (0.01, 0.04, 0.06)  # beta for R, G, B
+    reference_range: float = 2.0
+    read_noise: float = 0.01
+    exposure_target: float = 0.7  # auto exposure: the frame's 90th percentile, of full scale
+    min_gain: float = 0.05
+    max_gain: float = 4.0
+    shot_noise: float = 0.02
+    seabed_rgb: tuple[float, float, float] = (0.45, 0.40, 0.33)
+    target_rgb: tuple[float, float, float] = (0.95, 0.45, 0.12)
+    target_radius: float = 0.10
+    target_thickness: float = 0.02
+    seafloor_depth: float = 6000.0
+    chroma_margin: float = 0.10
+    min_signal: float = 0.12  # mean over the channels, of full scale, for a pixel to count as lit
+    min_area_px: int = 6
+    tile_rendering: bool = True  # TinyRenderer draws only where the starfish can be
+
+    @property
+    def focal_px(self) -> float:
+        """Focal length in pixels."""
+        return (self.width / 2) / math.tan(math.radians(self.hfov_deg) / 2)
+
+
+@dataclass
+class Detection:
+    """What the detector reports for one frame."""
+
+    detected: bool = False
+    position: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))  # vehicle frame
+    pixel: tuple[float, float] = (0.0, 0.0)  # centroid (u right, v down)
+    confidence: float = 0.0
+    area_px: int = 0
+
+
+class Camera:
+    """One camera's own pybullet scene (DIRECT client): the seabed and the starfish."""
+
+    def __init__(self, params: CameraParams | None = None, seed: int = 0) -> None:
+        self.params = p = params or CameraParams()
+        self.rng = np.random.default_rng(seed)
+        self.cid = pb.connect(pb.DIRECT)
+        c = self.cid
+        bed = pb.createVisualShape(
+            pb.GEOM_BOX, halfExtents=[200, 200, 0.5], rgbaColor=[*p.seabed_rgb, 1], physicsClientId=c
+        )
+        self.seabed = pb.createMultiBody(
+            0, -1, bed, basePosition=[0, 0, p.seafloor_depth + 0.5], physicsClientId=c
+        )
+        self.target = self._starfish()
+        self.set_target(np.array([0.0, 0.0, p.seafloor_depth - p.target_thickness / 2]))
+        w, h, f = p.width, p.height, p.focal_px
+        vfov = 2 * math.degrees(math.atan((h / 2) / f))
+        self._proj = pb.computeProjectionMatrixFOV(vfov, w / h, p.near, p.far)
+        # per-pixel geometry: the ray (x right, y down, z along the axis) and its angle
+        u = np.arange(w) + 0.5 - w / 2
+        v = np.arange(h) + 0.5 - h / 2
+        uu, vv = np.meshgrid(u / f, v / f)
+        self._ray_len = np.sqrt(1 + uu**2 + vv**2)
+        cos_a = 1 / self._ray_len
+        alpha = np.degrees(np.arccos(cos_a))
+        edge = np.clip((p.light_half_angle_deg + p.light_edge_deg / 2 - alpha) / p.light_edge_deg, 0, 1)
+        cone = edge * edge * (3 - 2 * edge)  # smoothstep across the cone's edge
+        f32 = np.float32
+        self._ray_len = self._ray_len.astype(f32)
+        c_k = np.array(p.attenuation)
+        self._minus_2c = (-2 * c_k).astype(f32)
+        self._incidence = (cone * cos_a * p.reference_range**2)[..., None].astype(f32)
+        self._beta_cone = (cone[..., None] * np.array(p.backscatter)).astype(f32)
+        self._wb = np.exp(2 * c_k * p.reference_range).astype(f32)
+        n = (h // 4 + (h % 4 > 0)) * (w // 4 + (w % 4 > 0))
+        self._p90 = max(1, round(0.1 * n))
+        self.gain = 1.0
+        self.image = np.zeros((h, w, 3), dtype=np.uint8)
+        self._rays_body = np.stack([-vv, uu, np.ones_like(uu)], axis=-1).astype(np.float32)
+        # TinyRenderer's colour of the seabed: the 8-bit value of its rgba
+        self._seabed_albedo = (np.floor(np.array(p.seabed_rgb) * 255) / 255).astype(np.float32)
+
+    def _starfish(self) -> int:
+        """Build a five-armed starfish: a central disc and five arms, flat on its face."""
+        p, c = self.params, self.cid
+        r = p.target_radius
+        frames, orns = [[0.0, 0.0, 0.0]], [[0.0, 0.0, 0.0, 1.0]]
+        for k in range(5):
+            a = 2 * math.pi * k / 5
+            frames.append([0.5 * r * math.cos(a), 0.5 * r * math.sin(a), 0.0])
+            orns.append(list(pb.getQuaternionFromEuler([0, 0, a])))
+        shape = pb.createVisualShapeArray(
+            [pb.GEOM_CYLINDER] + [pb.GEOM_BOX] * 5,
+            radii=[0.3 * r] + [0.0] * 5,
+            lengths=[p.target_thickness] + [0.0] * 5,
+            halfExtents=[[0, 0, 0]] + [[0.5 * r, 0.16 * r, p.target_thickness / 2]] * 5,
+            rgbaColors=[[*p.target_rgb, 1]] * 6,
+            visualFramePositions=frames,
+            visualFrameOrientations=orns,
+            physicsClientId=c,
+        )
+        return pb.createMultiBody(0, -1, shape, physicsClientId=c)
+
+    def close(self) -> None:
+        """Disconnect the renderer's client."""
+        if self.cid >= 0:
+            try:
+                pb.disconnect(self.cid)
+            finally:
+                self.cid = -1
+
+    def set_target(self, position: NDArray[np.float64], yaw: float = 0.0) -> None:
+        """Put the starfish (its centre, world NED) where the arm or the scenario says."""
+        q = pb.getQuaternionFromEuler([0, 0, yaw])
+        pb.resetBasePositionAndOrientation(
+            self.target, list(map(float, position)), q, physicsClientId=self.cid
+        )
+
+    def camera_pose(self, pose: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """World position of the camera and the body-to-world rotation, from the vehicle pose."""
+        r = rotation(*pose[3:6])
+        return np.asarray(pose[:3]) + r @ np.array(self.params.mount), r
+
+    def _view(
+        self, pose: NDArray[np.float64]
+    ) -> tuple[list[float], NDArray[np.float64], NDArray[np.float64]]:
+        eye, r = self.camera_pose(pose)
+        axis, up = r[:, 2], r[:, 0]  # looking along body z (down), image top towards body x
+        return pb.computeViewMatrix(eye.tolist(), (eye + axis).tolist(), up.tolist()), eye, r
+
+    def _tiny(self, width: int, height: int, view: list[float], proj: list[float]) -> tuple[NDArray, NDArray]:
+        """Albedo (flat ambient light) and distance along the axis, from TinyRenderer."""
+        p = self.params
+        _, _, rgba, depth, _ = pb.getCameraImage(
+            width,
+            height,
+            view,
+            proj,
+            renderer=pb.ER_TINY_RENDERER,
+            lightAmbientCoeff=1.0,
+            lightDiffuseCoeff=0.0,
+            lightSpecularCoeff=0.0,
+            shadow=0,
+            flags=pb.ER_NO_SEGMENTATION_MASK,
+            physicsClientId=self.cid,
+        )
+        f32 = np.float32
+        albedo = np.asarray(rgba).reshape(height, width, 4)[..., :3].astype(f32) * f32(1 / 255)
+        d = np.asarray(depth, dtype=f32).reshape(height, width)
+        return albedo, f32(p.far * p.near) / (f32(p.far) - f32(p.far - p.near) * d)
+
+    def render_albedo(self, pose: NDArray[np.float64]) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        """Render the whole frame with TinyRenderer: albedo (H, W, 3), distance along the axis (H, W)."""
+        p = self.params
+        view, _, _ = self._view(pose)
+        return self._tiny(p.width, p.height, view, self._proj)
+
+    def _render_tiled(self, pose: NDArray[np.float64]) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        """Render the same frame, TinyRenderer drawing only the tile the starfish can cover.
+
+        The rest of the view is the flat, uniform seabed, whose albedo and distance are
+        exact in closed form (the ray meets the plane z = seafloor_depth); the tile comes
+        from TinyRenderer through an off-axis frustum of the same camera.
+        """
+        p = self.params
+        view, eye, r = self._view(pose)
+        down = self._rays_body @ r[2, :].astype(np.float32)  # world-down component of each ray
+        with np.errstate(divide="ignore"):
+            z = np.where(down > 1e-6, (p.seafloor_depth - eye[2]) / down, p.far).astype(np.float32)
+        z = np.minimum(z, np.float32(p.far))
+        albedo = np.broadcast_to(self._seabed_albedo, (p.height, p.width, 3)).copy()
+        albedo[z >= p.far] = 0.0
+        # the starfish's bounding sphere in the image
+        centre = np.array(pb.getBasePositionAndOrientation(self.target, physicsClientId=self.cid)[0])
+        rel = r.T @ (centre - eye)  # body frame: x forward, y starboard, z along the axis
+        depth_c = rel[2]
+        radius = 1.1 * p.target_radius + p.target_thickness
+        if depth_c - radius <= p.near:
+            return self.render_albedo(pose) if depth_c + radius > p.near else (albedo, z)
+        f = p.focal_px
+        u = f * rel[1] / depth_c + p.width / 2
+        v = -f * rel[0] / depth_c + p.height / 2
+        rad = f * radius / (depth_c - radius) + 2
+        u0, u1 = max(0, int(u - rad)), min(p.width, int(u + rad) + 1)
+        v0, v1 = max(0, int(v - rad)), min(p.height, int(v + rad) + 1)
+        if u0 >= u1 or v0 >= v1:
+            return albedo, z
+        n, fa = p.near, p.far
+        left, right = (u0 - p.width / 2) / f * n, (u1 - p.width / 2) / f * n
+        top, bottom = (p.height / 2 - v0) / f * n, (p.height / 2 - v1) / f * n
+        proj = [
+            2 * n / (right - left),
+            0,
+            0,
+            0,
+            0,
+            2 * n / (top - bottom),
+            0,
+            0,
+            (right + left) / (right - left),
+            (top + bottom) / (top - bottom),
+            -(fa + n) / (fa - n),
+            -1,
+            0,
+            0,
+            -2 * fa * n / (fa - n),
+            0,
+        ]
+        tile, tile_z = self._tiny(u1 - u0, v1 - v0, view, proj)
+        albedo[v0:v1, u0:u1] = tile
+        z[v0:v1, u0:u1] = tile_z
+        return albedo, z
+
+    def render(self, pose: NDArray[np.float64]) -> NDArray[np.uint8]:
+        """Render the noisy 8-bit RGB image seen from the vehicle pose (x, y, z, phi, theta, psi)."""
+        p = self.params
+        albedo, z = self.render_albedo(pose) if not p.tile_rendering else self._render_tiled(pose)
+        f32 = np.float32
+        rng = (z * self._ray_len)[..., None]
+        ext = np.exp(self._minus_2c * rng)
+        # sensor units: the white-balanced signal and backscatter, noise added there
+        sensor = albedo * (self._incidence / (rng * rng)) * ext + self._beta_cone * (1 - ext)
+        sensor *= self._wb
+        sigma = np.sqrt(f32(p.read_noise**2) + f32(p.shot_noise**2) * sensor)
+        sensor += sigma * self.rng.standard_normal(sensor.shape, dtype=f32)
+        # auto exposure: the 90th percentile of the frame towards mid-scale, within the gain range
+        level = float(np.partition(sensor[::4, ::4].ravel(), -self._p90)[-self._p90])
+        self.gain = min(p.max_gain, max(p.min_gain, p.exposure_target / max(level, 1e-6)))
+        sensor *= f32(self.gain * 255)
+        np.clip(sensor, 0, 255, out=sensor)
+        self.image = (sensor + f32(0.5)).astype(np.uint8)
+        return self.image
+
+    def detect(self, image: NDArray[np.uint8], altitude: float, roll: float, pitch: float) -> Detection:
+        """Find the starfish in ``image``; place it with the altitude and the attitude."""
+        p = self.params
+        img = image.astype(np.float32) * np.float32(1 / 255)
+        total = img.sum(axis=2)
+        # red chromaticity, averaged over 3 x 3 pixels against single-pixel noise
+        chroma = ndimage.uniform_filter(img[..., 0] / np.maximum(total, 1e-6), 3, mode="nearest")
+        background = float(np.median(chroma[::4, ::4]))
+        mask = (chroma > background + p.chroma_margin) & (total > 3 * p.min_signal)
+        labels, n = ndimage.label(mask)
+        if n == 0:
+            return Detection()
+        areas = np.bincount(labels.ravel())[1:]
+        best = int(np.argmax(areas)) + 1
+        area = int(areas[best - 1])
+        if area < p.min_area_px:
+            return Detection()
+        vs, us = np.nonzero(labels == best)
+        u, v = float(us.mean()) + 0.5, float(vs.mean()) + 0.5
+        f = p.focal_px
+        ray_cam = np.array([(u - p.width / 2) / f, (v - p.height / 2) / f, 1.0])  # right, down, axis
+        ray_body = np.array([-ray_cam[1], ray_cam[0], 1.0])  # image up is forward, right is starboard
+        level = rotation(roll, pitch, 0.0) @ ray_body
+        height = altitude - p.target_thickness / 2  # to the starfish centre
+        position = (
+            np.array(p.mount) + ray_body * (height / level[2]) if level[2] > 1e-6 and height > 0 else None
+        )
+        if position is None:
+            return Detection()
+        expected = math.pi * (0.8 * p.target_radius * f / max(height, 1e-3)) ** 2  # the star fills ~64 %
+        contrast = float(chroma[labels == best].mean() - background)
+        confidence = min(1.0, area / expected) * min(1.0, contrast / (2 * p.chroma_margin))
+        return Detection(True, position, (u, v), confidence, area)
+
+    def save_png(self, path: str | Path) -> None:
+        """Write the last image as a PNG (Pillow)."""
+        from PIL import Image
+
+        Image.fromarray(self.image).save(path)

@@ -1,0 +1,110 @@
+"""Camera FMU: the down-looking view rendered with pybullet's TinyRenderer, the spot light,
+water attenuation, backscatter and noise, and the starfish detector."""
+
+from pathlib import Path
+
+import numpy as np
+
+from components.camera import Camera, CameraParams
+from fmus_src.common.runtime import ComponentFmu, Var
+
+_P = CameraParams()
+_ETA = (("x", "m"), ("y", "m"), ("z", "m"), ("phi", "rad"), ("theta", "rad"), ("psi", "rad"))
+
+
+class CameraFmu(ComponentFmu):
+    """True vehicle pose, starfish position, altitude and attitude in; the detection out.
+
+    The starfish pose is an input so the rendered starfish follows the arm once grasped.
+    The detector places the starfish with the DVL altitude and the estimated roll and
+    pitch, as the vehicle would. ``save_frames`` writes every ``save_every``-th frame as a
+    PNG into ``frame_dir``.
+    """
+
+    STEP_SIZE = 0.1
+    VARIABLES = (
+        *(Var(f"eta.{n}", "input", start=0.0, unit=u, description="true vehicle pose, NED") for n, u in _ETA),
+        *(
+            Var(f"target.{a}", "input", start=s, unit="m", description="starfish centre, world NED")
+            for a, s in zip("xyz", (0.0, 0.0, _P.seafloor_depth - _P.target_thickness / 2), strict=True)
+        ),
+        Var("target_yaw", "input", start=0.0, unit="rad"),
+        Var("altitude", "input", start=2.0, unit="m", description="DVL altitude"),
+        Var("phi_hat", "input", start=0.0, unit="rad", description="estimated roll"),
+        Var("theta_hat", "input", start=0.0, unit="rad", description="estimated pitch"),
+        Var("detected", "output", type="Boolean", start=False),
+        *(
+            Var(
+                f"target_body.{a}",
+                "output",
+                start=0.0,
+                unit="m",
+                description="detected starfish, vehicle frame",
+            )
+            for a in "xyz"
+        ),
+        Var("pixel.u", "output", start=0.0, description="centroid column (right)"),
+        Var("pixel.v", "output", start=0.0, description="centroid row (down)"),
+        Var("confidence", "output", start=0.0, min=0.0, max=1.0),
+        Var("area_px", "output", type="Integer", start=0),
+        Var("gain", "output", start=1.0, description="auto exposure gain"),
+        Var("width", "parameter", type="Integer", start=_P.width, min=8),
+        Var("height", "parameter", type="Integer", start=_P.height, min=8),
+        Var("hfov", "parameter", start=_P.hfov_deg, unit="deg", min=1.0, max=170.0),
+        *(
+            Var(f"mount.{a}", "parameter", start=m, unit="m", description="camera, vehicle frame")
+            for a, m in zip("xyz", _P.mount, strict=True)
+        ),
+        Var("light_half_angle", "parameter", start=_P.light_half_angle_deg, unit="deg", min=1.0, max=89.0),
+        *(
+            Var(f"c.{k}", "parameter", start=c, unit="1/m", min=0.0, description="Beer-Lambert attenuation")
+            for k, c in zip("rgb", _P.attenuation, strict=True)
+        ),
+        Var("read_noise", "parameter", start=_P.read_noise, min=0.0),
+        Var("seafloor_depth", "parameter", start=_P.seafloor_depth, unit="m", min=0.0),
+        Var("seed", "parameter", type="Integer", start=0),
+        Var("save_frames", "parameter", type="Boolean", start=False),
+        Var("save_every", "parameter", type="Integer", start=10, min=1),
+        Var("frame_dir", "parameter", type="String", start="frames"),
+    )
+
+    def initialize(self):
+        v = self.v
+        params = CameraParams(
+            width=int(v["width"]),
+            height=int(v["height"]),
+            hfov_deg=v["hfov"],
+            mount=tuple(v[f"mount.{a}"] for a in "xyz"),
+            light_half_angle_deg=v["light_half_angle"],
+            attenuation=tuple(v[f"c.{k}"] for k in "rgb"),
+            read_noise=v["read_noise"],
+            seafloor_depth=v["seafloor_depth"],
+        )
+        old = getattr(self, "camera", None)
+        if old is not None:  # initialize is idempotent: a fresh scene from the latest parameters
+            old.close()
+        self.camera = Camera(params, seed=int(v["seed"]))
+        self.frame = 0
+
+    def step(self, t, dt):
+        v, cam = self.v, self.camera
+        cam.set_target(np.array([v["target.x"], v["target.y"], v["target.z"]]), v["target_yaw"])
+        image = cam.render(np.array([v[f"eta.{n}"] for n, _ in _ETA]))
+        d = cam.detect(image, v["altitude"], v["phi_hat"], v["theta_hat"])
+        v["detected"] = d.detected
+        for i, a in enumerate("xyz"):
+            v[f"target_body.{a}"] = float(d.position[i])
+        v["pixel.u"], v["pixel.v"] = d.pixel
+        v["confidence"] = d.confidence
+        v["area_px"] = d.area_px
+        v["gain"] = cam.gain
+        if v["save_frames"] and self.frame % int(v["save_every"]) == 0:
+            out = Path(v["frame_dir"])
+            out.mkdir(parents=True, exist_ok=True)
+            cam.save_png(out / f"{self.instance_name}_{self.frame:06d}.png")
+        self.frame += 1
+
+    def terminate(self):
+        cam = getattr(self, "camera", None)
+        if cam is not None:
+            cam.close()
