@@ -33,6 +33,9 @@ class ArmGeometry:
     q_min: tuple[float, float, float] = (-math.pi, -math.pi / 2, -math.radians(170))
     q_max: tuple[float, float, float] = (math.pi, math.pi / 2 + 0.6, 0.0)
     base: tuple[float, float, float] = (0.45, 0.0, 0.30)
+    #: the end effector (suction cup face) sits ``tool`` m from the wrist, at right angles
+    #: to the forearm (towards +z, down, when the forearm is level); 0 puts it at the wrist
+    tool: float = 0.0
 
 
 def ik(target: NDArray[np.float64], g: ArmGeometry) -> tuple[NDArray[np.float64], bool]:
@@ -41,14 +44,15 @@ def ik(target: NDArray[np.float64], g: ArmGeometry) -> tuple[NDArray[np.float64]
     Unreachable targets return the nearest stretched configuration and False (never NaN).
     """
     x, y, z = (float(v) for v in target)
-    c3 = (x * x + y * y + z * z - g.l1**2 - g.l2**2) / (2 * g.l1 * g.l2)
+    # a tool at right angles to the forearm is a longer forearm turned by delta
+    l2 = math.hypot(g.l2, g.tool)
+    delta = math.atan2(g.tool, g.l2)
+    c3 = (x * x + y * y + z * z - g.l1**2 - l2**2) / (2 * g.l1 * l2)
     reachable = -1.0 <= c3 <= 1.0
     t3 = -math.acos(min(1.0, max(-1.0, c3)))  # eq. 2
     t1 = math.atan2(y, x)  # eq. 1
-    t2 = math.atan2(z, math.hypot(x, y)) - math.atan2(
-        g.l2 * math.sin(t3), g.l1 + g.l2 * math.cos(t3)
-    )  # eq. 3
-    q = np.array([t1, t2, t3])
+    t2 = math.atan2(z, math.hypot(x, y)) - math.atan2(l2 * math.sin(t3), g.l1 + l2 * math.cos(t3))  # eq. 3
+    q = np.array([t1, t2, t3 - delta])
     within = all(lo - 1e-12 <= v <= hi + 1e-12 for v, lo, hi in zip(q, g.q_min, g.q_max, strict=True))
     return q, bool(reachable and within)
 
@@ -56,8 +60,10 @@ def ik(target: NDArray[np.float64], g: ArmGeometry) -> tuple[NDArray[np.float64]
 def fk(q: NDArray[np.float64], g: ArmGeometry) -> NDArray[np.float64]:
     """End-effector position in the arm base frame."""
     t1, t2, t3 = (float(v) for v in q)
-    r = g.l1 * math.cos(t2) + g.l2 * math.cos(t2 + t3)
-    return np.array([r * math.cos(t1), r * math.sin(t1), g.l1 * math.sin(t2) + g.l2 * math.sin(t2 + t3)])
+    f = t2 + t3  # forearm pitch; the tool is at right angles to it
+    r = g.l1 * math.cos(t2) + g.l2 * math.cos(f) - g.tool * math.sin(f)
+    z = g.l1 * math.sin(t2) + g.l2 * math.sin(f) + g.tool * math.cos(f)
+    return np.array([r * math.cos(t1), r * math.sin(t1), z])
 
 
 @dataclass

@@ -25,7 +25,8 @@ Detection is colour segmentation against the frame itself: pixels whose red chro
 r / (r + g + b) exceeds the frame's median by a margin and that are lit, labelled into
 connected blobs (scipy.ndimage); the largest blob of at least ``min_area_px`` is the
 starfish. Its centroid's ray, levelled with the vehicle's roll and pitch, meets the
-seabed at the DVL altitude: that is the position in the vehicle frame.
+seabed at the DVL altitude (less the camera's height on the vehicle): that is the
+position in the vehicle frame.
 """
 
 from __future__ import annotations
@@ -286,7 +287,11 @@ class Camera:
         return self.image
 
     def detect(self, image: NDArray[np.uint8], altitude: float, roll: float, pitch: float) -> Detection:
-        """Find the starfish in ``image``; place it with the altitude and the attitude."""
+        """Find the starfish in ``image``; place it with the altitude and the attitude.
+
+        ``altitude`` is the vehicle origin's height above the seabed (the DVL's), ``roll``
+        and ``pitch`` the vehicle's (estimated) attitude.
+        """
         p = self.params
         img = image.astype(np.float32) * np.float32(1 / 255)
         total = img.sum(axis=2)
@@ -307,8 +312,10 @@ class Camera:
         f = p.focal_px
         ray_cam = np.array([(u - p.width / 2) / f, (v - p.height / 2) / f, 1.0])  # right, down, axis
         ray_body = np.array([-ray_cam[1], ray_cam[0], 1.0])  # image up is forward, right is starboard
-        level = rotation(roll, pitch, 0.0) @ ray_body
-        height = altitude - p.target_thickness / 2  # to the starfish centre
+        r_level = rotation(roll, pitch, 0.0)
+        level = r_level @ ray_body
+        # the camera's height above the starfish centre, from the vehicle origin's altitude
+        height = altitude - float(r_level[2] @ np.array(p.mount)) - p.target_thickness / 2
         position = (
             np.array(p.mount) + ray_body * (height / level[2]) if level[2] > 1e-6 and height > 0 else None
         )

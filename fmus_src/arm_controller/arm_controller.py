@@ -43,6 +43,7 @@ class ArmControllerFmu(ComponentFmu):
         Var("done", "output", type="Boolean", start=True, description="the trajectory has ended"),
         Var("l1", "parameter", start=_G.l1, unit="m", min=0.01),
         Var("l2", "parameter", start=_G.l2, unit="m", min=0.01),
+        Var("tool", "parameter", start=_G.tool, unit="m", min=0.0, description="cup face from the wrist"),
         *(
             Var(f"base.{a}", "parameter", start=b, unit="m", description="arm base in the vehicle frame")
             for a, b in zip("xyz", _G.base, strict=True)
@@ -66,6 +67,7 @@ class ArmControllerFmu(ComponentFmu):
             tuple(v[f"q_min[{j}]"] for j in _J),
             tuple(v[f"q_max[{j}]"] for j in _J),
             tuple(v[f"base.{a}"] for a in "xyz"),
+            v["tool"],
         )
         self.model = ArmController(
             g,

@@ -29,7 +29,7 @@ class CameraFmu(ComponentFmu):
             for a, s in zip("xyz", (0.0, 0.0, _P.seafloor_depth - _P.target_thickness / 2), strict=True)
         ),
         Var("target_yaw", "input", start=0.0, unit="rad"),
-        Var("altitude", "input", start=2.0, unit="m", description="DVL altitude"),
+        Var("altitude", "input", start=2.35, unit="m", description="DVL altitude of the vehicle origin"),
         Var("phi_hat", "input", start=0.0, unit="rad", description="estimated roll"),
         Var("theta_hat", "input", start=0.0, unit="rad", description="estimated pitch"),
         Var("detected", "output", type="Boolean", start=False),

@@ -84,3 +84,18 @@ def test_quintic_is_rest_to_rest_and_respects_the_speed_limit():
     q, v, a = traj.at(traj.duration)
     assert np.allclose(q, [1.5, 0, 0]) and not v.any() and not a.any()
     assert isinstance(traj, Quintic)
+
+
+def test_ik_with_a_tool_at_right_angles_to_the_forearm_round_trips():
+    from dataclasses import replace
+
+    g = replace(ArmGeometry(), tool=0.05)
+    rng = np.random.default_rng(9)
+    n = 0
+    for _ in range(2000):
+        target = rng.uniform([-0.2, -0.6, 0.0], [0.9, 0.6, 0.9])
+        q, ok = ik(target, g)
+        if ok:
+            n += 1
+            np.testing.assert_allclose(fk(q, g), target, atol=1e-9)
+    assert n > 200

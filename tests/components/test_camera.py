@@ -80,7 +80,7 @@ def test_starfish_detected_within_5_cm_at_working_altitude(camera, altitude):
     for _ in range(n):
         pose = vehicle_pose(rng, altitude)
         truth = starfish_in_view(camera, rng, pose, altitude)
-        d = camera.detect(camera.render(pose), altitude, pose[3], pose[4])
+        d = camera.detect(camera.render(pose), altitude + P.mount[2], pose[3], pose[4])
         if d.detected:
             hits += 1
             assert np.linalg.norm(d.position - truth) < 0.05
@@ -93,7 +93,7 @@ def test_not_detected_beyond_the_light(camera):
     for _ in range(30):
         pose = vehicle_pose(rng, 10.0)
         starfish_in_view(camera, rng, pose, 10.0)
-        assert not camera.detect(camera.render(pose), 10.0, pose[3], pose[4]).detected
+        assert not camera.detect(camera.render(pose), 10.0 + P.mount[2], pose[3], pose[4]).detected
 
 
 def test_no_false_detection_on_an_empty_seabed(camera):
@@ -102,7 +102,7 @@ def test_no_false_detection_on_an_empty_seabed(camera):
     for altitude in (0.8, 1.5, 2.5, 4.0, 6.0, 10.0, 20.0):
         for _ in range(60):
             pose = vehicle_pose(rng, altitude)
-            assert not camera.detect(camera.render(pose), altitude, pose[3], pose[4]).detected
+            assert not camera.detect(camera.render(pose), altitude + P.mount[2], pose[3], pose[4]).detected
 
 
 def test_frames_are_deterministic_per_seed_and_instances_independent(tmp_path):
@@ -113,8 +113,8 @@ def test_frames_are_deterministic_per_seed_and_instances_independent(tmp_path):
             cam.set_target(np.array([1e3, 1e3, P.seafloor_depth]))
         b.set_target(np.array([0.3, 0.0, P.seafloor_depth - 0.01]))  # only b sees the starfish
         img_a, img_b, img_c = a.render(pose), b.render(pose), c.render(pose)
-        assert not a.detect(img_a, 2.0, 0, 0).detected
-        assert b.detect(img_b, 2.0, 0, 0).detected
+        assert not a.detect(img_a, 2.35, 0, 0).detected
+        assert b.detect(img_b, 2.35, 0, 0).detected
         assert img_a.tobytes() != img_c.tobytes()  # another seed, other noise
         b.set_target(np.array([0.0, 0.0, P.seafloor_depth - 0.01]))
         a.set_target(np.array([0.0, 0.0, P.seafloor_depth - 0.01]))

@@ -13,7 +13,7 @@ START = {
     "eta.z": 6000.0 - 2.0 - 0.35,
     "target.x": 0.5,
     "target.y": -0.1,
-    "altitude": 2.0,
+    "altitude": 2.35,
     "seed": 4,
 }
 OUT = ["detected", "target_body.x", "target_body.y", "target_body.z", "confidence"]
@@ -31,7 +31,7 @@ def test_detection_through_fmi_equals_the_component(product_fmus):
     try:
         cam.set_target(np.array([0.5, -0.1, 6000.0 - 0.01]))
         for _ in range(5):
-            d = cam.detect(cam.render(np.array([0.3, 0, 6000.0 - 2.35, 0, 0, 0])), 2.0, 0, 0)
+            d = cam.detect(cam.render(np.array([0.3, 0, 6000.0 - 2.35, 0, 0, 0])), 2.35, 0, 0)
     finally:
         cam.close()
     assert res["detected"][-1] and d.detected
