@@ -98,6 +98,9 @@ class ArmController:
     max_speed: float = 0.5
     min_duration: float = 1.0
     feed_forward: bool = True
+    #: anti-windup of eq. 4: the setpoint leads the measured joint by at most this (rad),
+    #: so a blocked arm (in contact, at a stop) does not integrate an ever larger push
+    max_lead: float = 0.2
 
     def __post_init__(self) -> None:
         self.q_des = np.zeros(3)
@@ -150,7 +153,13 @@ class ArmController:
         ff = qddt if self.feed_forward else 0.0
         qdd = ff + np.array(self.kv) * (qdt - qd) + np.array(self.kp) * (qt - q)  # eq. 4
         self.qd_des = self.qd_des + qdd * dt
-        self.q_des = self.q_des + self.qd_des * dt
+        q_des = self.q_des + self.qd_des * dt
+        g = self.geometry
+        lo = np.maximum(np.asarray(q) - self.max_lead, g.q_min)
+        hi = np.minimum(np.asarray(q) + self.max_lead, g.q_max)
+        self.q_des = np.clip(q_des, lo, hi)
+        clamped = self.q_des != q_des
+        self.qd_des[clamped] = 0.0
         return qdd
 
     @property

@@ -51,7 +51,7 @@ class ArmPhysicsParams:
     cup_length: float = 0.05
     buoyancy_fraction: float = 0.6  # buoyancy of the links / their weight (in 1025 kg/m^3 water)
     base: tuple[float, float, float] = ArmGeometry.base
-    max_torque: tuple[float, float, float] = (200.0, 200.0, 120.0)
+    max_torque: tuple[float, float, float] = (80.0, 80.0, 50.0)  # several times the wet gravity load
     q_min: tuple[float, float, float] = ArmGeometry.q_min
     q_max: tuple[float, float, float] = ArmGeometry.q_max
     drag_cd: float = 1.0
@@ -65,7 +65,11 @@ class ArmPhysicsParams:
     target_density: float = 1100.0
     target: tuple[float, float] = (30.0, 8.0)  # north, east on the seabed
     seafloor_depth: float = 6000.0
-    basket: tuple[float, float, float] = (0.30, 0.35, 0.55)  # centre of the tray floor, body frame
+    basket: tuple[float, float, float] = (
+        0.95,
+        0.35,
+        0.40,
+    )  # tray floor centre, body frame: ahead of the hull
     basket_size: float = 0.30
     time_step: float = 1.0 / 240.0
 

@@ -62,7 +62,7 @@ class CameraParams:
     reference_range: float = 2.0
     read_noise: float = 0.01
     exposure_target: float = 0.7  # auto exposure: the frame's 90th percentile, of full scale
-    min_gain: float = 0.05
+    min_gain: float = 1e-3  # exposure spans 1/10000 s to 1/10 s
     max_gain: float = 4.0
     shot_noise: float = 0.02
     seabed_rgb: tuple[float, float, float] = (0.45, 0.40, 0.33)
@@ -308,6 +308,8 @@ class Camera:
         if area < p.min_area_px:
             return Detection()
         vs, us = np.nonzero(labels == best)
+        if vs.min() == 0 or us.min() == 0 or vs.max() == p.height - 1 or us.max() == p.width - 1:
+            return Detection()  # cut by the frame's edge: its centroid would be biased
         u, v = float(us.mean()) + 0.5, float(vs.mean()) + 0.5
         f = p.focal_px
         ray_cam = np.array([(u - p.width / 2) / f, (v - p.height / 2) / f, 1.0])  # right, down, axis

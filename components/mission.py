@@ -75,6 +75,9 @@ class MissionParams:
     contact_overshoot: float = 0.02
     lift_height: float = 0.30
     basket: tuple[float, float, float] = (0.30, 0.35, 0.55)
+    #: where the target should sit in the vehicle frame (x forward, y starboard) when
+    #: hovering: under the camera and inside the arm's workspace
+    grasp_offset: tuple[float, float] = (0.0, 0.0)
     arm_tolerance: float = 0.02
     init_time: float = 5.0
     timeouts: dict[int, float] = field(
@@ -248,7 +251,16 @@ class Mission:
                 )
             assert self.target_world is not None
             z = self._depth_at(p.grasp_altitude) if self.seabed is not None else o.waypoint[2]
-            o.waypoint = np.array([self.target_world[0], self.target_world[1], z, o.waypoint[3]])
+            c, s = math.cos(o.waypoint[3]), math.sin(o.waypoint[3])
+            dx, dy = p.grasp_offset
+            o.waypoint = np.array(
+                [
+                    self.target_world[0] - c * dx + s * dy,
+                    self.target_world[1] - s * dx - c * dy,
+                    z,
+                    o.waypoint[3],
+                ]
+            )
             if self._settled(self._close(i.pose, o.waypoint, p.hover_tolerance * 3), i.t):
                 self._go(Phase.HOVER, i.t)
         elif ph == Phase.HOVER:
@@ -276,6 +288,7 @@ class Mission:
             o.arm_target = self.target_vehicle + np.array([0.0, 0.0, p.contact_overshoot])
             o.suction = True
             if i.grasped:
+                o.arm_target = np.array(i.ee, dtype=float)  # hold the cup where it sealed: no pressing
                 self._go(Phase.SUCTION, i.t)
         elif ph == Phase.SUCTION:
             if not i.grasped:

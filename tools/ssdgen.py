@@ -239,7 +239,125 @@ def station_keeping(allocation: str = "allocation") -> Scenario:
     return s
 
 
+ETA = ("eta.x", "eta.y", "eta.z", "eta.phi", "eta.theta", "eta.psi")
+TAU_ARM = ("tau_arm.X", "tau_arm.Y", "tau_arm.Z", "tau_arm.K", "tau_arm.M", "tau_arm.N")
+
+
+def manipulation(s: Scenario) -> None:
+    """The mission, camera, arm controller and arm on the vehicle, navigation and control."""
+    s.connect("ins", "mission", "eta_hat.x", "eta_hat.y", "eta_hat.z", "eta_hat.psi")
+    s.connect(
+        "dvl",
+        "mission",
+        "altitude_meas",
+        "valid",
+        rename={"altitude_meas": "altitude", "valid": "altitude_valid"},
+    )
+    s.connect("mission", "vehicle_controller", "wp.x", "wp.y", "wp.z", "wp.psi")
+    s.connect("mission", "compression", "release_weight")
+    # the camera sees the true scene, places the target with the DVL and the INS attitude
+    s.connect("hydrodynamics", "camera", *ETA)
+    s.connect(
+        "arm",
+        "camera",
+        "object.x",
+        "object.y",
+        "object.z",
+        rename={"object.x": "target.x", "object.y": "target.y", "object.z": "target.z"},
+    )
+    s.connect("dvl", "camera", "altitude_meas", rename={"altitude_meas": "altitude"})
+    s.connect(
+        "ins",
+        "camera",
+        "eta_hat.phi",
+        "eta_hat.theta",
+        rename={"eta_hat.phi": "phi_hat", "eta_hat.theta": "theta_hat"},
+    )
+    s.connect(
+        "camera",
+        "mission",
+        "detected",
+        "target_body.x",
+        "target_body.y",
+        "target_body.z",
+        rename={"target_body.x": "target.x", "target_body.y": "target.y", "target_body.z": "target.z"},
+    )
+    # the arm: commanded by the mission through the arm controller, riding on the vehicle
+    s.connect(
+        "mission",
+        "arm_controller",
+        "arm_mode",
+        "arm_target.x",
+        "arm_target.y",
+        "arm_target.z",
+        rename={
+            "arm_mode": "mode",
+            "arm_target.x": "target.x",
+            "arm_target.y": "target.y",
+            "arm_target.z": "target.z",
+        },
+    )
+    s.connect(
+        "arm_controller", "arm", *(f"q_des[{j}]" for j in (1, 2, 3)), *(f"qd_des[{j}]" for j in (1, 2, 3))
+    )
+    s.connect("arm", "arm_controller", *(f"q[{j}]" for j in (1, 2, 3)), *(f"qd[{j}]" for j in (1, 2, 3)))
+    s.connect(
+        "arm_controller",
+        "mission",
+        "done",
+        "reachable",
+        rename={"done": "arm_done", "reachable": "arm_reachable"},
+    )
+    s.connect(
+        "arm",
+        "mission",
+        "ee_body.x",
+        "ee_body.y",
+        "ee_body.z",
+        "grasped",
+        rename={"ee_body.x": "ee.x", "ee_body.y": "ee.y", "ee_body.z": "ee.z"},
+    )
+    s.connect("mission", "arm", "suction")
+    s.connect("hydrodynamics", "arm", *ETA)
+    s.connect("ocean", "arm", "rho", "g")
+    s.connect("arm", "hydrodynamics", *TAU_ARM)
+
+
+def grasp() -> Scenario:
+    s = Scenario(
+        "grasp",
+        "The manipulation half of the mission at 6000 m: from 3 m above the seabed the vehicle surveys a "
+        "lane, the camera finds the starfish, the vehicle hovers over it, the arm reaches, grasps it by "
+        "suction, lifts it and puts it in the basket. Parameters: resources/grasp.ssv.",
+        {
+            "ocean": ("ocean", 0.1),
+            "compression": ("compression", 1.0),
+            "thrusters": ("thrusters", 0.1),
+            "hydrodynamics": ("hydrodynamics", 0.1),
+            "imu": ("imu", 0.1),
+            "dvl": ("dvl", 0.1),
+            "pressure_sensor": ("pressure_sensor", 0.1),
+            "ins": ("ins", 0.1),
+            "vehicle_controller": ("vehicle_controller", 0.1),
+            "allocation": ("allocation", 0.1),
+            "mission": ("mission", 0.1),
+            "camera": ("camera", 0.1),
+            "arm_controller": ("arm_controller", 0.1),
+            "arm": ("arm", 0.1),
+        },
+        stop_time=600.0,
+        parameter_file="resources/grasp.ssv",
+    )
+    vehicle(s)
+    navigation(s)
+    control(s)
+    s.connect("compression", "vehicle_controller", "net", rename={"net": "ff.Z"})
+    manipulation(s)
+    return s
+
+
 SCENARIOS = {
+    "grasp": grasp,
     "descent": descent,
     "station_keeping": station_keeping,
     "station_keeping_pinv": lambda: station_keeping("allocation_pinv"),

@@ -78,13 +78,28 @@ class MissionFmu(ComponentFmu):
             Var(f"basket.{a}", "parameter", start=b, unit="m", description="basket, vehicle frame")
             for a, b in zip("xyz", _P.basket, strict=True)
         ),
+        *(
+            Var(
+                f"grasp_offset.{a}",
+                "parameter",
+                start=b,
+                unit="m",
+                description="target, vehicle frame, at hover",
+            )
+            for a, b in zip("xy", _P.grasp_offset, strict=True)
+        ),
     )
 
     def initialize(self):
         v = self.v
         kw = {n: v[n] for n, _ in _SCALARS}
         self.model = Mission(
-            MissionParams(lanes=int(v["lanes"]), basket=tuple(v[f"basket.{a}"] for a in "xyz"), **kw)
+            MissionParams(
+                lanes=int(v["lanes"]),
+                basket=tuple(v[f"basket.{a}"] for a in "xyz"),
+                grasp_offset=tuple(v[f"grasp_offset.{a}"] for a in "xy"),
+                **kw,
+            )
         )
         self._publish()
 

@@ -99,3 +99,15 @@ def test_ik_with_a_tool_at_right_angles_to_the_forearm_round_trips():
             n += 1
             np.testing.assert_allclose(fk(q, g), target, atol=1e-9)
     assert n > 200
+
+
+def test_a_blocked_arm_does_not_wind_up_the_setpoint():
+    # the arm is stopped (in contact): eq. 4 alone would integrate q_des without bound
+    c = ArmController(ArmGeometry())
+    q = np.array([0.0, 0.5, -1.0])
+    c.reset(q)
+    c.plan(q + np.array([0.0, 0.6, 0.0]))
+    for _ in range(400):
+        c.step(q, np.zeros(3), 0.01)
+    assert abs(c.q_des[1] - q[1]) <= c.max_lead + 1e-12
+    assert c.qd_des[1] == 0.0

@@ -142,11 +142,16 @@ def test_no_grasp_out_of_reach(arm):
     assert not arm.grasped
 
 
-def test_a_jerked_lift_tears_the_starfish_off(arm):
-    # a step to the pre-grasp pose: the drag and inertia of the starfish exceed dP * pi r^2
-    assert approach(arm)
-    hold(arm, Q_PRE, 1.0, suction=True)
-    assert not arm.grasped
+def test_a_jerked_lift_tears_the_starfish_off():
+    # a strong arm stepped to the pre-grasp pose: the starfish's drag and inertia exceed dP * pi r^2
+    arm = ArmPhysics(ArmPhysicsParams(max_torque=(200.0, 200.0, 120.0)), q0=tuple(Q_PRE))
+    try:
+        hold(arm, Q_PRE, 6.0)
+        assert approach(arm)
+        hold(arm, Q_PRE, 1.0, suction=True)
+        assert not arm.grasped
+    finally:
+        arm.close()
 
 
 def test_pump_off_releases(arm):

@@ -1,5 +1,5 @@
 """The camera: Beer-Lambert and inverse-square image formation against the analytic pixel,
-detection within 5 cm at 1-3 m altitude, none beyond the light or on an empty seabed."""
+detection within 5 cm at 0.4-3 m altitude, none beyond the light or on an empty seabed."""
 
 import math
 
@@ -73,7 +73,7 @@ def test_on_axis_pixel_follows_beer_lambert_and_inverse_square():
         cam.close()
 
 
-@pytest.mark.parametrize("altitude", [1.0, 2.0, 3.0])
+@pytest.mark.parametrize("altitude", [0.4, 1.0, 2.0, 3.0])
 def test_starfish_detected_within_5_cm_at_working_altitude(camera, altitude):
     rng = np.random.default_rng(int(altitude * 10))
     hits, n = 0, 30
@@ -99,7 +99,7 @@ def test_not_detected_beyond_the_light(camera):
 def test_no_false_detection_on_an_empty_seabed(camera):
     rng = np.random.default_rng(11)
     camera.set_target(np.array([1e3, 1e3, P.seafloor_depth]))
-    for altitude in (0.8, 1.5, 2.5, 4.0, 6.0, 10.0, 20.0):
+    for altitude in (0.3, 0.5, 0.8, 1.5, 2.5, 4.0, 6.0, 10.0, 20.0):
         for _ in range(60):
             pose = vehicle_pose(rng, altitude)
             assert not camera.detect(camera.render(pose), altitude + P.mount[2], pose[3], pose[4]).detected
