@@ -328,7 +328,7 @@ def grasp() -> Scenario:
         "grasp",
         "The manipulation half of the mission at 6000 m: from 3 m above the seabed the vehicle surveys a "
         "lane, the camera finds the starfish, the vehicle hovers over it, the arm reaches, grasps it by "
-        "suction, lifts it and puts it in the basket. Parameters: resources/grasp.ssv.",
+        "suction (lift and transport to the basket: not yet). Parameters: resources/grasp.ssv.",
         {
             "ocean": ("ocean", 0.1),
             "compression": ("compression", 1.0),
@@ -345,7 +345,7 @@ def grasp() -> Scenario:
             "arm_controller": ("arm_controller", 0.1),
             "arm": ("arm", 0.1),
         },
-        stop_time=600.0,
+        stop_time=115.0,  # ends at the seal: holding through lift and transport is not solved yet
         parameter_file="resources/grasp.ssv",
     )
     vehicle(s)
