@@ -2,8 +2,9 @@
 
 One pybullet physics client (DIRECT mode) per instance. The world frame is NED (gravity
 along +z); the arm's base is a fixed-base multibody teleported each step to the mount
-point on the vehicle, whose pose comes in as an input (the fictitious forces of the
-vehicle's slow motion on the arm are neglected). Joints are position- and
+point on the vehicle, whose pose comes in as an input and is interpolated across the
+physics substeps (the fictitious forces of the vehicle's slow motion on the arm are
+neglected). Joints are position- and
 velocity-controlled motors tracking the arm controller's setpoints with a torque limit.
 Each link gets buoyancy and quadratic drag; so does the starfish.
 
@@ -461,13 +462,18 @@ class ArmPhysics:
         q_des = np.clip(np.asarray(q_des, dtype=float), p.q_min, p.q_max)
         qd_des = np.asarray(qd_des, dtype=float)
         braked = not suction and not self.grasped and not qd_des.any()
-        self.place(pose)
+        start, end = self.pose.copy(), np.array(pose, dtype=float)
+        move = end - start
+        move[3:] = (move[3:] + math.pi) % (2 * math.pi) - math.pi
+        if np.abs(move[:3]).max() > 1.0:  # a reset, not a motion: jump
+            start, move = end, np.zeros(6)
         _, qd, _ = self.joints()
         settled = braked and self._q_des_prev is not None and np.array_equal(q_des, self._q_des_prev)
         settled = settled and float(np.max(np.abs(qd))) < 1e-3
         self._q_des_prev = q_des.copy()
         self._settled_steps = self._settled_steps + 1 if settled else 0
         if self._settled_steps > 10:
+            self.place(end)
             self._fall_asleep(q_des, raw)
             self.wrench = self._quiet_wrench()
             return
@@ -485,7 +491,10 @@ class ArmPhysics:
         n = max(1, round(dt / p.time_step))
         acc = np.zeros((4, 3))
         pos = vel = None
-        for _ in range(n):
+        for k in range(n):
+            # the mount moves with the vehicle a substep at a time: a glued starfish follows
+            # smoothly instead of being jerked once per communication step
+            self.place(start + move * ((k + 1) / n))
             pos, vel = self._link_states()
             ext = self._fluid_forces(pos, vel)
             for i in range(4):

@@ -75,6 +75,10 @@ class MissionParams:
     contact_overshoot: float = 0.02
     lift_height: float = 0.30
     basket: tuple[float, float, float] = (0.30, 0.35, 0.55)
+    #: height above the drop point from which the cup goes down into the basket (0: straight in)
+    basket_clearance: float = 0.0
+    #: the arm's shoulder in the vehicle frame (for the transport's swing)
+    arm_base: tuple[float, float, float] = (0.45, 0.0, 0.30)
     #: where the target should sit in the vehicle frame (x forward, y starboard) when
     #: hovering: under the camera and inside the arm's workspace
     grasp_offset: tuple[float, float] = (0.0, 0.0)
@@ -145,6 +149,7 @@ class Mission:
         self.target_world: NDArray[np.float64] | None = None
         self.target_vehicle: NDArray[np.float64] | None = None
         self.seabed: float | None = None
+        self.transport_leg = 0
         self.history: list[tuple[int, float]] = [(Phase.INIT, 0.0)]
 
     # -- helpers --------------------------------------------------------------------------
@@ -307,6 +312,31 @@ class Mission:
             ):
                 self._go(Phase.TRANSPORT, i.t)
         elif ph == Phase.TRANSPORT:
+            # with basket_clearance > 0, in three legs that keep the load clear of the rim:
+            # swing about the shoulder's vertical axis at the lift height, over the basket
+            # (basket_clearance above the drop point), then down into it
+            if p.basket_clearance > 0 and self.transport_leg < 2:
+                assert self.target_vehicle is not None
+                base = np.array(p.arm_base)
+                lifted = self.target_vehicle - np.array([0.0, 0.0, p.lift_height]) - base
+                drop = np.array(p.basket) - base
+                turn = math.atan2(drop[1], drop[0]) - math.atan2(lifted[1], lifted[0])
+                c, s = math.cos(turn), math.sin(turn)
+                swung = base + np.array(
+                    [c * lifted[0] - s * lifted[1], s * lifted[0] + c * lifted[1], lifted[2]]
+                )
+                above = np.array(p.basket) - np.array([0.0, 0.0, p.basket_clearance])
+                o.arm_target = swung if self.transport_leg == 0 else above
+                if not i.grasped:
+                    self._fail(102, i.t)
+                elif (
+                    i.arm_done
+                    and i.t - self.phase_start > 0.5
+                    and np.linalg.norm(i.ee - o.arm_target) < p.arm_tolerance * 2
+                ):
+                    self.transport_leg += 1
+                    self.phase_start = i.t
+                return o
             o.arm_target = np.array(p.basket)
             if not i.grasped:
                 self._fail(102, i.t)

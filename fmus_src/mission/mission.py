@@ -21,6 +21,7 @@ _SCALARS = (
     ("lift_height", "m"),
     ("arm_tolerance", "m"),
     ("init_time", "s"),
+    ("basket_clearance", "m"),
 )
 
 

@@ -251,3 +251,16 @@ def test_quiescent_mode_gives_the_full_physics_wrench_and_follows_the_vehicle():
         assert np.linalg.norm(a.to_body(a.cup_pose()[0]) - face) < 0.005
     finally:
         a.close()
+
+
+def test_the_seal_holds_while_the_vehicle_rises_off_the_seabed(arm):
+    # the mount follows the vehicle substep by substep: a 0.4 m/s rise plucks the starfish
+    # off the seabed with a load far below dP * pi r^2 (a once-per-step jump gave ~135 N)
+    assert approach(arm)
+    pose = POSE.copy()
+    for _ in range(30):
+        pose = pose + np.array([0, 0, -0.04, 0, 0, 0])
+        arm.step(0.1, Q_CONTACT, np.zeros(3), True, pose, RHO, G)
+        assert arm.grasped
+        assert arm._load() < 0.2 * P.holding_force
+    assert arm.object_pose()[2] < TOP[2] - 1.0
