@@ -24,6 +24,10 @@ from numpy.typing import NDArray
 __all__ = ["ArmGeometry", "ik", "fk", "Quintic", "ArmController"]
 
 
+#: the stowed, braked configuration (rad): folded under the hull
+STOW: tuple[float, float, float] = (0.0, -1.2, -2.6)
+
+
 @dataclass(frozen=True)
 class ArmGeometry:
     """Link lengths (m), joint limits (rad) and the base position in the body frame (m)."""

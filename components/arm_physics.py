@@ -31,7 +31,7 @@ import numpy as np
 import pybullet as pb
 from numpy.typing import NDArray
 
-from .arm_control import ArmGeometry
+from .arm_control import STOW, ArmGeometry
 from .frames import rotation
 
 __all__ = ["ArmPhysicsParams", "ArmPhysics"]
@@ -95,7 +95,7 @@ class ArmPhysics:
     """The pybullet scene of one arm."""
 
     params: ArmPhysicsParams = field(default_factory=ArmPhysicsParams)
-    q0: tuple[float, float, float] = (0.0, -1.2, -2.6)
+    q0: tuple[float, float, float] = STOW
 
     def __post_init__(self) -> None:
         p = self.params
@@ -136,6 +136,8 @@ class ArmPhysics:
         self.link_masses = [0.5, p.m1, p.m2, p.cup_mass]  # shoulder yaw housing, upper arm, forearm, cup
         self.link_volumes = [p.buoyancy_fraction * m / 1025.0 for m in self.link_masses]
         self.link_areas = [0.01, 2 * p.radius1 * p.l1, 2 * p.radius2 * p.l2, math.pi * p.cup_radius**2]
+        self._areas = np.array(self.link_areas)[:, None]
+        self._volumes = np.array(self.link_volumes)
         sphere = pb.createCollisionShape(pb.GEOM_SPHERE, radius=0.05, physicsClientId=c)
         self.arm = pb.createMultiBody(
             baseMass=0.0,
@@ -278,15 +280,12 @@ class ArmPhysics:
         return np.array([s[0] for s in ls]), np.array([s[6] for s in ls])
 
     # -- forces ---------------------------------------------------------------------------
-    def _fluid_forces(self, pos: NDArray[np.float64], vel: NDArray[np.float64]) -> NDArray[np.float64]:
-        p = self.params
-        forces = []
-        for i in range(4):
-            fb = np.array([0.0, 0.0, -self.rho * self.link_volumes[i] * self.g])
-            v = vel[i]
-            fd = -0.5 * self.rho * p.drag_cd * self.link_areas[i] * np.linalg.norm(v) * v
-            forces.append(fb + fd)
-        return np.array(forces)
+    def _fluid_forces(self, vel: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Buoyancy and quadratic drag on each link (4 x 3, world frame)."""
+        speed = np.linalg.norm(vel, axis=1, keepdims=True)
+        drag = -0.5 * self.rho * self.params.drag_cd * self._areas * speed * vel
+        drag[:, 2] -= self.rho * self.g * self._volumes
+        return drag
 
     def _object_forces(self) -> NDArray[np.float64]:
         p = self.params
@@ -490,13 +489,13 @@ class ArmPhysics:
         )
         n = max(1, round(dt / p.time_step))
         acc = np.zeros((4, 3))
-        pos = vel = None
+        pos_new = v_new = None
         for k in range(n):
             # the mount moves with the vehicle a substep at a time: a glued starfish follows
             # smoothly instead of being jerked once per communication step
             self.place(start + move * ((k + 1) / n))
             pos, vel = self._link_states()
-            ext = self._fluid_forces(pos, vel)
+            ext = self._fluid_forces(vel)
             for i in range(4):
                 pb.applyExternalForce(
                     self.arm, i, ext[i].tolist(), pos[i].tolist(), pb.WORLD_FRAME, physicsClientId=c
@@ -511,8 +510,7 @@ class ArmPhysics:
             )
             pb.stepSimulation(physicsClientId=c)
             self._suction(suction)
-            _, v_new = self._link_states()
+            pos_new, v_new = self._link_states()
             acc = (v_new - vel) / p.time_step
-        assert pos is not None and vel is not None
-        pos, vel = self._link_states()
-        self.wrench = self._wrench(pos, self._fluid_forces(pos, vel), acc)
+        assert pos_new is not None and v_new is not None
+        self.wrench = self._wrench(pos_new, self._fluid_forces(v_new), acc)

@@ -134,6 +134,12 @@ class MissionOutputs:
     failure: int = 0
 
 
+def _beside(origin: NDArray[np.float64], heading: float, offset: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Return the point ``offset`` (forward, starboard) from ``origin`` (north, east) at ``heading``."""
+    c, s = math.cos(heading), math.sin(heading)
+    return np.array([origin[0] + c * offset[0] - s * offset[1], origin[1] + s * offset[0] + c * offset[1]])
+
+
 @dataclass
 class Mission:
     """The state machine; call :meth:`step` every control period."""
@@ -185,6 +191,14 @@ class Mission:
     def _close(self, pose: NDArray[np.float64], wp: NDArray[np.float64], tol: float) -> bool:
         return float(np.hypot(pose[0] - wp[0], pose[1] - wp[1])) < tol and abs(pose[2] - wp[2]) < tol
 
+    def _arm_arrived(self, i: MissionInputs, tolerance: float) -> bool:
+        """Tell whether the arm trajectory has ended (after 0.5 s at least) with the cup at the target."""
+        return (
+            i.arm_done
+            and i.t - self.phase_start > 0.5
+            and float(np.linalg.norm(i.ee - self.out.arm_target)) < tolerance
+        )
+
     def _settled(self, ok: bool, t: float) -> bool:
         if not ok:
             self.settled_since = None
@@ -229,11 +243,7 @@ class Mission:
                     self._go(Phase.SURVEY, i.t)
         elif ph == Phase.SURVEY:
             if i.detected:
-                c, s = math.cos(i.pose[3]), math.sin(i.pose[3])
-                off = i.target_offset
-                self.target_world = np.array(
-                    [i.pose[0] + c * off[0] - s * off[1], i.pose[1] + s * off[0] + c * off[1]]
-                )
+                self.target_world = _beside(i.pose[:2], i.pose[3], i.target_offset[:2])
                 o.waypoint = np.array([self.target_world[0], self.target_world[1], o.waypoint[2], i.pose[3]])
                 self._go(Phase.CENTRE, i.t)
             else:
@@ -248,24 +258,15 @@ class Mission:
                         self._fail(100, i.t)  # surveyed the whole area: no target
         elif ph == Phase.CENTRE:
             if i.detected:
-                c, s = math.cos(i.pose[3]), math.sin(i.pose[3])
-                off = i.target_offset
-                est = np.array([i.pose[0] + c * off[0] - s * off[1], i.pose[1] + s * off[0] + c * off[1]])
+                est = _beside(i.pose[:2], i.pose[3], i.target_offset[:2])
                 self.target_world = (
                     0.8 * self.target_world + 0.2 * est if self.target_world is not None else est
                 )
             assert self.target_world is not None
             z = self._depth_at(p.grasp_altitude) if self.seabed is not None else o.waypoint[2]
-            c, s = math.cos(o.waypoint[3]), math.sin(o.waypoint[3])
-            dx, dy = p.grasp_offset
-            o.waypoint = np.array(
-                [
-                    self.target_world[0] - c * dx + s * dy,
-                    self.target_world[1] - s * dx - c * dy,
-                    z,
-                    o.waypoint[3],
-                ]
-            )
+            # the vehicle origin such that the target sits at grasp_offset in the vehicle frame
+            x, y = _beside(self.target_world, o.waypoint[3], -np.array(p.grasp_offset))
+            o.waypoint = np.array([x, y, z, o.waypoint[3]])
             if self._settled(self._close(i.pose, o.waypoint, p.hover_tolerance * 3), i.t):
                 self._go(Phase.HOVER, i.t)
         elif ph == Phase.HOVER:
@@ -282,11 +283,7 @@ class Mission:
             o.arm_target = self.target_vehicle - np.array([0.0, 0.0, p.pre_grasp_clearance])
             if not i.arm_reachable:
                 self._fail(101, i.t)
-            elif (
-                i.arm_done
-                and i.t - self.phase_start > 0.5
-                and np.linalg.norm(i.ee - o.arm_target) < p.arm_tolerance
-            ):
+            elif self._arm_arrived(i, p.arm_tolerance):
                 self._go(Phase.REACH, i.t)
         elif ph == Phase.REACH:
             assert self.target_vehicle is not None
@@ -305,11 +302,7 @@ class Mission:
             o.arm_target = self.target_vehicle - np.array([0.0, 0.0, p.lift_height])
             if not i.grasped:
                 self._fail(102, i.t)
-            elif (
-                i.arm_done
-                and i.t - self.phase_start > 0.5
-                and np.linalg.norm(i.ee - o.arm_target) < p.arm_tolerance * 2
-            ):
+            elif self._arm_arrived(i, p.arm_tolerance * 2):
                 self._go(Phase.TRANSPORT, i.t)
         elif ph == Phase.TRANSPORT:
             # with basket_clearance > 0, in three legs that keep the load clear of the rim:
@@ -321,30 +314,19 @@ class Mission:
                 lifted = self.target_vehicle - np.array([0.0, 0.0, p.lift_height]) - base
                 drop = np.array(p.basket) - base
                 turn = math.atan2(drop[1], drop[0]) - math.atan2(lifted[1], lifted[0])
-                c, s = math.cos(turn), math.sin(turn)
-                swung = base + np.array(
-                    [c * lifted[0] - s * lifted[1], s * lifted[0] + c * lifted[1], lifted[2]]
-                )
+                swung = base + np.array([*_beside(np.zeros(2), turn, lifted[:2]), lifted[2]])
                 above = np.array(p.basket) - np.array([0.0, 0.0, p.basket_clearance])
                 o.arm_target = swung if self.transport_leg == 0 else above
                 if not i.grasped:
                     self._fail(102, i.t)
-                elif (
-                    i.arm_done
-                    and i.t - self.phase_start > 0.5
-                    and np.linalg.norm(i.ee - o.arm_target) < p.arm_tolerance * 2
-                ):
+                elif self._arm_arrived(i, p.arm_tolerance * 2):
                     self.transport_leg += 1
                     self.phase_start = i.t
                 return o
             o.arm_target = np.array(p.basket)
             if not i.grasped:
                 self._fail(102, i.t)
-            elif (
-                i.arm_done
-                and i.t - self.phase_start > 0.5
-                and np.linalg.norm(i.ee - o.arm_target) < p.arm_tolerance * 2
-            ):
+            elif self._arm_arrived(i, p.arm_tolerance * 2):
                 self._go(Phase.RELEASE, i.t)
         elif ph == Phase.RELEASE:
             o.suction = False

@@ -108,6 +108,20 @@ def write(s: Scenario, fmus: Path, folder: Path) -> Path:
     return target
 
 
+#: component name -> (FMU, communication step in s)
+VEHICLE_FMUS = {
+    "ocean": ("ocean", 0.1),
+    "compression": ("compression", 1.0),
+    "thrusters": ("thrusters", 0.1),
+    "hydrodynamics": ("hydrodynamics", 0.1),
+}
+NAVIGATION_FMUS = {
+    "imu": ("imu", 0.1),
+    "dvl": ("dvl", 0.1),
+    "pressure_sensor": ("pressure_sensor", 0.1),
+    "ins": ("ins", 0.1),
+}
+
 NU = ("nu.u", "nu.v", "nu.w", "nu.p", "nu.q", "nu.r")
 
 
@@ -169,14 +183,8 @@ def descent() -> Scenario:
         "The vehicle sinks under its descent weight from the surface, drifting with the current, and "
         "navigates (IMU, DVL, pressure, INS) without bottom lock. Parameters: resources/descent.ssv.",
         {
-            "ocean": ("ocean", 0.1),
-            "compression": ("compression", 1.0),
-            "thrusters": ("thrusters", 0.1),
-            "hydrodynamics": ("hydrodynamics", 0.1),
-            "imu": ("imu", 0.1),
-            "dvl": ("dvl", 0.1),
-            "pressure_sensor": ("pressure_sensor", 0.1),
-            "ins": ("ins", 0.1),
+            **VEHICLE_FMUS,
+            **NAVIGATION_FMUS,
         },
         stop_time=600.0,
         parameter_file="resources/descent.ssv",
@@ -192,10 +200,7 @@ def vehicle_only() -> Scenario:
         "vehicle",
         "Ocean, compression, thrusters and hydrodynamics only.",
         {
-            "ocean": ("ocean", 0.1),
-            "compression": ("compression", 1.0),
-            "thrusters": ("thrusters", 0.1),
-            "hydrodynamics": ("hydrodynamics", 0.1),
+            **VEHICLE_FMUS,
         },
         stop_time=600.0,
     )
@@ -208,6 +213,7 @@ def control(s: Scenario, allocation: str = "allocation") -> None:
     s.connect("ins", "vehicle_controller", "eta_hat.x", "eta_hat.y", "eta_hat.z", "eta_hat.psi")
     s.connect("vehicle_controller", allocation, "tau.X", "tau.Y", "tau.Z", "tau.K", "tau.M", "tau.N")
     s.connect(allocation, "thrusters", *(f"thrust_sp[{i}]" for i in range(1, 9)))
+    s.connect("compression", "vehicle_controller", "net", rename={"net": "ff.Z"})
 
 
 def station_keeping(allocation: str = "allocation") -> Scenario:
@@ -218,14 +224,8 @@ def station_keeping(allocation: str = "allocation") -> Scenario:
         f"and pressure; world-frame PID; thrust allocation by {allocation}. "
         "Parameters: resources/station.ssv.",
         {
-            "ocean": ("ocean", 0.1),
-            "compression": ("compression", 1.0),
-            "thrusters": ("thrusters", 0.1),
-            "hydrodynamics": ("hydrodynamics", 0.1),
-            "imu": ("imu", 0.1),
-            "dvl": ("dvl", 0.1),
-            "pressure_sensor": ("pressure_sensor", 0.1),
-            "ins": ("ins", 0.1),
+            **VEHICLE_FMUS,
+            **NAVIGATION_FMUS,
             "vehicle_controller": ("vehicle_controller", 0.1),
             allocation: (allocation, 0.1),
         },
@@ -235,7 +235,6 @@ def station_keeping(allocation: str = "allocation") -> Scenario:
     vehicle(s)
     navigation(s)
     control(s, allocation)
-    s.connect("compression", "vehicle_controller", "net", rename={"net": "ff.Z"})
     return s
 
 
@@ -330,14 +329,8 @@ def grasp() -> Scenario:
         "lane, the camera finds the starfish, the vehicle hovers over it, the arm reaches, grasps it by "
         "suction (lift and transport to the basket: not yet). Parameters: resources/grasp.ssv.",
         {
-            "ocean": ("ocean", 0.1),
-            "compression": ("compression", 1.0),
-            "thrusters": ("thrusters", 0.1),
-            "hydrodynamics": ("hydrodynamics", 0.1),
-            "imu": ("imu", 0.1),
-            "dvl": ("dvl", 0.1),
-            "pressure_sensor": ("pressure_sensor", 0.1),
-            "ins": ("ins", 0.1),
+            **VEHICLE_FMUS,
+            **NAVIGATION_FMUS,
             "vehicle_controller": ("vehicle_controller", 0.1),
             "allocation": ("allocation", 0.1),
             "mission": ("mission", 0.1),
@@ -351,7 +344,6 @@ def grasp() -> Scenario:
     vehicle(s)
     navigation(s)
     control(s)
-    s.connect("compression", "vehicle_controller", "net", rename={"net": "ff.Z"})
     manipulation(s)
     return s
 

@@ -3,12 +3,12 @@ the seabed and the sample basket; the arm's reaction wrench on the vehicle."""
 
 import numpy as np
 
+from components.arm_control import STOW
 from components.arm_physics import ArmPhysics, ArmPhysicsParams
 from fmus_src.common.runtime import ComponentFmu, Var
 
 _P = ArmPhysicsParams()
 _J = (1, 2, 3)
-STOW = (0.0, -1.2, -2.6)
 _ETA = (("x", "m"), ("y", "m"), ("z", "m"), ("phi", "rad"), ("theta", "rad"), ("psi", "rad"))
 _TAU = (("X", "N"), ("Y", "N"), ("Z", "N"), ("K", "N.m"), ("M", "N.m"), ("N", "N.m"))
 

@@ -1,15 +1,12 @@
 """Arm controller FMU: IK (eqs. 1-3), quintic trajectory and acceleration feed-forward (eq. 4)."""
 
-import math
-
 import numpy as np
 
-from components.arm_control import ArmController, ArmGeometry
+from components.arm_control import STOW, ArmController, ArmGeometry
 from fmus_src.common.runtime import ComponentFmu, Var
 
 _G = ArmGeometry()
 _J = (1, 2, 3)
-STOW = (0.0, -1.2, -2.6)
 
 
 class ArmControllerFmu(ComponentFmu):
@@ -110,6 +107,3 @@ class ArmControllerFmu(ComponentFmu):
         for _ in range(n):  # the measurement is held over the step
             qdd = m.step(q, qd, dt / n)
         self._publish(qdd)
-
-
-_ = math

@@ -141,3 +141,31 @@ def test_unreachable_target_and_lost_attachment_fail_with_their_reason():
     m = Mission()
     run(World(m, grasp=False), until=20000.0)
     assert m.out.failed and m.out.failure == Phase.REACH  # the cup never holds: the reach phase times out
+
+
+def test_hover_puts_the_target_at_the_grasp_offset_and_transport_clears_the_rim():
+    p = MissionParams(
+        grasp_offset=(0.85, 0.1), basket=(0.95, 0.35, 0.33), basket_clearance=0.25, lift_height=0.5
+    )
+    w = World(Mission(p))
+    targets, hover_offsets = [], []
+    while w.t < 20000.0 and not (w.m.out.done or w.m.out.failed):
+        out = w.step()
+        if out.phase == Phase.HOVER:
+            hover_offsets.append(w.inputs().target_offset[:2])
+        if out.phase == Phase.TRANSPORT and (not targets or not np.allclose(targets[-1], out.arm_target)):
+            targets.append(out.arm_target.copy())
+    assert w.m.out.done
+    # hovering, the target sits where the arm and the camera want it, in the vehicle frame
+    np.testing.assert_allclose(hover_offsets[-1], p.grasp_offset, atol=1e-9)
+    # transport in three legs: swing at the lift height to the basket's azimuth, over it, down
+    base = np.array(p.arm_base)
+    lifted = w.m.target_vehicle - np.array([0, 0, p.lift_height])
+    start, swung, above, drop = targets  # the first: the lift point, on the step that ends the lift
+    np.testing.assert_allclose(start, lifted)
+    assert np.isclose(swung[2], lifted[2])
+    assert np.isclose(np.hypot(*(swung - base)[:2]), np.hypot(*(lifted - base)[:2]))
+    azimuth = np.arctan2(*(np.array(p.basket) - base)[1::-1])
+    assert np.isclose(np.arctan2(*(swung - base)[1::-1]), azimuth)
+    np.testing.assert_allclose(above, np.array(p.basket) - [0, 0, p.basket_clearance])
+    np.testing.assert_allclose(drop, p.basket)
