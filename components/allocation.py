@@ -98,6 +98,24 @@ def qp_function(
     )
 
 
+def unconstrained_function(matrix: NDArray[np.float64], name: str = "allocation_unc") -> ca.Function:
+    """The allocation QP's minimizer without the thrust bounds, as one CasADi function.
+
+    ``allocation_unc(tau[6], w[6], lambda) -> f[n]``: the same objective as
+    :func:`qp_function` (one linear solve). When it lies within the bounds it *is* the QP's
+    solution (the bounds are inactive, the KKT conditions hold), so the FMU tries it first
+    and runs the active-set iterations only when a thruster would saturate.
+    """
+    n = matrix.shape[1]
+    tau, w, lam = ca.MX.sym("tau", 6), ca.MX.sym("w", 6), ca.MX.sym("lambda")
+    b = ca.DM(matrix)
+    w2 = ca.diag(w * w)
+    h = 2 * (b.T @ w2 @ b + lam * ca.DM(null_projector(matrix)))
+    c = 2 * (b.T @ w2 @ tau)
+    del n
+    return ca.Function(name, [tau, w, lam], [ca.solve(h, c, "qr")], ["tau", "w", "lambda"], ["f"])
+
+
 def null_projector(matrix: NDArray[np.float64]) -> NDArray[np.float64]:
     """Return the orthogonal projector onto the null space of ``matrix``."""
     _, sv, vt = np.linalg.svd(matrix)

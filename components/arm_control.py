@@ -105,6 +105,11 @@ class ArmController:
     #: anti-windup of eq. 4: the setpoint leads the measured joint by at most this (rad),
     #: so a blocked arm (in contact, at a stop) does not integrate an ever larger push
     max_lead: float = 0.2
+    #: the brake: once the trajectory is over and the joints are within ``brake_tolerance``
+    #: (rad, and rad/s) of the goal at rest, the setpoint is the goal itself and stops
+    #: moving, so a parked or stowed arm comes to rest (and the physics can sleep) instead
+    #: of eq. 4 integrating the last micro-radian of servo error for ever
+    brake_tolerance: float = 2e-3
 
     def __post_init__(self) -> None:
         self.q_des = np.zeros(3)
@@ -149,6 +154,12 @@ class ArmController:
 
     def step(self, q: NDArray[np.float64], qd: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
         """Eq. 4 against the measured ``q``, ``qd``; integrate; return the commanded acceleration."""
+        if self.done and self.braked(q, qd):
+            self.q_des = self.q_goal.copy()
+            self.qd_des = np.zeros(3)
+            if self.trajectory is not None:
+                self.t_traj = max(self.t_traj, self.trajectory.duration)
+            return np.zeros(3)
         if self.trajectory is None:
             qt, qdt, qddt = self.q_goal, np.zeros(3), np.zeros(3)
         else:
@@ -165,6 +176,11 @@ class ArmController:
         clamped = self.q_des != q_des
         self.qd_des[clamped] = 0.0
         return qdd
+
+    def braked(self, q: NDArray[np.float64], qd: NDArray[np.float64]) -> bool:
+        """Whether the joints rest at the goal within the brake tolerance."""
+        tol = self.brake_tolerance
+        return bool(np.max(np.abs(self.q_goal - q)) < tol and np.max(np.abs(qd)) < tol)
 
     @property
     def done(self) -> bool:

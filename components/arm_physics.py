@@ -66,11 +66,9 @@ class ArmPhysicsParams:
     target_density: float = 1100.0
     target: tuple[float, float] = (30.0, 8.0)  # north, east on the seabed
     seafloor_depth: float = 6000.0
-    basket: tuple[float, float, float] = (
-        0.95,
-        0.35,
-        0.40,
-    )  # tray floor centre, body frame: ahead of the hull
+    #: tray floor centre, body frame: ahead of the hull and to starboard, where the arm
+    #: reaches it with the forearm nearly level, so the cup (and the starfish) face down
+    basket: tuple[float, float, float] = (1.25, 0.30, 0.55)
     basket_size: float = 0.30
     time_step: float = 1.0 / 240.0
 
@@ -208,6 +206,19 @@ class ArmPhysics:
             linkJointAxis=[[0, 0, 1]] * 5,
             physicsClientId=c,
         )
+        for j in range(-1, 5):  # a rubber-lined tray: the starfish stays where it is put
+            pb.changeDynamics(self.basket, j, lateralFriction=1.0, restitution=0.0, physicsClientId=c)
+
+    def place_target(self, north: float, east: float) -> None:
+        """Put the starfish on the seabed at (north, east), at rest (only while not held)."""
+        p = self.params
+        if self.grasped:
+            raise RuntimeError("the starfish is held by the cup; it cannot be moved")
+        z = p.seafloor_depth - p.target_thickness / 2
+        pb.resetBasePositionAndOrientation(self.target, [north, east, z], [0, 0, 0, 1], physicsClientId=self.cid)
+        pb.resetBaseVelocity(self.target, [0, 0, 0], [0, 0, 0], physicsClientId=self.cid)
+        if self.quiescent and not self._sleep["in_basket"]:
+            self._sleep["object"] = np.array([north, east, z])
 
     def close(self) -> None:
         """Disconnect the physics client."""
@@ -476,21 +487,26 @@ class ArmPhysics:
             self._fall_asleep(q_des, raw)
             self.wrench = self._quiet_wrench()
             return
-        pb.setJointMotorControlArray(
-            self.arm,
-            [0, 1, 2],
-            pb.POSITION_CONTROL,
-            targetPositions=list(q_des),
-            targetVelocities=list(qd_des),
-            forces=list(p.max_torque),
-            positionGains=[0.3] * 3,
-            velocityGains=[1.0] * 3,
-            physicsClientId=c,
-        )
         n = max(1, round(dt / p.time_step))
+        h = dt / n
         acc = np.zeros((4, 3))
         pos_new = v_new = None
         for k in range(n):
+            # the setpoint is the controller's at the start of the step; it moves on at
+            # qd_des through the substeps, so the joint travels smoothly (and its measured
+            # rate is the real one) instead of jumping to each new setpoint and stopping
+            target = np.clip(q_des + qd_des * ((k + 1) * h), p.q_min, p.q_max)
+            pb.setJointMotorControlArray(
+                self.arm,
+                [0, 1, 2],
+                pb.POSITION_CONTROL,
+                targetPositions=target.tolist(),
+                targetVelocities=qd_des.tolist(),
+                forces=list(p.max_torque),
+                positionGains=[0.3] * 3,
+                velocityGains=[1.0] * 3,
+                physicsClientId=c,
+            )
             # the mount moves with the vehicle a substep at a time: a glued starfish follows
             # smoothly instead of being jerked once per communication step
             self.place(start + move * ((k + 1) / n))

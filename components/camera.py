@@ -171,6 +171,17 @@ class Camera:
             self.target, list(map(float, position)), q, physicsClientId=self.cid
         )
 
+    def sees_seabed(self, pose: NDArray[np.float64]) -> bool:
+        """Whether any of the scene (seabed, starfish) can lie within the far plane.
+
+        The seabed is the nearest geometry (the starfish lies on it or is held above it by
+        the arm, never further than the seabed), so beyond ``far`` from it the frame holds
+        nothing but backscatter and noise, and the detector cannot fire: the camera FMU
+        then skips rendering (its quiescent mode, as during the descent).
+        """
+        cam, _ = self.camera_pose(pose)
+        return bool(self.params.seafloor_depth - cam[2] <= self.params.far)
+
     def camera_pose(self, pose: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """World position of the camera and the body-to-world rotation, from the vehicle pose."""
         r = rotation(*pose[3:6])

@@ -4,7 +4,7 @@ For each axis ``u = Kp e + Ki integral(e) - Kd d(measurement)/dt`` with the erro
 ``e = setpoint - measurement`` (yaw error wrapped to (-pi, pi]), the derivative taken
 on the measurement (no kick when the waypoint jumps), output limits, anti-windup by
 conditional integration (the integrator does not grow while the output is saturated
-in the direction of the error), and a deadband: inside it, proportional and
+in the direction of the error, and, per axis, only within an error band), and a deadband: inside it, proportional and
 derivative action are off and the integrator is held, so the output is constant.
 The world-frame forces are rotated into the body frame with R(psi)^T, as in the
 paper; heave is along z for a level vehicle. The known net buoyancy may be fed forward.
@@ -39,6 +39,9 @@ class PidAxis:
     limit: float
     deadband: float = 0.0
     integral_limit: float = math.inf
+    #: integral separation: the integrator runs only while |error| is within this band, so
+    #: a moving setpoint (a ramp the PD lags behind) does not wind it up
+    integral_band: float = math.inf
 
 
 @dataclass
@@ -68,7 +71,7 @@ class Pid:
         unclamped = a.kp * e + a.ki * self.integral - a.kd * rate
         out = float(np.clip(unclamped, -a.limit, a.limit))
         saturated = out != unclamped and (unclamped > 0) == (e > 0)
-        if not (self.anti_windup and saturated):
+        if not (self.anti_windup and saturated) and abs(e) <= a.integral_band:
             self.integral = float(np.clip(self.integral + e * dt, -a.integral_limit, a.integral_limit))
         return out
 
@@ -77,7 +80,7 @@ class Pid:
 DEFAULT_AXES = {
     "x": PidAxis(kp=120.0, ki=4.0, kd=400.0, limit=300.0, deadband=0.02),
     "y": PidAxis(kp=120.0, ki=4.0, kd=400.0, limit=300.0, deadband=0.02),
-    "z": PidAxis(kp=200.0, ki=8.0, kd=500.0, limit=400.0, deadband=0.02),
+    "z": PidAxis(kp=200.0, ki=8.0, kd=500.0, limit=400.0, deadband=0.02, integral_band=0.25),
     "psi": PidAxis(kp=80.0, ki=2.0, kd=120.0, limit=120.0, deadband=math.radians(0.2)),
 }
 
@@ -93,12 +96,29 @@ class VehicleController:
         self.pid = {k: Pid(a, self.anti_windup, angular=(k == "psi")) for k, a in self.axes.items()}
 
     def step(
-        self, waypoint: NDArray[np.float64], pose: NDArray[np.float64], dt: float, feed_forward_z: float = 0.0
+        self,
+        waypoint: NDArray[np.float64],
+        pose: NDArray[np.float64],
+        dt: float,
+        feed_forward_z: float = 0.0,
+        free_xy: bool = False,
+        free_z: bool = False,
     ) -> NDArray[np.float64]:
-        """Wrench [X, Y, Z, K, M, N] (body frame) toward ``waypoint`` (x, y, z, psi) from ``pose``."""
-        fx = self.pid["x"].step(waypoint[0], pose[0], dt)
-        fy = self.pid["y"].step(waypoint[1], pose[1], dt)
-        fz = self.pid["z"].step(waypoint[2], pose[2], dt) + feed_forward_z
+        """Wrench [X, Y, Z, K, M, N] (body frame) toward ``waypoint`` (x, y, z, psi) from ``pose``.
+
+        ``free_xy`` / ``free_z`` release the horizontal / vertical axes (no force, the PID
+        reset so it takes over without a kick), as in a free-fall descent on the weight.
+        """
+        fx = self._axis("x", waypoint[0], pose[0], dt, free_xy)
+        fy = self._axis("y", waypoint[1], pose[1], dt, free_xy)
+        fz = self._axis("z", waypoint[2], pose[2], dt, free_z) + (0.0 if free_z else feed_forward_z)
         mz = self.pid["psi"].step(waypoint[3], pose[3], dt)
         c, s = math.cos(pose[3]), math.sin(pose[3])
         return np.array([c * fx + s * fy, -s * fx + c * fy, fz, 0.0, 0.0, mz])  # R(psi)^T F_w
+
+    def _axis(self, name: str, setpoint: float, measurement: float, dt: float, free: bool) -> float:
+        pid = self.pid[name]
+        if free:
+            pid.integral, pid.previous = 0.0, None
+            return 0.0
+        return pid.step(setpoint, measurement, dt)

@@ -74,7 +74,7 @@ class MissionParams:
     pre_grasp_clearance: float = 0.15
     contact_overshoot: float = 0.02
     lift_height: float = 0.30
-    basket: tuple[float, float, float] = (0.30, 0.35, 0.55)
+    basket: tuple[float, float, float] = (1.25, 0.30, 0.52)
     #: height above the drop point from which the cup goes down into the basket (0: straight in)
     basket_clearance: float = 0.0
     #: the arm's shoulder in the vehicle frame (for the transport's swing)
@@ -83,6 +83,12 @@ class MissionParams:
     #: hovering: under the camera and inside the arm's workspace
     grasp_offset: tuple[float, float] = (0.0, 0.0)
     arm_tolerance: float = 0.02
+    #: the target unseen this long while going down over it: climb back to look again (s)
+    lost_time: float = 15.0
+    #: vertical speed of the waypoint when going down to the grasp altitude (m/s)
+    descent_rate: float = 0.15
+    #: how often the target may be lost over it (and looked for again) before the mission fails
+    max_retries: int = 3
     init_time: float = 5.0
     timeouts: dict[int, float] = field(
         default_factory=lambda: {
@@ -125,6 +131,12 @@ class MissionOutputs:
 
     waypoint: NDArray[np.float64] = field(default_factory=lambda: np.zeros(4))
     release_weight: bool = False
+    #: free fall on the descent weight: no horizontal or depth control, heading held
+    free_xy: bool = False
+    free_z: bool = False
+    #: the ship's acoustic positioning is used (descent and approach; the survey and the
+    #: grasp navigate on the DVL-aided INS alone)
+    usbl: bool = True
     arm_mode: int = 2
     arm_target: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
     suction: bool = False
@@ -156,6 +168,9 @@ class Mission:
         self.target_vehicle: NDArray[np.float64] | None = None
         self.seabed: float | None = None
         self.transport_leg = 0
+        self.centre_stage = 0
+        self.retries = 0
+        self.last_seen: float | None = None
         self.history: list[tuple[int, float]] = [(Phase.INIT, 0.0)]
 
     # -- helpers --------------------------------------------------------------------------
@@ -199,6 +214,17 @@ class Mission:
             and float(np.linalg.norm(i.ee - self.out.arm_target)) < tolerance
         )
 
+    def _look_again(self, t: float) -> None:
+        """Climb back to the survey altitude over the target to find it again (a few times)."""
+        self.retries += 1
+        if self.retries > self.params.max_retries:
+            self._fail(100, t)
+            return
+        self.centre_stage = 0
+        self.settled_since = None
+        if self.out.phase != Phase.CENTRE:
+            self._go(Phase.CENTRE, t)
+
     def _settled(self, ok: bool, t: float) -> bool:
         if not ok:
             self.settled_since = None
@@ -214,8 +240,9 @@ class Mission:
         ph = o.phase
         if ph in (Phase.DONE, Phase.FAILED):
             return o
-        if i.altitude_valid:
-            self.seabed = float(i.pose[2] + i.altitude)
+        if i.altitude_valid:  # the seabed's depth in the INS frame, smoothed over ~1 s
+            raw = float(i.pose[2] + i.altitude)
+            self.seabed = raw if self.seabed is None else self.seabed + 0.1 * (raw - self.seabed)
         timeout = p.timeouts.get(ph)
         if timeout is not None and i.t - self.phase_start > timeout:
             self._fail(ph, i.t)
@@ -225,9 +252,13 @@ class Mission:
             if i.t >= p.init_time:
                 self._go(Phase.DESCENT, i.t)
         elif ph == Phase.DESCENT:
-            o.waypoint = np.array([o.waypoint[0], o.waypoint[1], i.pose[2] + 50.0, o.waypoint[3]])
+            # sink on the weight, heading held; the waypoint follows, so that the approach
+            # starts from where the vehicle is
+            o.free_xy = o.free_z = True
+            o.waypoint = np.array([i.pose[0], i.pose[1], i.pose[2], o.waypoint[3]])
             if i.altitude_valid and i.altitude < p.release_altitude:
                 o.release_weight = True
+                o.free_xy = o.free_z = False
                 self._go(Phase.APPROACH, i.t)
         elif ph == Phase.APPROACH:
             if self.seabed is not None:
@@ -237,6 +268,7 @@ class Mission:
                 if self._settled(self._close(i.pose, o.waypoint, p.waypoint_tolerance), i.t) or (
                     self.settled_since is not None and i.t - self.settled_since > 5.0
                 ):
+                    o.usbl = False  # from here on, dead reckoning on the DVL
                     self.lane_points = self._lawnmower(np.array(i.pose[:2]), o.waypoint[2])
                     self.lane_index = 0
                     o.waypoint = self.lane_points[0].copy()
@@ -257,26 +289,46 @@ class Mission:
                     if self.lane_index >= len(self.lane_points):
                         self._fail(100, i.t)  # surveyed the whole area: no target
         elif ph == Phase.CENTRE:
+            # two stages: over the target at the survey altitude, refining its position
+            # with every detection, until it is centred; then down to the grasp altitude,
+            # still refining. Lost from view for long on the way down: back up to find it
             if i.detected:
                 est = _beside(i.pose[:2], i.pose[3], i.target_offset[:2])
                 self.target_world = (
                     0.8 * self.target_world + 0.2 * est if self.target_world is not None else est
                 )
+                self.last_seen = i.t
             assert self.target_world is not None
-            z = self._depth_at(p.grasp_altitude) if self.seabed is not None else o.waypoint[2]
-            # the vehicle origin such that the target sits at grasp_offset in the vehicle frame
             x, y = _beside(self.target_world, o.waypoint[3], -np.array(p.grasp_offset))
-            o.waypoint = np.array([x, y, z, o.waypoint[3]])
-            if self._settled(self._close(i.pose, o.waypoint, p.hover_tolerance * 3), i.t):
-                self._go(Phase.HOVER, i.t)
+            if self.centre_stage == 0:
+                z = self._depth_at(p.survey_altitude) if self.seabed is not None else o.waypoint[2]
+                o.waypoint = np.array([x, y, z, o.waypoint[3]])
+                seen = self.last_seen is not None and i.t - self.last_seen < 1.0
+                if self._settled(seen and self._close(i.pose, o.waypoint, p.hover_tolerance), i.t):
+                    self.centre_stage = 1
+                    self.settled_since = None
+            else:
+                # down at a bounded rate (the depth loop would overshoot a 2 m step, and
+                # below the grasp altitude the starfish fills the frame and is not found)
+                z = self._depth_at(p.grasp_altitude) if self.seabed is not None else o.waypoint[2]
+                z = o.waypoint[2] + float(np.clip(z - o.waypoint[2], -p.descent_rate * 0.1, p.descent_rate * 0.1))
+                o.waypoint = np.array([x, y, z, o.waypoint[3]])
+                if self.last_seen is not None and i.t - self.last_seen > p.lost_time:
+                    self._look_again(i.t)  # lost on the way down: climb back and look again
+                elif self._settled(self._close(i.pose, o.waypoint, p.hover_tolerance * 3), i.t):
+                    self._go(Phase.HOVER, i.t)
         elif ph == Phase.HOVER:
+            # hold the grasp altitude on the DVL (the seabed estimate follows the INS depth)
+            if self.seabed is not None:
+                o.waypoint[2] = self._depth_at(p.grasp_altitude)
             if i.detected:
                 self.target_vehicle = np.array(i.target_offset, dtype=float)
-            if self._settled(self._close(i.pose, o.waypoint, p.hover_tolerance), i.t):
-                if self.target_vehicle is None:
-                    self._fail(100, i.t)
-                    return o
+                self.last_seen = i.t
+            seen = self.last_seen is not None and i.t - self.last_seen < 1.0
+            if self._settled(seen and self._close(i.pose, o.waypoint, p.hover_tolerance), i.t):
                 self._go(Phase.DEPLOY, i.t)
+            elif self.last_seen is None or i.t - self.last_seen > p.lost_time:
+                self._look_again(i.t)  # not in view: back up over it to look again
         elif ph == Phase.DEPLOY:
             assert self.target_vehicle is not None
             o.arm_mode = 1

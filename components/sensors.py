@@ -222,3 +222,58 @@ class PressureSensor:
         q = p.resolution * p.full_scale
         x = round(x / q) * q if q > 0 else x
         return float(min(max(x, 0.0), 1.5 * p.full_scale))
+
+
+@dataclass(frozen=True)
+class UsblParams:
+    """The support ship's ultra-short-baseline acoustic positioning of the vehicle.
+
+    The ship's transceiver, at ``ship`` (NED, m), pings the vehicle's transponder; a fix
+    arrives one acoustic round trip (2 x slant range / sound speed) after the ping, and the
+    next ping goes out then, so fixes come about every 8 s at 6000 m. Accuracy is a fraction
+    of the slant range (0.2 % for a deep-water USBL, a few metres at 6000 m) with a floor.
+    The vehicle receives the fix (modem) with the position at the ping time.
+    """
+
+    ship: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    accuracy: float = 2e-3  # 1-sigma horizontal error per axis, of slant range
+    floor: float = 0.5  # m
+    sound_speed: float = 1500.0  # m/s
+    min_interval: float = 1.0  # s, the ship's ping rate at short range
+    seed: int = 0
+
+
+@dataclass
+class Usbl:
+    """Horizontal position fixes (north, east) with their standard deviation."""
+
+    params: UsblParams = field(default_factory=UsblParams)
+
+    def __post_init__(self) -> None:
+        p = self.params
+        if not (p.accuracy >= 0 and p.floor > 0 and p.sound_speed > 0 and p.min_interval > 0):
+            raise ValueError("USBL accuracy >= 0, floor, sound speed and ping interval > 0 are required")
+        self.rng = np.random.default_rng(p.seed)
+        self.pending: tuple[float, float, float, float] | None = None  # arrival time, n, e, sigma
+        self.next_ping = 0.0
+
+    def sigma(self, position: NDArray[np.float64]) -> float:
+        """Standard deviation (m, per horizontal axis) of a fix at ``position``."""
+        slant = float(np.linalg.norm(np.asarray(position[:3]) - np.array(self.params.ship)))
+        return max(self.params.floor, self.params.accuracy * slant)
+
+    def step(self, t: float, position: NDArray[np.float64]) -> tuple[float, float, float] | None:
+        """Advance to time ``t`` with the true ``position``; return a fix (n, e, sigma) if one arrives."""
+        p = self.params
+        fix = None
+        if self.pending is not None and t >= self.pending[0]:
+            fix = self.pending[1:]
+            self.pending = None
+        if self.pending is None and t >= self.next_ping:
+            slant = float(np.linalg.norm(np.asarray(position[:3]) - np.array(p.ship)))
+            s = self.sigma(position)
+            n, e = (float(position[i]) + s * float(self.rng.standard_normal()) for i in (0, 1))
+            arrival = t + max(p.min_interval, 2.0 * slant / p.sound_speed)
+            self.pending = (arrival, n, e, s)
+            self.next_ping = arrival
+        return fix

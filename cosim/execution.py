@@ -47,6 +47,9 @@ class RunOptions:
     check_finite: bool = True
     debug_logging: bool = False
     progress: Callable[[float, float], None] | None = None
+    #: time each component's do_step (the Python stepping path is used, so the total is
+    #: a little slower than an unprofiled run); results in :attr:`Execution.profile`
+    profile: bool = False
 
 
 @dataclass
@@ -251,6 +254,27 @@ class Execution:
             s.exit_initialization()
         self.algorithm.refresh_outputs()
         self._stop_slot = self._stop_signal()
+        if self.options.profile:
+            self._install_profiler()
+
+    def _install_profiler(self) -> None:
+        """Wrap every component's do_step with a wall-clock timer."""
+        assert self.algorithm is not None
+        self.algorithm._native = False  # time each call in Python
+        self.profile: dict[str, list[float]] = {}
+        for name, slave in self.slaves.items():
+            cell = self.profile.setdefault(name, [0.0, 0.0])  # seconds, calls
+            inner = slave.do_step
+
+            def timed(t: float, h: float, _inner: Any = inner, _cell: list[float] = cell) -> Any:
+                t0 = _time.perf_counter()
+                try:
+                    return _inner(t, h)
+                finally:
+                    _cell[0] += _time.perf_counter() - t0
+                    _cell[1] += 1
+
+            slave.do_step = timed  # type: ignore[method-assign]
 
     def _install_inputs(self) -> None:
         assert self.algorithm is not None

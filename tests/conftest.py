@@ -44,6 +44,7 @@ PRODUCT_FMUS = [
     "dvl",
     "pressure_sensor",
     "ins",
+    "usbl",
     "vehicle_controller",
     "allocation_pinv",
     "arm_controller",

@@ -32,6 +32,11 @@ class Scenario:
     stop_time: float = 600.0
     base_step: float = 0.1
     parameter_file: str | None = None
+    #: a Boolean output that ends the run when true (the master annotation's stopWhen)
+    stop_when: str | None = None
+    #: the summary and plot functions ("module:function") of the master annotation
+    summary: str | None = None
+    plot: str | None = None
 
     def connect(self, src: str, dst: str, *names: str, rename: dict[str, str] | None = None) -> None:
         """Connect ``src.n`` to ``dst.n`` (or ``dst.rename[n]``) for each name."""
@@ -93,11 +98,14 @@ def write(s: Scenario, fmus: Path, folder: Path) -> Path:
         attrs += f' factor="{d.factor!r}"' if d.factor != 1.0 else ""
         attrs += f' offset="{d.offset!r}"' if d.offset != 0.0 else ""
         out.append(f'    <ssc:Unit name="{u}"><ssc:BaseUnit {attrs.strip()}/></ssc:Unit>')
+    stop = f' stopWhen="{s.stop_when}"' if s.stop_when else ""
+    stop += f' summary="{s.summary}"' if s.summary else ""
+    stop += f' plot="{s.plot}"' if s.plot else ""
     out += [
         "  </ssd:Units>",
         f'  <ssd:DefaultExperiment startTime="0" stopTime="{s.stop_time}">',
         '    <ssd:Annotations><ssc:Annotation type="org.cosim">'
-        f'<cosim:Master baseStepSize="{s.base_step}" algorithm="gauss-seidel"/>'
+        f'<cosim:Master baseStepSize="{s.base_step}" algorithm="gauss-seidel"{stop}/>'
         "</ssc:Annotation></ssd:Annotations>",
         "  </ssd:DefaultExperiment>",
         "</ssd:SystemStructureDescription>",
@@ -252,8 +260,12 @@ def manipulation(s: Scenario) -> None:
         "valid",
         rename={"altitude_meas": "altitude", "valid": "altitude_valid"},
     )
-    s.connect("mission", "vehicle_controller", "wp.x", "wp.y", "wp.z", "wp.psi")
+    s.connect("mission", "vehicle_controller", "wp.x", "wp.y", "wp.z", "wp.psi", "free_xy", "free_z")
     s.connect("mission", "compression", "release_weight")
+    # the ship's acoustic positioning while the mission wants it
+    s.connect("hydrodynamics", "usbl", "eta.x", "eta.y", "eta.z")
+    s.connect("mission", "usbl", "usbl", rename={"usbl": "enable"})
+    s.connect("usbl", "ins", "fix.n", "fix.e", "fix.sigma", "fix.valid")
     # the camera sees the true scene, places the target with the DVL and the INS attitude
     s.connect("hydrodynamics", "camera", *ETA)
     s.connect(
@@ -322,24 +334,30 @@ def manipulation(s: Scenario) -> None:
     s.connect("arm", "hydrodynamics", *TAU_ARM)
 
 
-def grasp() -> Scenario:
+MISSION_FMUS = {
+    **VEHICLE_FMUS,
+    **NAVIGATION_FMUS,
+    "vehicle_controller": ("vehicle_controller", 0.1),
+    "allocation": ("allocation", 0.1),
+    "mission": ("mission", 0.1),
+    "usbl": ("usbl", 0.1),
+    "camera": ("camera", 0.1),
+    "arm_controller": ("arm_controller", 0.1),
+    "arm": ("arm", 0.1),
+}
+
+
+def mission(name: str, description: str, stop_time: float) -> Scenario:
+    """Every FMU of the recovery, wired; the run ends when the mission is done or has failed."""
     s = Scenario(
-        "grasp",
-        "The manipulation half of the mission at 6000 m: from 3 m above the seabed the vehicle surveys a "
-        "lane, the camera finds the starfish, the vehicle hovers over it, the arm reaches, grasps it by "
-        "suction (lift and transport to the basket: not yet). Parameters: resources/grasp.ssv.",
-        {
-            **VEHICLE_FMUS,
-            **NAVIGATION_FMUS,
-            "vehicle_controller": ("vehicle_controller", 0.1),
-            "allocation": ("allocation", 0.1),
-            "mission": ("mission", 0.1),
-            "camera": ("camera", 0.1),
-            "arm_controller": ("arm_controller", 0.1),
-            "arm": ("arm", 0.1),
-        },
-        stop_time=115.0,  # ends at the seal: holding through lift and transport is not solved yet
-        parameter_file="resources/grasp.ssv",
+        name,
+        description,
+        dict(MISSION_FMUS),
+        stop_time=stop_time,
+        parameter_file=f"resources/{name}.ssv",
+        stop_when="mission.finished",
+        summary="components.report:summarize",
+        plot="components.report:plot",
     )
     vehicle(s)
     navigation(s)
@@ -348,7 +366,29 @@ def grasp() -> Scenario:
     return s
 
 
+def grasp() -> Scenario:
+    return mission(
+        "grasp",
+        "The manipulation half of the mission at 6000 m: from 3 m above the seabed the vehicle surveys a "
+        "lane, the camera finds the starfish, the vehicle hovers over it, the arm reaches, grasps it by "
+        "suction, lifts it and puts it in the sample basket. Parameters: resources/grasp.ssv.",
+        300.0,
+    )
+
+
+def recovery() -> Scenario:
+    return mission(
+        "recovery",
+        "The study's mission: from the surface with a position fix the vehicle sinks to the seabed at "
+        "6000 m, drops its descent weight, surveys a lawnmower at constant altitude, finds the starfish "
+        "with the camera, hovers, grasps it by suction and carries it to the sample basket. "
+        "Parameters: resources/recovery.ssv.",
+        14400.0,
+    )
+
+
 SCENARIOS = {
+    "recovery": recovery,
     "grasp": grasp,
     "descent": descent,
     "station_keeping": station_keeping,

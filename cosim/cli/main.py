@@ -14,7 +14,7 @@ __all__ = ["main"]
 
 
 def _parser() -> argparse.ArgumentParser:
-    from . import build, inspect, run, validate
+    from . import build, inspect, plot, run, validate
 
     p = argparse.ArgumentParser(
         prog="cosim",
@@ -26,7 +26,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--debug", action="store_true", help="show tracebacks and FMU debug logging")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar, warnings only")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for mod in (run, validate, inspect, build):
+    for mod in (run, validate, inspect, build, plot):
         mod.register(sub)
     return p
 

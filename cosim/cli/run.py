@@ -46,6 +46,9 @@ def register(sub: Any) -> None:
     p.add_argument("--interval", type=float, help="recording interval in seconds")
     p.add_argument("--input", type=Path, metavar="IN.csv", help="drive inputs from a CSV table")
     p.add_argument("--no-check-finite", action="store_true", help="do not stop on NaN/Inf signals")
+    p.add_argument(
+        "--profile", action="store_true", help="time every component's steps; print a table, add it to the summary"
+    )
     p.set_defaults(func=run)
 
 
@@ -116,16 +119,20 @@ def run(args: argparse.Namespace) -> int:
         check_finite=not args.no_check_finite,
         debug_logging=args.debug,
         progress=progress,
+        profile=args.profile,
     )
     out: Path = args.output or Path(f"{Path(args.system).stem}.mcap")
     recorder: Observer
     if out.suffix.lower() == ".csv":
         recorder = CsvRecorder(out, record, args.interval)
     else:
-        recorder = McapRecorder(
-            out, record, args.interval, {"seed": "" if args.seed is None else str(args.seed)}
-        )
+        meta = {"seed": "" if args.seed is None else str(args.seed)}
+        master = structure.ssd.master if structure.ssd is not None else None
+        if master is not None and master.plot:
+            meta["plot"] = master.plot
+        recorder = McapRecorder(out, record, args.interval, meta)
     summary_path = out.with_name(out.stem + ".summary.json")
+    text = ""
     ex = Execution(structure, options, [recorder])
     try:
         with ex:
@@ -145,12 +152,65 @@ def run(args: argparse.Namespace) -> int:
                 "recording": str(out),
                 "failure": res.failure,
             }
-            summary_path.write_text(json.dumps(summary, indent=2) + "\n")
+            prof = getattr(ex, "profile", None)
+            if prof:
+                summary["profile"] = _profile_table(prof, res.steps)
+            summary_path.write_text(json.dumps(summary, indent=2) + "\n")  # kept if the hook fails
+            hook = structure.ssd.master.summary if structure.ssd is not None else None
+            if hook and out.suffix.lower() == ".mcap":
+                text = _scenario_summary(hook, out, summary)
+                summary_path.write_text(json.dumps(summary, indent=2) + "\n")
             if not res.success:
                 print(f"Recording up to t = {res.end_time:g} s kept in {out}", file=sys.stderr)
     res = ex.result
+    if text:
+        print(text)
+    prof = getattr(ex, "profile", None)
+    if prof:
+        _print_profile(_profile_table(prof, res.steps), res.wall_time, res.end_time - res.start_time)
     print(
         f"{structure.name}: {res.stop_reason} at t = {res.end_time:g} s after {res.steps} steps, "
         f"{res.wall_time:.3f} s wall ({res.real_time_factor:.3g}x real time). Recording: {out}"
     )
     return 0
+
+
+def _scenario_summary(hook: str, recording: Path, summary: dict[str, Any]) -> str:
+    """Call the scenario's summary function; report (not raise) its failure."""
+    import importlib
+
+    module, _, func = hook.partition(":")
+    try:
+        fn = getattr(importlib.import_module(module), func)
+        return str(fn(recording, summary) or "")
+    except Exception as e:  # a broken report must not lose the run: say so and go on
+        summary["summary_error"] = f"{hook}: {type(e).__name__}: {e}"
+        print(
+            f"The scenario's summary function '{hook}' failed ({type(e).__name__}: {e}); the recording "
+            f"{recording} and the engine's summary are kept. Fix the function or remove the summary "
+            "attribute of the cosim:Master annotation.",
+            file=sys.stderr,
+        )
+        return ""
+
+
+def _profile_table(prof: dict[str, list[float]], steps: int) -> dict[str, dict[str, float]]:
+    """Per component: wall seconds in do_step, calls, microseconds per call, by cost."""
+    rows = sorted(prof.items(), key=lambda kv: -kv[1][0])
+    return {
+        name: {"seconds": sec, "calls": int(n), "us_per_call": 1e6 * sec / n if n else 0.0}
+        for name, (sec, n) in rows
+    }
+
+
+def _print_profile(table: dict[str, dict[str, float]], wall: float, sim: float) -> None:
+    total = sum(r["seconds"] for r in table.values())
+    print(f"{'component':<22}{'wall s':>9}{'share':>8}{'calls':>9}{'us/call':>10}{'ms/sim-s':>10}")
+    for name, r in table.items():
+        share = r["seconds"] / wall if wall > 0 else 0.0
+        per_sim = 1e3 * r["seconds"] / sim if sim > 0 else 0.0
+        print(
+            f"{name:<22}{r['seconds']:>9.2f}{share:>8.1%}{r['calls']:>9d}{r['us_per_call']:>10.1f}{per_sim:>10.3f}"
+        )
+    other = wall - total
+    print(f"{'(master, transfer, recording)':<31}{other:>0.2f} s of {wall:.2f} s wall")

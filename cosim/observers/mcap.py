@@ -173,6 +173,16 @@ class McapRecorder(RecorderBase):
                     "step_size": repr(grid.h0 * execution.decimations[name]),
                 },
             )
+        # the parameter values the run started with (after SSV, --param and --seed)
+        ports = [
+            s.port(f"{name}.{v.name}")
+            for name, c in s.components.items()
+            for v in c.model.variables
+            if v.causality == "parameter" and v.signal_type in ("Real", "Integer", "Boolean", "Enumeration")
+        ]
+        if ports:
+            values = execution.reader(ports)()
+            w.add_metadata("parameters", {p.name: repr(float(x)) for p, x in zip(ports, values, strict=True)})
         alg = execution.algorithm
         self._plans: list[_ChannelPlan] = []
         for name, ports in self.ports.items():
@@ -332,8 +342,8 @@ def read_mcap(path: str | Path) -> Recording:
             rec.metadata[m.name] = dict(m.metadata)
         summary = reader.get_summary()
         assert summary is not None
-        for _schema, channel, message in reader.iter_messages():
-            rows.setdefault(channel.id, []).append(message.data)
+        f.seek(0)
+        _read_rows(f, rows)
         for cid, channel in summary.channels.items():
             schema = summary.schemas[channel.schema_id]
             fields = _parse_schema(schema.data.decode())
@@ -351,3 +361,41 @@ def read_mcap(path: str | Path) -> Recording:
                 comp, arr["time"].astype(float), values, {names.get(k, k): v for k, v in units.items()}
             )
     return rec
+
+
+def _read_rows(f: Any, rows: dict[int, list[bytes]]) -> None:
+    """Collect every message's data by channel id, walking the (zstd) chunks directly.
+
+    The mcap reader's per-message objects cost ~20 us each; a recording of a long mission
+    holds a million messages, so the records are walked here with struct instead.
+    """
+    import struct
+
+    import zstandard
+    from mcap.records import Chunk, Message
+    from mcap.stream_reader import StreamReader
+
+    head = struct.Struct("<BQ")
+    msg = struct.Struct("<HIQQ")
+    dctx = zstandard.ZstdDecompressor()
+    for record in StreamReader(f, emit_chunks=True).records:
+        if isinstance(record, Message):
+            rows.setdefault(record.channel_id, []).append(record.data)
+            continue
+        if not isinstance(record, Chunk):
+            continue
+        if record.compression == "zstd":
+            data = dctx.decompress(record.data, max_output_size=record.uncompressed_size)
+        elif record.compression == "":
+            data = record.data
+        else:
+            raise ValueError(f"unsupported MCAP chunk compression '{record.compression}'")
+        view = memoryview(data)
+        pos, end = 0, len(data)
+        while pos < end:
+            op, length = head.unpack_from(view, pos)
+            pos += 9
+            if op == 0x05:  # Message
+                cid = msg.unpack_from(view, pos)[0]
+                rows.setdefault(cid, []).append(bytes(view[pos + 22 : pos + length]))
+            pos += length

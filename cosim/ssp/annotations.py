@@ -6,7 +6,8 @@ cosim's namespace is ``urn:cosim:ssp:1`` under annotation type ``org.cosim``::
       <ssd:Annotations>
         <ssc:Annotation type="org.cosim">
           <cosim:Master xmlns:cosim="urn:cosim:ssp:1"
-                        baseStepSize="0.01" algorithm="gauss-seidel" stopWhen="mission.done"/>
+                        baseStepSize="0.01" algorithm="gauss-seidel" stopWhen="mission.done"
+                        summary="components.report:summarize" plot="components.report:plot"/>
         </ssc:Annotation>
       </ssd:Annotations>
     </ssd:DefaultExperiment>
@@ -19,12 +20,21 @@ cosim's namespace is ``urn:cosim:ssp:1`` under annotation type ``org.cosim``::
       </ssd:Annotations>
     </ssd:Component>
 
+``stopWhen`` names a Boolean output that ends the run when true; ``summary`` names a
+Python function ``f(recording: Path, summary: dict) -> str`` that ``cosim run`` calls after
+the recording is closed: it adds the scenario's own keys to the summary dict (written as
+``RUN.summary.json``) and returns a short text to print; ``plot`` names a function
+``f(recording: Path, out_dir: Path) -> list[Path]`` that ``cosim plot`` calls (the hook is
+kept in the recording's metadata, so the plot needs only the MCAP).
+
 OSP's ``com.opensimulationplatform`` annotations are read as well: ``osp:StepSizeHint
 value=".."`` on a component, and ``osp:FixedStepAlgorithm baseStepSize=".."`` (inside
 ``osp:Algorithm``) on the default experiment. cosim's own take precedence.
 """
 
 from __future__ import annotations
+
+import re
 
 from lxml import etree
 
@@ -74,7 +84,7 @@ def _num(v: str, where: str, attr: str) -> float:
 
 def master_settings(annotations: tuple[Annotation, ...], where: str) -> MasterSettings:
     """Return the master settings found in cosim's or OSP's annotations."""
-    base = algo = stop = None
+    base = algo = stop = summary = plot = None
     for e in _elements(annotations, {OSP_TYPE}):
         if local(e.tag) == "FixedStepAlgorithm" and e.get("baseStepSize"):
             base = _num(e.get("baseStepSize", ""), where, "baseStepSize")
@@ -91,7 +101,15 @@ def master_settings(annotations: tuple[Annotation, ...], where: str) -> MasterSe
                     f"use one of {sorted(_ALGORITHMS)}."
                 )
         stop = e.get("stopWhen") or stop
-    return MasterSettings(base, algo, stop)
+        summary = e.get("summary") or summary
+        plot = e.get("plot") or plot
+        for attr, hook in (("summary", summary), ("plot", plot)):
+            if hook is not None and not re.fullmatch(r"[A-Za-z_][\w.]*:[A-Za-z_]\w*", hook):
+                raise SspError(
+                    f"{where}: the cosim:Master {attr}='{hook}' must name a Python function as "
+                    "'package.module:function'."
+                )
+    return MasterSettings(base, algo, stop, summary, plot)
 
 
 def component_step(annotations: tuple[Annotation, ...], where: str) -> float | None:

@@ -158,6 +158,10 @@ class MasterSettings:
     base_step: float | None = None
     algorithm: str | None = None
     stop_when: str | None = None
+    #: ``module:function`` that adds a scenario's own keys to the run summary
+    summary: str | None = None
+    #: ``module:function`` that ``cosim plot`` calls to draw a recording of this system
+    plot: str | None = None
 
 
 @dataclass(frozen=True)

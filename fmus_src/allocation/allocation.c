@@ -1,6 +1,8 @@
 /* allocation: the thruster allocation QP as an FMI 2.0 co-simulation FMU in C.
  *
- * The solver is CasADi-generated (allocation_qp.c, CasADi's ipqp interior point, written by
+ * The solver is CasADi-generated (allocation_qp.c: a box-constrained active-set QP unrolled in
+ * CasADi symbols, and allocation_unc, the same objective without bounds, tried first: when no
+ * thruster saturates it is the QP's solution at the cost of one 8x8 solve; written by
  * build.py with the thruster geometry baked in, allocation_geometry.h); this file is the
  * hand-written FMI layer. No Python at run time.
  *
@@ -35,6 +37,12 @@ typedef struct {
     casadi_int iw[allocation_qp_SZ_IW];
     casadi_real w[allocation_qp_SZ_W];
     int mem;
+    const casadi_real* uarg[allocation_unc_SZ_ARG];
+    casadi_real* ures[allocation_unc_SZ_RES];
+    casadi_int uiw[allocation_unc_SZ_IW];
+    casadi_real uw[allocation_unc_SZ_W];
+    int umem;
+    long qp_calls, unc_hits;
 } Model;
 
 static void defaults(Model* m) {
@@ -50,24 +58,42 @@ static void logf_(Model* m, fmi2Status s, const char* msg) {
     if (m->cb.logger) m->cb.logger(m->cb.componentEnvironment, m->name, s, "logStatusError", "%s", msg);
 }
 
+/* The bounds-free minimizer; when within the bounds it is the QP's solution (exact). */
+static int unconstrained(Model* m, double x[NT]) {
+    for (int i = 0; i < allocation_unc_SZ_ARG; i++) m->uarg[i] = 0;
+    for (int i = 0; i < allocation_unc_SZ_RES; i++) m->ures[i] = 0;
+    m->uarg[0] = &m->r[0]; m->uarg[1] = &m->r[15]; m->uarg[2] = &m->r[21];
+    m->ures[0] = x;
+    if (allocation_unc(m->uarg, m->ures, m->uiw, m->uw, m->umem) != 0) return 0;
+    for (int i = 0; i < NT; i++)
+        if (!isfinite(x[i]) || x[i] > m->r[22] || x[i] < m->r[23]) return 0;
+    return 1;
+}
+
 static int solve(Model* m) {
     /* allocation_qp(tau[6], w[6], lambda, f_min, f_max, f0[8]) -> f[8] */
     double x0[NT], x[NT];
-    for (int i = 0; i < NT; i++) x0[i] = m->f[i];  /* warm start from the last solution */
-    for (int i = 0; i < allocation_qp_SZ_ARG; i++) m->arg[i] = 0;
-    for (int i = 0; i < allocation_qp_SZ_RES; i++) m->res[i] = 0;
-    m->arg[0] = &m->r[0]; m->arg[1] = &m->r[15]; m->arg[2] = &m->r[21];
-    m->arg[3] = &m->r[23]; m->arg[4] = &m->r[22]; m->arg[5] = x0;
-    m->res[0] = x;
-    int flag = allocation_qp(m->arg, m->res, m->iw, m->w, m->mem);
-    int ok = (flag == 0);
-    for (int i = 0; i < NT && ok; i++) if (!isfinite(x[i])) ok = 0;
-    if (ok) {
-        for (int i = 0; i < NT; i++) {  /* the QP respects the bounds; clamp rounding */
-            double v = x[i];
-            if (v > m->r[22]) v = m->r[22];
-            if (v < m->r[23]) v = m->r[23];
-            m->f[i] = v;
+    int ok = 1;
+    if (unconstrained(m, x)) {  /* no thruster saturates: the QP's solution, one solve */
+        m->unc_hits++;
+        for (int i = 0; i < NT; i++) m->f[i] = x[i];
+    } else {
+        m->qp_calls++;
+        for (int i = 0; i < NT; i++) x0[i] = m->f[i];  /* warm start from the last solution */
+        for (int i = 0; i < allocation_qp_SZ_ARG; i++) m->arg[i] = 0;
+        for (int i = 0; i < allocation_qp_SZ_RES; i++) m->res[i] = 0;
+        m->arg[0] = &m->r[0]; m->arg[1] = &m->r[15]; m->arg[2] = &m->r[21];
+        m->arg[3] = &m->r[23]; m->arg[4] = &m->r[22]; m->arg[5] = x0;
+        m->res[0] = x;
+        ok = (allocation_qp(m->arg, m->res, m->iw, m->w, m->mem) == 0);
+        for (int i = 0; i < NT && ok; i++) if (!isfinite(x[i])) ok = 0;
+        if (ok) {
+            for (int i = 0; i < NT; i++) {  /* the QP respects the bounds; clamp rounding */
+                double v = x[i];
+                if (v > m->r[22]) v = m->r[22];
+                if (v < m->r[23]) v = m->r[23];
+                m->f[i] = v;
+            }
         }
     }
     double res2 = 0.0;
@@ -101,6 +127,8 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     defaults(m);
     allocation_qp_incref();
     m->mem = allocation_qp_checkout();
+    allocation_unc_incref();
+    m->umem = allocation_unc_checkout();
     return m;
 }
 
@@ -109,6 +137,8 @@ void fmi2FreeInstance(fmi2Component c) {
     if (!m) return;
     allocation_qp_release(m->mem);
     allocation_qp_decref();
+    allocation_unc_release(m->umem);
+    allocation_unc_decref();
     free(m);
 }
 

@@ -16,7 +16,7 @@ sys.path.insert(0, str(REPO))
 
 import casadi as ca  # noqa: E402
 
-from components.allocation import qp_function  # noqa: E402
+from components.allocation import qp_function, unconstrained_function  # noqa: E402
 from components.thrusters import Thrusters  # noqa: E402
 from fmus_src.common.c_fmu import compile_shared, pack  # noqa: E402
 
@@ -72,7 +72,7 @@ def model_description(guid: str) -> str:
     return (
         '<?xml version="1.0" encoding="UTF-8"?>\n'
         f'<fmiModelDescription fmiVersion="2.0" modelName="allocation" guid="{guid}"\n'
-        '  description="Constrained thruster allocation (CasADi ipqp, generated C)"\n'
+        '  description="Constrained thruster allocation (CasADi-generated active-set QP, C)"\n'
         '  generationTool="cosim fmus_src/allocation (CasADi code generation + hand-written FMI layer)"\n'
         '  variableNamingConvention="structured">\n'
         '  <CoSimulation modelIdentifier="allocation" canHandleVariableCommunicationStepSize="true"\n'
@@ -92,6 +92,7 @@ def generate(folder: Path) -> list[Path]:
     matrix = Thrusters().matrix
     cg = ca.CodeGenerator("allocation_qp.c", {"with_header": True})
     cg.add(qp_function(matrix))
+    cg.add(unconstrained_function(matrix))
     cg.generate(str(folder) + "/")
     rows = ",\n".join("  {" + ", ".join(repr(float(x)) for x in row) + "}" for row in matrix)
     (folder / "allocation_geometry.h").write_text(

@@ -66,6 +66,14 @@ class ArmFmu(ComponentFmu):
         ),
         Var("target.n", "parameter", start=_P.target[0], unit="m", description="starfish on the seabed"),
         Var("target.e", "parameter", start=_P.target[1], unit="m"),
+        Var(
+            "target_from_landing",
+            "parameter",
+            type="Boolean",
+            start=False,
+            description="target.n/e are from where the vehicle first comes within landing_altitude of the seabed",
+        ),
+        Var("landing_altitude", "parameter", start=50.0, unit="m", min=0.0),
         Var("seafloor_depth", "parameter", start=_P.seafloor_depth, unit="m", min=0.0),
         Var("holding_pressure", "parameter", start=_P.holding_pressure, unit="Pa", min=0.0),
         Var("cup_radius", "parameter", start=_P.cup_radius, unit="m", min=1e-3),
@@ -75,6 +83,10 @@ class ArmFmu(ComponentFmu):
         *(
             Var(f"base.{a}", "parameter", start=b, unit="m", description="arm base, vehicle frame")
             for a, b in zip("xyz", _P.base, strict=True)
+        ),
+        *(
+            Var(f"basket.{a}", "parameter", start=b, unit="m", description="basket tray floor centre, vehicle frame")
+            for a, b in zip("xyz", _P.basket, strict=True)
         ),
     )
 
@@ -89,12 +101,14 @@ class ArmFmu(ComponentFmu):
             align_tolerance_deg=v["align_tolerance"],
             target_mass=v["target_mass"],
             base=tuple(v[f"base.{a}"] for a in "xyz"),
+            basket=tuple(v[f"basket.{a}"] for a in "xyz"),
         )
         old = getattr(self, "arm", None)
         if old is not None:  # initialize is idempotent: a fresh scene from the latest parameters
             old.close()
         self.arm = ArmPhysics(params, q0=tuple(v[f"q0[{j}]"] for j in _J))
         self.arm.place(self._pose())
+        self._target_placed = not v["target_from_landing"]
         self._asleep = False
         self._publish()
 
@@ -136,6 +150,11 @@ class ArmFmu(ComponentFmu):
 
     def step(self, t, dt):
         v = self.v
+        if not self._target_placed and v["eta.z"] >= v["seafloor_depth"] - v["landing_altitude"]:
+            # the scenario's starfish lies at a given offset from the landing site (the
+            # vehicle is not told where: it finds it with the camera)
+            self.arm.place_target(v["eta.x"] + v["target.n"], v["eta.y"] + v["target.e"])
+            self._target_placed = True
         self.arm.step(
             dt,
             np.array([v[f"q_des[{j}]"] for j in _J]),

@@ -58,6 +58,7 @@ class ArmControllerFmu(ComponentFmu):
 
     def initialize(self):
         v = self.v
+        self._input_names = [x.name for x in self.VARIABLES if x.causality == "input"]
         g = ArmGeometry(
             v["l1"],
             v["l2"],
@@ -76,6 +77,8 @@ class ArmControllerFmu(ComponentFmu):
         )
         self.model.reset(np.array([v[f"q[{j}]"] for j in _J]))
         self.mode = None
+        self._inputs = ()
+        self._resting = False
         self._publish(np.zeros(3))
 
     def _publish(self, qdd):
@@ -89,6 +92,12 @@ class ArmControllerFmu(ComponentFmu):
 
     def step(self, t, dt):
         v, m = self.v, self.model
+        # at rest: the trajectory is over, the last step changed no setpoint, and the inputs
+        # are those of that step; the step is then a fixed point and is skipped (exact)
+        inputs = tuple(v[n] for n in self._input_names)
+        if self._resting and inputs == self._inputs:
+            return
+        before = (m.q_des.copy(), m.qd_des.copy())
         mode = int(v["mode"])
         if mode == 1:
             m.set_target(np.array([v["target.x"], v["target.y"], v["target.z"]]))
@@ -106,4 +115,8 @@ class ArmControllerFmu(ComponentFmu):
         qdd = np.zeros(3)
         for _ in range(n):  # the measurement is held over the step
             qdd = m.step(q, qd, dt / n)
+        self._resting = (
+            m.done and np.array_equal(before[0], m.q_des) and np.array_equal(before[1], m.qd_des)
+        )
+        self._inputs = inputs
         self._publish(qdd)

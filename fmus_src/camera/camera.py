@@ -88,8 +88,14 @@ class CameraFmu(ComponentFmu):
 
     def step(self, t, dt):
         v, cam = self.v, self.camera
+        pose = np.array([v[f"eta.{n}"] for n, _ in _ETA])
+        if not cam.sees_seabed(pose):  # nothing within the far plane: no frame, no detection
+            if v["detected"]:
+                v["detected"], v["confidence"], v["area_px"] = False, 0.0, 0
+            self.frame += 1
+            return
         cam.set_target(np.array([v["target.x"], v["target.y"], v["target.z"]]), v["target_yaw"])
-        image = cam.render(np.array([v[f"eta.{n}"] for n, _ in _ETA]))
+        image = cam.render(pose)
         d = cam.detect(image, v["altitude"], v["phi_hat"], v["theta_hat"])
         v["detected"] = d.detected
         for i, a in enumerate("xyz"):

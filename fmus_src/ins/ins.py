@@ -47,6 +47,7 @@ class InsFmu(ComponentFmu):
         Var("fix.n", "input", start=0.0, unit="m"),
         Var("fix.e", "input", start=0.0, unit="m"),
         Var("fix.valid", "input", type="Boolean", start=False, description="a position fix is available"),
+        Var("fix.sigma", "input", start=2.0, unit="m", min=1e-3, description="fix standard deviation per axis"),
         *(Var(f"eta_hat.{a}", "output", unit="m", description="estimated position, NED") for a in "xyz"),
         *(Var(f"eta_hat.{a}", "output", unit="rad", description="estimated attitude") for a in _EULER),
         *(Var(f"vel.{a}", "output", unit="m/s", description="estimated velocity, NED") for a in "ned"),
@@ -87,7 +88,6 @@ class InsFmu(ComponentFmu):
         Var("init_position_sigma", "parameter", start=_P.init_position_sigma, unit="m", min=1e-3),
         Var("init_heading_sigma", "parameter", start=_P.init_heading_sigma, unit="rad", min=1e-9),
         Var("init_roll_pitch_sigma", "parameter", start=_P.init_roll_pitch_sigma, unit="rad", min=1e-9),
-        Var("fix_sigma", "parameter", start=2.0, unit="m", min=1e-3),
         Var(
             "level_sigma",
             "parameter",
@@ -152,7 +152,7 @@ class InsFmu(ComponentFmu):
         force = np.array([v["f.x"], v["f.y"], v["f.z"]])
         v["depth_meas"] = m.step(omega, force, dt, dvl, v["c"], v["p_meas"])
         if v["fix.valid"]:
-            m.update_position(v["fix.n"], v["fix.e"], v["fix_sigma"])
+            m.update_position(v["fix.n"], v["fix.e"], v["fix.sigma"])
         rate = v["level_rate"]
         if rate > 0:
             k = round((t + dt) * rate * 1e6)

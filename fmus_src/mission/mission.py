@@ -22,6 +22,8 @@ _SCALARS = (
     ("arm_tolerance", "m"),
     ("init_time", "s"),
     ("basket_clearance", "m"),
+    ("lost_time", "s"),
+    ("descent_rate", "m/s"),
 )
 
 
@@ -53,6 +55,9 @@ class MissionFmu(ComponentFmu):
             for a, u in (("x", "m"), ("y", "m"), ("z", "m"), ("psi", "rad"))
         ),
         Var("release_weight", "output", type="Boolean", start=False),
+        Var("free_xy", "output", type="Boolean", start=False, description="no horizontal position control"),
+        Var("free_z", "output", type="Boolean", start=False, description="no depth control (free fall)"),
+        Var("usbl", "output", type="Boolean", start=True, description="use the ship's acoustic positioning"),
         Var("arm_mode", "output", type="Integer", start=2, description="0 hold, 1 target, 2 stow"),
         *(Var(f"arm_target.{a}", "output", unit="m", description="vehicle frame") for a in "xyz"),
         Var("suction", "output", type="Boolean", start=False),
@@ -65,6 +70,7 @@ class MissionFmu(ComponentFmu):
         ),
         Var("done", "output", type="Boolean", start=False),
         Var("failed", "output", type="Boolean", start=False),
+        Var("finished", "output", type="Boolean", start=False, description="done or failed: the run may stop"),
         Var(
             "failure",
             "output",
@@ -75,6 +81,7 @@ class MissionFmu(ComponentFmu):
         ),
         *(Var(n, "parameter", start=getattr(_P, n), unit=u, min=0.0) for n, u in _SCALARS),
         Var("lanes", "parameter", type="Integer", start=_P.lanes, min=1),
+        Var("max_retries", "parameter", type="Integer", start=_P.max_retries, min=0),
         *(
             Var(f"basket.{a}", "parameter", start=b, unit="m", description="basket, vehicle frame")
             for a, b in zip("xyz", _P.basket, strict=True)
@@ -97,6 +104,7 @@ class MissionFmu(ComponentFmu):
         self.model = Mission(
             MissionParams(
                 lanes=int(v["lanes"]),
+                max_retries=int(v["max_retries"]),
                 basket=tuple(v[f"basket.{a}"] for a in "xyz"),
                 grasp_offset=tuple(v[f"grasp_offset.{a}"] for a in "xy"),
                 **kw,
@@ -111,7 +119,9 @@ class MissionFmu(ComponentFmu):
         for a, x in zip("xyz", o.arm_target, strict=True):
             v[f"arm_target.{a}"] = float(x)
         v["release_weight"], v["arm_mode"], v["suction"] = o.release_weight, int(o.arm_mode), o.suction
+        v["free_xy"], v["free_z"], v["usbl"] = o.free_xy, o.free_z, o.usbl
         v["phase"], v["done"], v["failed"], v["failure"] = int(o.phase), o.done, o.failed, int(o.failure)
+        v["finished"] = bool(o.done or o.failed)
 
     def step(self, t, dt):
         v = self.v

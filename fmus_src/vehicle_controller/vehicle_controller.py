@@ -29,6 +29,14 @@ def _gain_vars():
             Var(f"kd.{ax}", "parameter", start=a.kd, unit=u_d, min=0.0, description="derivative gain"),
             Var(f"limit.{ax}", "parameter", start=a.limit, unit=force, min=0.0, description="output limit"),
             Var(f"deadband.{ax}", "parameter", start=a.deadband, unit=unit, min=0.0),
+            Var(
+                f"integral_band.{ax}",
+                "parameter",
+                start=min(a.integral_band, 1e6),
+                unit=unit,
+                min=0.0,
+                description="the integrator runs only while |error| is within this",
+            ),
         ]
     return tuple(out)
 
@@ -44,6 +52,8 @@ class VehicleControllerFmu(ComponentFmu):
             for a, u, _ in _AX
         ),
         Var("ff.Z", "input", start=0.0, unit="N", description="feed-forward heave force (net buoyancy)"),
+        Var("free_xy", "input", type="Boolean", start=False, description="no horizontal position control"),
+        Var("free_z", "input", type="Boolean", start=False, description="no depth control (free fall)"),
         *(
             Var(f"tau.{n}", "output", unit=u, description="wrench, body frame")
             for n, u in (("X", "N"), ("Y", "N"), ("Z", "N"), ("K", "N.m"), ("M", "N.m"), ("N", "N.m"))
@@ -55,7 +65,14 @@ class VehicleControllerFmu(ComponentFmu):
     def initialize(self):
         v = self.v
         axes = {
-            ax: PidAxis(v[f"kp.{ax}"], v[f"ki.{ax}"], v[f"kd.{ax}"], v[f"limit.{ax}"], v[f"deadband.{ax}"])
+            ax: PidAxis(
+                v[f"kp.{ax}"],
+                v[f"ki.{ax}"],
+                v[f"kd.{ax}"],
+                v[f"limit.{ax}"],
+                v[f"deadband.{ax}"],
+                integral_band=v[f"integral_band.{ax}"],
+            )
             for ax, _, _ in _AX
         }
         self.model = VehicleController(axes, bool(v["anti_windup"]))
@@ -66,6 +83,6 @@ class VehicleControllerFmu(ComponentFmu):
         v = self.v
         wp = np.array([v["wp.x"], v["wp.y"], v["wp.z"], v["wp.psi"]])
         pose = np.array([v["eta_hat.x"], v["eta_hat.y"], v["eta_hat.z"], v["eta_hat.psi"]])
-        tau = self.model.step(wp, pose, dt, v["ff.Z"])
+        tau = self.model.step(wp, pose, dt, v["ff.Z"], bool(v["free_xy"]), bool(v["free_z"]))
         for n, x in zip(("X", "Y", "Z", "K", "M", "N"), tau, strict=True):
             v[f"tau.{n}"] = float(x)

@@ -41,9 +41,8 @@ class World:
         out = self.m.step(self.inputs())
         if follow:
             wp = out.waypoint
-            self.pose = np.array(
-                [wp[0], wp[1], self.pose[2] + np.clip(wp[2] - self.pose[2], -2.0, 2.0), wp[3]]
-            )
+            dz = 20.0 * dt if out.free_z else np.clip(wp[2] - self.pose[2], -2.0, 2.0)  # sinks when free
+            self.pose = np.array([wp[0], wp[1], min(self.pose[2] + dz, SEABED - 0.3), wp[3]])
         self.grasped = (
             self.grasp
             and out.suction

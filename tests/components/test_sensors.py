@@ -130,3 +130,28 @@ def test_pressure_sensor_accuracy_resolution_and_drift():
     assert s.measure(61.4e6, year) - x == pytest.approx(
         p.drift_per_year * p.full_scale, abs=p.resolution * p.full_scale
     )
+
+
+def test_usbl_fix_errors_have_the_stated_sigma_and_the_seed_decides_them():
+    from components.sensors import Usbl, UsblParams
+
+    pos = np.array([100.0, -50.0, 3000.0])
+    sigma = 2e-3 * np.linalg.norm(pos)
+    fixes = []
+    u = Usbl(UsblParams(seed=2))
+    t = 0.0
+    while len(fixes) < 1500:
+        f = u.step(t, pos)
+        if f is not None:
+            fixes.append(f)
+        t += 0.5
+    err = np.array([[f[0] - pos[0], f[1] - pos[1]] for f in fixes])
+    # the sample standard deviation of 1500 normal draws is within 5 % of sigma (>4 sigma)
+    np.testing.assert_allclose(err.std(axis=0), sigma, rtol=0.05)
+    np.testing.assert_allclose(err.mean(axis=0), 0.0, atol=4 * sigma / np.sqrt(1500))
+    assert all(f[2] == pytest.approx(sigma) for f in fixes)
+    again = Usbl(UsblParams(seed=2)).step(0.0, pos), Usbl(UsblParams(seed=3)).step(0.0, pos)
+    assert again == (None, None)  # the first fix needs the round trip
+    a, b = Usbl(UsblParams(seed=2)), Usbl(UsblParams(seed=3))
+    a.step(0.0, pos), b.step(0.0, pos)
+    assert a.step(10.0, pos) != b.step(10.0, pos)

@@ -11,7 +11,7 @@ from lxml import etree
 from components.sensors import Dvl, DvlParams, Imu, ImuParams, PressureParams, PressureSensor
 
 
-@pytest.mark.parametrize("name", ["imu", "dvl", "pressure_sensor", "ins"])
+@pytest.mark.parametrize("name", ["imu", "dvl", "pressure_sensor", "ins", "usbl"])
 def test_model_description_is_valid_and_every_real_has_a_unit(product_fmus, name):
     assert validate_fmu(str(product_fmus[name])) == []
     with zipfile.ZipFile(product_fmus[name]) as zf:
@@ -96,3 +96,26 @@ def test_ins_fmu_matches_component(product_fmus):
         ins.update_depth(101325.0 + 1e6)
     assert res["eta_hat.x"][-1] == pytest.approx(ins.pos[0], rel=1e-12)
     assert res["eta_hat.psi"][-1] == pytest.approx(ins.euler[2], rel=1e-12)
+
+
+def test_usbl_fmu_delivers_delayed_fixes_with_the_range_dependent_sigma(product_fmus):
+    # at 6000 m below the ship a fix comes one acoustic round trip (8 s) after its ping
+    res = simulate_fmu(
+        str(product_fmus["usbl"]),
+        stop_time=60.0,
+        step_size=0.1,
+        start_values={"eta.z": 6000.0, "eta.x": 30.0, "seed": 5},
+        output=["fix.n", "fix.e", "fix.sigma", "fix.valid"],
+    )
+    got = np.nonzero(res["fix.valid"])[0]
+    times = res["time"][got]
+    np.testing.assert_allclose(np.diff(times), 2 * np.hypot(6000.0, 30.0) / 1500.0, atol=0.1)
+    assert res["fix.sigma"][got] == pytest.approx(2e-3 * np.hypot(6000.0, 30.0))
+    off = simulate_fmu(
+        str(product_fmus["usbl"]),
+        stop_time=30.0,
+        step_size=0.1,
+        start_values={"eta.z": 6000.0, "enable": False},
+        output=["fix.valid"],
+    )
+    assert not off["fix.valid"].any()

@@ -1,47 +1,82 @@
-"""The grasp scenario at 6000 m (all mission FMUs in the loop): the camera finds the
-starfish on a survey lane, the vehicle hovers over it, the arm reaches the pre-grasp
-point and seals the cup on it. Holding it through the lift and the transport to the
-basket is not solved yet (the seal is lost within a second); this test stops at the seal."""
+"""The grasp scenario at 6000 m (all mission FMUs in the loop), run as a user runs it
+(``cosim run``, which ends it when the mission is finished and writes the summary): the
+camera finds the starfish on a survey lane, the vehicle hovers over it, the arm reaches the
+pre-grasp point, seals the cup on it, lifts it, carries it to the basket and lets go."""
+
+import json
 
 import numpy as np
+import pytest
 from conftest import REPO
 
-import cosim
 from components.frames import rotation
 from components.mission import Phase
 from cosim.cli.build import pack_scenario
+from cosim.cli.main import main
+from cosim.observers.mcap import read_mcap
 
-SEABED = 6000.0
 TARGET = np.array([8.0, 0.2])
 
 
-def test_survey_detect_hover_reach_and_grasp(tmp_path, product_fmus):
+@pytest.fixture(scope="module")
+def grasp_run(tmp_path_factory, product_fmus):
+    tmp = tmp_path_factory.mktemp("grasp")
     fmu_dir = next(iter(product_fmus.values())).parent
-    ssp = pack_scenario(REPO / "scenarios" / "grasp", fmu_dir, tmp_path / "grasp.ssp")
-    res = cosim.simulate(ssp, stop_time=115.0, seed=1)
-    phase = res["mission.phase"]
-    reached = set(np.unique(phase).astype(int))
-    for p in (Phase.SURVEY, Phase.CENTRE, Phase.HOVER, Phase.DEPLOY, Phase.REACH, Phase.SUCTION):
-        assert p in reached, f"phase {Phase.NAMES[p]} never reached: {sorted(reached)}"
-    # no failure before the seal
-    assert not (phase[: int(np.argmax(phase == Phase.SUCTION))] == Phase.FAILED).any()
+    ssp = pack_scenario(REPO / "scenarios" / "grasp", fmu_dir, tmp / "grasp.ssp")
+    out = tmp / "grasp.mcap"
+    assert main(["--quiet", "run", str(ssp), "--seed", "1", "-o", str(out)]) == 0
+    summary = json.loads((tmp / "grasp.summary.json").read_text())
+    return read_mcap(out), summary
 
-    # the camera's estimate of the starfish in the vehicle frame, against the truth, while hovering
-    eta = np.stack([res[f"hydrodynamics.eta.{a}"] for a in ("x", "y", "z", "phi", "theta", "psi")], axis=1)
-    obj = np.stack([res[f"arm.object.{a}"] for a in "xyz"], axis=1)
-    est = np.stack([res[f"camera.target_body.{a}"] for a in "xyz"], axis=1)
-    hover = np.nonzero((phase == Phase.HOVER) & res["camera.detected"].astype(bool))[0]
+
+def test_the_mission_puts_the_starfish_in_the_basket(grasp_run):
+    _, s = grasp_run
+    assert s["success"], s["failure"]
+    assert s["stop_reason"] == "stop-when mission.finished"
+    names = [p["name"] for p in s["phases"]]
+    expected = ["survey", "centre", "hover", "deploy", "reach", "suction", "lift", "transport", "release", "stow", "done"]
+    assert [n for n in names if n in expected] == expected
+    # the study's accuracy figures (issue 7)
+    assert s["station_keeping_rms_m"] < 0.10
+    assert s["ee_error_pregrasp_m"] < 0.02
+    assert s["object_in_basket"]
+    assert s["object_final_position_error_m"] < 0.05
+    for p in s["phases"]:
+        assert p["t_end"] >= p["t_start"]
+
+
+def test_camera_places_the_starfish_while_hovering(grasp_run):
+    rec, _ = grasp_run
+    m, cam, hyd, arm = (rec.channels[c] for c in ("mission", "camera", "hydrodynamics", "arm"))
+    phase = np.asarray(m.values["phase"])
+    eta = np.stack([hyd.values[f"eta.{a}"] for a in ("x", "y", "z", "phi", "theta", "psi")], axis=1)
+    obj = np.stack([arm.values[f"object.{a}"] for a in "xyz"], axis=1)
+    est = np.stack([cam.values[f"target_body.{a}"] for a in "xyz"], axis=1)
+    hover = np.nonzero((phase == Phase.HOVER) & np.asarray(cam.values["detected"]).astype(bool))[0]
     assert len(hover) > 50
     truth = np.array([rotation(*eta[k, 3:]).T @ (obj[k] - eta[k, :3]) for k in hover])
     horizontal = np.linalg.norm(est[hover, :2] - truth[:, :2], axis=1)
     assert np.percentile(horizontal, 95) < 0.05
-
-    # the end effector at the pre-grasp point when the mission moved on to the reach
-    k = int(np.argmax(phase == Phase.REACH)) - 1
-    ee = np.array([res[f"arm.ee_body.{a}"][k] for a in "xyz"])
-    target = np.array([res[f"mission.arm_target.{a}"][k] for a in "xyz"])
-    assert np.linalg.norm(ee - target) < 0.02
-
-    # sealed on the starfish, which had not moved from where the scenario put it
-    assert res["arm.grasped"].any()
+    # the starfish had not moved from where the scenario put it until the cup took it
     assert np.linalg.norm(obj[0, :2] - TARGET) < 1e-3
+
+
+def test_the_held_starfish_follows_the_cup_and_rests_in_the_basket(grasp_run):
+    rec, _ = grasp_run
+    m, arm = rec.channels["mission"], rec.channels["arm"]
+    phase = np.asarray(m.values["phase"])
+    ee = np.stack([arm.values[f"ee_body.{a}"] for a in "xyz"], axis=1)
+    obj = np.stack([arm.values[f"object_body.{a}"] for a in "xyz"], axis=1)
+    held = np.nonzero(np.isin(phase, (Phase.LIFT, Phase.TRANSPORT)))[0]
+    assert len(held) > 20
+    # glued under the cup face: half the starfish's thickness below it, all the way
+    gap = np.linalg.norm(obj[held] - ee[held], axis=1)
+    assert gap.max() < 0.03
+    # the arm did not swing about while carrying it (the eq. 4 loop is damped): the cup's
+    # path is not much longer than the straight legs between the mission's targets
+    tgt = np.stack([np.asarray(m.values[f"arm_target.{a}"]) for a in "xyz"], axis=1)[held]
+    corners = [ee[held[0]], *(tgt[k] for k in range(len(tgt)) if k == 0 or np.any(tgt[k] != tgt[k - 1]))]
+    legs = sum(float(np.linalg.norm(b - a)) for a, b in zip(corners, corners[1:], strict=False))
+    path = float(np.sum(np.linalg.norm(np.diff(ee[held], axis=0), axis=1)))
+    assert path < 1.5 * legs, (path, legs)
+    assert bool(np.asarray(arm.values["in_basket"])[-1])
