@@ -109,7 +109,7 @@ class ArmController:
     #: (rad, and rad/s) of the goal at rest, the setpoint is the goal itself and stops
     #: moving, so a parked or stowed arm comes to rest (and the physics can sleep) instead
     #: of eq. 4 integrating the last micro-radian of servo error for ever
-    brake_tolerance: float = 2e-3
+    brake_tolerance: float = 1e-4
 
     def __post_init__(self) -> None:
         self.q_des = np.zeros(3)

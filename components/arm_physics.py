@@ -69,7 +69,7 @@ class ArmPhysicsParams:
     #: tray floor centre, body frame: ahead of the hull and to starboard, where the arm
     #: reaches it with the forearm nearly level, so the cup (and the starfish) face down
     basket: tuple[float, float, float] = (1.25, 0.30, 0.55)
-    basket_size: float = 0.30
+    basket_size: float = 0.25  # outer; the starfish (0.20 across) fits with 2 cm to spare each way
     time_step: float = 1.0 / 240.0
 
     @property
@@ -215,6 +215,9 @@ class ArmPhysics:
         if self.grasped:
             raise RuntimeError("the starfish is held by the cup; it cannot be moved")
         z = p.seafloor_depth - p.target_thickness / 2
+        # the seabed's 1 km square is centred under it (the vehicle may land km from the origin)
+        bed = [north, east, p.seafloor_depth + 1.0]
+        pb.resetBasePositionAndOrientation(self.seabed, bed, [0, 0, 0, 1], physicsClientId=self.cid)
         pb.resetBasePositionAndOrientation(self.target, [north, east, z], [0, 0, 0, 1], physicsClientId=self.cid)
         pb.resetBaseVelocity(self.target, [0, 0, 0], [0, 0, 0], physicsClientId=self.cid)
         if self.quiescent and not self._sleep["in_basket"]:

@@ -106,6 +106,7 @@ class Camera:
         self.seabed = pb.createMultiBody(
             0, -1, bed, basePosition=[0, 0, p.seafloor_depth + 0.5], physicsClientId=c
         )
+        self._bed_centre = np.zeros(2)
         self.target = self._starfish()
         self.set_target(np.array([0.0, 0.0, p.seafloor_depth - p.target_thickness / 2]))
         w, h, f = p.width, p.height, p.focal_px
@@ -170,6 +171,11 @@ class Camera:
         pb.resetBasePositionAndOrientation(
             self.target, list(map(float, position)), q, physicsClientId=self.cid
         )
+        if np.max(np.abs(position[:2] - self._bed_centre)) > 100.0:
+            # the seabed's 400 m square follows the starfish (the vehicle may land km away)
+            self._bed_centre = np.array(position[:2], dtype=float)
+            bed = [*map(float, self._bed_centre), self.params.seafloor_depth + 0.5]
+            pb.resetBasePositionAndOrientation(self.seabed, bed, [0, 0, 0, 1], physicsClientId=self.cid)
 
     def sees_seabed(self, pose: NDArray[np.float64]) -> bool:
         """Whether any of the scene (seabed, starfish) can lie within the far plane.

@@ -11,10 +11,11 @@ Definitions of the summary keys (all SI):
 - ``phases``: every phase entered, with its start and end time.
 - ``max_depth_m``: the deepest true depth.
 - ``ins_error_end_m``: |INS - truth| (3-D) at the end.
-- ``ins_error_pct_distance``: the INS error accumulated *while in bottom lock*
-  (|e(end) - e(lock)|, e the 3-D error vector, lock from the first DVL fix used by the
-  INS) over the true distance travelled in that time, in percent. The descent's drift
-  without lock (the study's Fig. 3 growth) is ``ins_error_at_bottom_lock_m``.
+- ``ins_error_pct_distance``: the INS error accumulated while navigating on the DVL
+  alone (|e(end) - e(k)|, e the 3-D error vector, k the first step with the DVL in use
+  and the ship's USBL fixes off, i.e. from the survey on) over the true distance
+  travelled since, in percent; ``ins_error_at_bottom_lock_m`` is |e(k)|, what the
+  descent (USBL-aided) left.
 - ``station_keeping_rms_m``: RMS distance of the true position from its mean over the
   grasp (phases deploy to release).
 - ``ee_error_pregrasp_m``: at the end of the deploy phase, |cup face - commanded
@@ -69,14 +70,16 @@ def mission_summary(rec: Any) -> dict[str, Any]:
     t, truth = _series(rec, "hydrodynamics", "eta.x", "eta.y", "eta.z")
     ti, est = _series(rec, "ins", "eta_hat.x", "eta_hat.y", "eta_hat.z")
     _, lock = _series(rec, "ins", "dvl_in_use")
+    tm0, usbl = _series(rec, "mission", "usbl")
     truth_i = _at(t, truth, ti)
+    alone = (lock[:, 0] > 0.5) & (_at(tm0, usbl, ti)[:, 0] < 0.5)
     err = est - truth_i
     out: dict[str, Any] = {}
     ph = phases(rec)
     out["phases"] = ph
     out["max_depth_m"] = float(truth[:, 2].max())
     out["ins_error_end_m"] = float(np.linalg.norm(err[-1]))
-    locked = np.nonzero(lock[:, 0] > 0.5)[0]
+    locked = np.nonzero(alone)[0]
     if len(locked):
         k = int(locked[0])
         dist = float(np.sum(np.linalg.norm(np.diff(truth_i[k:], axis=0), axis=1)))
@@ -123,7 +126,8 @@ def mission_summary(rec: Any) -> dict[str, Any]:
     if code:
         t_fail = float(tm[np.nonzero(flags[:, 1])[0][0]])
         failed_in = ph[-2]["name"] if len(ph) > 1 and ph[-1]["name"] == "failed" else ph[-1]["name"]
-        out["failure"] = {"phase": failed_in, "code": code, "reason": FAILURES.get(code, "?"), "t": t_fail}
+        reason = FAILURES.get(code) or (f"timeout of phase {Phase.NAMES.get(code, code)}" if code < 100 else "?")
+        out["failure"] = {"phase": failed_in, "code": code, "reason": reason, "t": t_fail}
     elif not done:
         out["failure"] = {"phase": ph[-1]["name"], "code": 0, "reason": "the run ended before the mission did", "t": float(tm[-1])}
     else:

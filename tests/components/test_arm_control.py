@@ -54,7 +54,8 @@ def test_feed_forward_removes_most_of_the_lag():
     with_ff, q_end = _track(True)
     without, _ = _track(False)
     assert with_ff.max() < 0.05 * without.max()
-    np.testing.assert_allclose(q_end, [1.0, -0.5, -1.2], atol=1e-3)
+    # at rest within the brake's tolerance of the goal (the brake then holds the setpoint)
+    np.testing.assert_allclose(q_end, [1.0, -0.5, -1.2], atol=ArmController().brake_tolerance)
 
 
 def test_tracking_error_decays_as_the_gains_predict():
@@ -111,3 +112,17 @@ def test_a_blocked_arm_does_not_wind_up_the_setpoint():
         c.step(q, np.zeros(3), 0.01)
     assert abs(c.q_des[1] - q[1]) <= c.max_lead + 1e-12
     assert c.qd_des[1] == 0.0
+
+
+def test_the_brake_parks_the_setpoint_on_the_goal_and_stops_integrating():
+    c = ArmController()
+    c.reset(np.zeros(3))
+    c.plan(np.array([0.2, -0.1, -0.3]))
+    c.t_traj = c.trajectory.duration + 1.0  # the trajectory is over
+    near = np.array([0.2 + 5e-5, -0.1, -0.3])  # within the tolerance, at rest
+    for _ in range(50):
+        assert not np.any(c.step(near, np.zeros(3), 0.1))
+    np.testing.assert_array_equal(c.q_des, [0.2, -0.1, -0.3])
+    np.testing.assert_array_equal(c.qd_des, 0.0)
+    # outside it, eq. 4 acts again
+    assert np.any(c.step(near + 0.01, np.zeros(3), 0.1))

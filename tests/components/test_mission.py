@@ -168,3 +168,34 @@ def test_hover_puts_the_target_at_the_grasp_offset_and_transport_clears_the_rim(
     assert np.isclose(np.arctan2(*(swung - base)[1::-1]), azimuth)
     np.testing.assert_allclose(above, np.array(p.basket) - [0, 0, p.basket_clearance])
     np.testing.assert_allclose(drop, p.basket)
+
+
+def test_the_descent_is_a_free_fall_tracked_by_the_ship_and_the_survey_is_not():
+    m = Mission()
+    w = World(m)
+    seen = {}
+    while not (m.out.done or m.out.failed):
+        out = w.step()
+        seen[out.phase] = (out.free_xy, out.free_z, out.usbl)  # as it ends
+    assert seen[Phase.DESCENT] == (True, True, True)  # on the weight, heading only, USBL fixes
+    assert seen[Phase.APPROACH][:2] == (False, False)
+    assert seen[Phase.SURVEY][2] is False and seen[Phase.HOVER][2] is False  # DVL-aided INS alone
+
+
+class BlindBelow(World):
+    """The camera loses the target below 2 m: the mission climbs back to look, then gives up."""
+
+    def inputs(self):
+        i = super().inputs()
+        if i.altitude < 2.0:
+            i.detected = False
+        return i
+
+
+def test_a_target_lost_on_the_way_down_is_looked_for_again_a_few_times_then_the_mission_fails():
+    m = Mission(MissionParams(max_retries=2, lost_time=5.0))
+    phases = run(BlindBelow(m))
+    assert m.out.failed and m.out.failure == 100
+    assert m.retries == 3
+    # it never went on to the grasp with the target out of sight
+    assert Phase.DEPLOY not in phases

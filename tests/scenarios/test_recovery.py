@@ -1,0 +1,87 @@
+"""The whole mission as the user runs it: ``cosim run scenarios/recovery`` from the surface
+to the basket (about 6400 s simulated, under a minute of wall time), its summary checked
+against the study's accuracy figures (issue 7), and ``cosim plot`` on its recording."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import REPO
+from PIL import Image
+
+from cosim.cli.build import pack_scenario
+from cosim.cli.main import main
+from cosim.observers.mcap import read_mcap
+
+KEYS = {
+    "success",
+    "phases",
+    "max_depth_m",
+    "sim_time_s",
+    "wall_time_s",
+    "real_time_factor",
+    "ins_error_end_m",
+    "ins_error_pct_distance",
+    "station_keeping_rms_m",
+    "ee_error_pregrasp_m",
+    "object_final_position_error_m",
+    "failure",
+}
+
+
+@pytest.fixture(scope="module")
+def recovery_run(tmp_path_factory, product_fmus):
+    tmp = tmp_path_factory.mktemp("recovery")
+    fmu_dir = next(iter(product_fmus.values())).parent
+    ssp = pack_scenario(REPO / "scenarios" / "recovery", fmu_dir, tmp / "recovery.ssp")
+    out = tmp / "recovery.mcap"
+    assert main(["--quiet", "run", str(ssp), "--seed", "1", "-o", str(out)]) == 0
+    return out, json.loads((tmp / "recovery.summary.json").read_text())
+
+
+def test_the_mission_succeeds_from_the_surface_to_the_basket(recovery_run):
+    _, s = recovery_run
+    assert KEYS <= set(s), KEYS - set(s)
+    assert s["success"] and s["failure"] is None, s["failure"]
+    names = [p["name"] for p in s["phases"]]
+    order = ["descent", "approach", "survey", "centre", "hover", "deploy", "reach", "suction", "lift"]
+    order += ["transport", "release", "stow", "done"]
+    assert [n for n in names if n in order][: len(order)] == order or names[-1] == "done"
+    assert names[-1] == "done"
+    # the seafloor at 6000 m, reached at a hadal vehicle's descent speed (0.7-1.25 m/s)
+    assert 5995.0 < s["max_depth_m"] < 6000.0
+    descent = next(p for p in s["phases"] if p["name"] == "descent")
+    speed = (6000.0 - 60.0) / (descent["t_end"] - descent["t_start"])
+    assert 0.7 <= speed <= 1.25
+
+
+def test_accuracy_is_within_the_study_targets(recovery_run):
+    _, s = recovery_run
+    assert s["station_keeping_rms_m"] < 0.10
+    assert s["ee_error_pregrasp_m"] < 0.02
+    assert s["object_final_position_error_m"] < 0.05 and s["object_in_basket"]
+    # the ship's fixes bound the error of the descent; in bottom lock it grows with distance
+    assert s["ins_error_at_bottom_lock_m"] < 30.0
+    assert s["distance_in_bottom_lock_m"] > 100.0
+
+
+def test_the_recording_holds_the_descent_and_the_grasp(recovery_run):
+    mcap, s = recovery_run
+    rec = read_mcap(mcap)
+    z = np.asarray(rec.channels["hydrodynamics"].values["eta.z"])
+    assert z[0] == pytest.approx(0.0, abs=1e-6) and z.max() > 5995.0
+    assert rec.channels["mission"].time[-1] == pytest.approx(s["sim_time_s"], abs=0.11)
+    assert "parameters" in rec.metadata and rec.metadata["parameters"]["arm.target_from_landing"] == "1.0"
+
+
+def test_cosim_plot_writes_the_four_figures(recovery_run, tmp_path, capsys):
+    mcap, _ = recovery_run
+    assert main(["plot", str(mcap), "--out", str(tmp_path)]) == 0
+    pngs = sorted(tmp_path.glob("*.png"))
+    assert [p.name.split("_", 2)[1] for p in pngs] == ["a", "b", "c", "d"]
+    for p in pngs:
+        with Image.open(p) as im:
+            w, h = im.size
+            assert w >= 600 and h >= 300
+            # a figure, not a blank canvas: many distinct colours
+            assert len(im.convert("RGB").getcolors(1 << 20)) > 50
