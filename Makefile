@@ -5,7 +5,7 @@ PY      = $(VENV)/bin/python
 COSIM   = $(VENV)/bin/cosim
 STAMP   = $(VENV)/.installed
 
-.PHONY: all venv fmus test lint demo bench clean
+.PHONY: all venv fmus test lint demo bench robustness clean
 
 all: fmus
 
@@ -28,6 +28,7 @@ lint: $(STAMP)
 test: fmus
 	$(VENV)/bin/ruff check cosim components fmus_src tests tools
 	$(VENV)/bin/mypy
+	for s in scenarios/*.ssp; do $(COSIM) validate "$$s" || exit 1; done
 	$(PY) -m pytest -q
 
 demo: fmus
@@ -39,6 +40,11 @@ bench: fmus
 	$(PY) tools/bench/sensors.py
 	$(PY) tools/bench/arm.py
 	$(PY) tools/bench/camera.py
+	$(PY) tools/bench/mission.py
+
+# The recovery mission for 20 seeds (about 8 minutes on 2 cores): the success count.
+robustness: fmus
+	$(PY) tools/bench/robustness.py --seeds 20
 
 clean:
 	rm -rf build runs scenarios/*.ssp .pytest_cache .mypy_cache .ruff_cache

@@ -99,7 +99,7 @@ def qp_function(
 
 
 def unconstrained_function(matrix: NDArray[np.float64], name: str = "allocation_unc") -> ca.Function:
-    """The allocation QP's minimizer without the thrust bounds, as one CasADi function.
+    """Return the allocation QP's minimizer without the thrust bounds, as one CasADi function.
 
     ``allocation_unc(tau[6], w[6], lambda) -> f[n]``: the same objective as
     :func:`qp_function` (one linear solve). When it lies within the bounds it *is* the QP's

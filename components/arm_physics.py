@@ -208,6 +208,16 @@ class ArmPhysics:
         )
         for j in range(-1, 5):  # a rubber-lined tray: the starfish stays where it is put
             pb.changeDynamics(self.basket, j, lateralFriction=1.0, restitution=0.0, physicsClientId=c)
+        # its lid, on the top of the walls: open (no contact with the starfish) until the
+        # starfish lies in the tray and the cup is out; then it closes, as a sample box's
+        # door does, so the nearly weightless starfish (0.2 N in water) stays in when the
+        # vehicle pitches and heaves
+        lid = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[s, s, 0.005], physicsClientId=c)
+        self.lid = pb.createMultiBody(0.0, lid, physicsClientId=c)
+        self._lid_offset = np.array([0.0, 0.0, -2 * h - 0.005])
+        pb.setCollisionFilterPair(self.lid, self.target, -1, -1, 0, physicsClientId=c)
+        pb.setCollisionFilterPair(self.lid, self.arm, -1, 3, 0, physicsClientId=c)
+        self.lid_closed = False
 
     def place_target(self, north: float, east: float) -> None:
         """Put the starfish on the seabed at (north, east), at rest (only while not held)."""
@@ -218,7 +228,9 @@ class ArmPhysics:
         # the seabed's 1 km square is centred under it (the vehicle may land km from the origin)
         bed = [north, east, p.seafloor_depth + 1.0]
         pb.resetBasePositionAndOrientation(self.seabed, bed, [0, 0, 0, 1], physicsClientId=self.cid)
-        pb.resetBasePositionAndOrientation(self.target, [north, east, z], [0, 0, 0, 1], physicsClientId=self.cid)
+        pb.resetBasePositionAndOrientation(
+            self.target, [north, east, z], [0, 0, 0, 1], physicsClientId=self.cid
+        )
         pb.resetBaseVelocity(self.target, [0, 0, 0], [0, 0, 0], physicsClientId=self.cid)
         if self.quiescent and not self._sleep["in_basket"]:
             self._sleep["object"] = np.array([north, east, z])
@@ -243,6 +255,8 @@ class ArmPhysics:
         pb.resetBasePositionAndOrientation(self.arm, base.tolist(), q, physicsClientId=c)
         basket = self.pose[:3] + r @ np.array(p.basket)
         pb.resetBasePositionAndOrientation(self.basket, basket.tolist(), q, physicsClientId=c)
+        lid = basket + r @ self._lid_offset
+        pb.resetBasePositionAndOrientation(self.lid, lid.tolist(), q, physicsClientId=c)
         self.mount = base
 
     def to_body(self, world_point: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -279,6 +293,16 @@ class ArmPhysics:
             s = self._sleep
             return self.pose[:3] + self.r_body @ s["object"] if s["in_basket"] else s["object"].copy()
         return np.array(pb.getBasePositionAndOrientation(self.target, physicsClientId=self.cid)[0])
+
+    def _close_lid(self) -> None:
+        """Close the lid once the starfish lies free in the tray and the cup is above the lid."""
+        if not self.in_basket():
+            return
+        face, _ = self.cup_pose()
+        lid_z = (np.array(self.params.basket) + self._lid_offset)[2]
+        if self.to_body(face)[2] < lid_z - 0.03:
+            pb.setCollisionFilterPair(self.lid, self.target, -1, -1, 1, physicsClientId=self.cid)
+            self.lid_closed = True
 
     def in_basket(self) -> bool:
         """Whether the starfish is free (not held) inside the basket's walls."""
@@ -529,6 +553,8 @@ class ArmPhysics:
             )
             pb.stepSimulation(physicsClientId=c)
             self._suction(suction)
+            if not self.lid_closed and not self.grasped:
+                self._close_lid()
             pos_new, v_new = self._link_states()
             acc = (v_new - vel) / p.time_step
         assert pos_new is not None and v_new is not None

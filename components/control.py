@@ -4,8 +4,9 @@ For each axis ``u = Kp e + Ki integral(e) - Kd d(measurement)/dt`` with the erro
 ``e = setpoint - measurement`` (yaw error wrapped to (-pi, pi]), the derivative taken
 on the measurement (no kick when the waypoint jumps), output limits, anti-windup by
 conditional integration (the integrator does not grow while the output is saturated
-in the direction of the error, and, per axis, only within an error band), and a deadband: inside it, proportional and
-derivative action are off and the integrator is held, so the output is constant.
+in the direction of the error, and, per axis, only within an error band), and a
+deadband: inside it, proportional and derivative action are off and the integrator is
+held, so the output is constant.
 The world-frame forces are rotated into the body frame with R(psi)^T, as in the
 paper; heave is along z for a level vehicle. The known net buoyancy may be fed forward.
 """

@@ -311,7 +311,9 @@ class Mission:
                 # down at a bounded rate (the depth loop would overshoot a 2 m step, and
                 # below the grasp altitude the starfish fills the frame and is not found)
                 z = self._depth_at(p.grasp_altitude) if self.seabed is not None else o.waypoint[2]
-                z = o.waypoint[2] + float(np.clip(z - o.waypoint[2], -p.descent_rate * 0.1, p.descent_rate * 0.1))
+                z = o.waypoint[2] + float(
+                    np.clip(z - o.waypoint[2], -p.descent_rate * 0.1, p.descent_rate * 0.1)
+                )
                 o.waypoint = np.array([x, y, z, o.waypoint[3]])
                 if self.last_seen is not None and i.t - self.last_seen > p.lost_time:
                     self._look_again(i.t)  # lost on the way down: climb back and look again
@@ -381,10 +383,14 @@ class Mission:
             elif self._arm_arrived(i, p.arm_tolerance * 2):
                 self._go(Phase.RELEASE, i.t)
         elif ph == Phase.RELEASE:
+            # pump off; once it has let go, the cup rises straight out of the basket before
+            # the arm folds away (a stow sweeping sideways would drag the starfish along)
             o.suction = False
-            if not i.grasped and i.t - self.phase_start >= 2.0:
-                o.arm_mode = 2
-                self._go(Phase.STOW, i.t)
+            if not i.grasped and i.t - self.phase_start >= 1.0:
+                o.arm_target = np.array(p.basket) - np.array([0.0, 0.0, max(p.basket_clearance, 0.1)])
+                if self._arm_arrived(i, p.arm_tolerance * 2) and i.t - self.phase_start >= 2.0:
+                    o.arm_mode = 2
+                    self._go(Phase.STOW, i.t)
         elif ph == Phase.STOW:
             o.arm_mode = 2
             if i.arm_done and i.t - self.phase_start > 0.5:

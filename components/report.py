@@ -46,13 +46,13 @@ def _series(rec: Any, comp: str, *names: str) -> tuple[NDArray[np.float64], NDAr
 
 
 def _at(t: NDArray[np.float64], x: NDArray[np.float64], when: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Samples of ``x`` (rows at ``t``) at the times ``when`` (last sample at or before)."""
+    """Return the samples of ``x`` (rows at ``t``) at the times ``when`` (last at or before)."""
     i = np.clip(np.searchsorted(t, when + 1e-9, side="right") - 1, 0, len(t) - 1)
     return x[i]
 
 
 def phases(rec: Any) -> list[dict[str, Any]]:
-    """The phases entered, in order, with their start and end times."""
+    """Return the phases entered, in order, with their start and end times."""
     t, ph = _series(rec, "mission", "phase")
     ph = ph[:, 0].astype(int)
     out: list[dict[str, Any]] = []
@@ -60,13 +60,19 @@ def phases(rec: Any) -> list[dict[str, Any]]:
     for k in range(1, len(ph) + 1):
         if k == len(ph) or ph[k] != ph[start]:
             end = float(t[k]) if k < len(ph) else float(t[-1])
-            out.append({"name": Phase.NAMES.get(int(ph[start]), str(ph[start])), "t_start": float(t[start]), "t_end": end})
+            out.append(
+                {
+                    "name": Phase.NAMES.get(int(ph[start]), str(ph[start])),
+                    "t_start": float(t[start]),
+                    "t_end": end,
+                }
+            )
             start = k
     return out
 
 
 def mission_summary(rec: Any) -> dict[str, Any]:
-    """The summary keys of a mission recording (see the module docstring)."""
+    """Return the summary keys of a mission recording (see the module docstring)."""
     t, truth = _series(rec, "hydrodynamics", "eta.x", "eta.y", "eta.z")
     ti, est = _series(rec, "ins", "eta_hat.x", "eta_hat.y", "eta_hat.z")
     _, lock = _series(rec, "ins", "dvl_in_use")
@@ -126,10 +132,17 @@ def mission_summary(rec: Any) -> dict[str, Any]:
     if code:
         t_fail = float(tm[np.nonzero(flags[:, 1])[0][0]])
         failed_in = ph[-2]["name"] if len(ph) > 1 and ph[-1]["name"] == "failed" else ph[-1]["name"]
-        reason = FAILURES.get(code) or (f"timeout of phase {Phase.NAMES.get(code, code)}" if code < 100 else "?")
+        reason = FAILURES.get(code) or (
+            f"timeout of phase {Phase.NAMES.get(code, code)}" if code < 100 else "?"
+        )
         out["failure"] = {"phase": failed_in, "code": code, "reason": reason, "t": t_fail}
     elif not done:
-        out["failure"] = {"phase": ph[-1]["name"], "code": 0, "reason": "the run ended before the mission did", "t": float(tm[-1])}
+        out["failure"] = {
+            "phase": ph[-1]["name"],
+            "code": 0,
+            "reason": "the run ended before the mission did",
+            "t": float(tm[-1]),
+        }
     else:
         out["failure"] = None
     out["success"] = bool(done and out["object_in_basket"] and out["failure"] is None)
@@ -143,7 +156,7 @@ def _fmt(x: Any, unit: str = "", digits: int = 3) -> str:
 
 
 def summarize(recording: Path, summary: dict[str, Any]) -> str:
-    """The ``cosim:Master summary=`` hook: add the mission keys to ``summary``; return a text."""
+    """Add the mission keys to ``summary`` and return a short text (the ``summary=`` hook)."""
     from cosim.observers.mcap import read_mcap
 
     rec = read_mcap(recording)
@@ -152,25 +165,27 @@ def summarize(recording: Path, summary: dict[str, Any]) -> str:
     summary.update({k: v for k, v in s.items() if k != "success"})
     summary["success"] = bool(s["success"] and engine_ok)
     f = summary["failure"] if isinstance(summary.get("failure"), dict) else None
+    g = summary.get
     lines = [
         f"mission: {'SUCCESS' if summary['success'] else 'FAILED'}"
         + (f" - {f['reason']} in phase {f['phase']} at t = {f['t']:.1f} s" if f else ""),
         "  phases: " + ", ".join(f"{p['name']} {p['t_start']:.0f}-{p['t_end']:.0f} s" for p in s["phases"]),
-        f"  max depth {_fmt(s['max_depth_m'], ' m', 6)}; simulated {_fmt(summary.get('sim_time_s'), ' s', 5)} in "
-        f"{_fmt(summary.get('wall_time_s'), ' s')} wall ({_fmt(summary.get('real_time_factor'), 'x')} real time)",
-        f"  INS error at the end {_fmt(s['ins_error_end_m'], ' m')} (at bottom lock "
-        f"{_fmt(s['ins_error_at_bottom_lock_m'], ' m')}; grown in lock {_fmt(s['ins_error_pct_distance'], ' %')} "
-        f"of {_fmt(s['distance_in_bottom_lock_m'], ' m')})",
-        f"  station keeping during the grasp {_fmt(s['station_keeping_rms_m'], ' m')} RMS; cup at pre-grasp "
-        f"{_fmt(s['ee_error_pregrasp_m'], ' m')} off; starfish {_fmt(s['object_final_position_error_m'], ' m')} "
-        f"from the drop point, {'in' if s['object_in_basket'] else 'NOT in'} the basket",
+        f"  max depth {_fmt(s['max_depth_m'], ' m', 6)}; simulated {_fmt(g('sim_time_s'), ' s', 5)} "
+        f"in {_fmt(g('wall_time_s'), ' s')} wall ({_fmt(g('real_time_factor'), 'x')} real time)",
+        f"  INS error at the end {_fmt(s['ins_error_end_m'], ' m')} (on the DVL alone from "
+        f"{_fmt(s['ins_error_at_bottom_lock_m'], ' m')}, grown {_fmt(s['ins_error_pct_distance'], ' %')} "
+        f"of {_fmt(s['distance_in_bottom_lock_m'], ' m')} travelled)",
+        f"  station keeping during the grasp {_fmt(s['station_keeping_rms_m'], ' m')} RMS; cup at "
+        f"pre-grasp {_fmt(s['ee_error_pregrasp_m'], ' m')} off; starfish "
+        f"{_fmt(s['object_final_position_error_m'], ' m')} from the drop point, "
+        f"{'in' if s['object_in_basket'] else 'NOT in'} the basket",
     ]
     return "\n".join(lines)
 
 
 # -- figures ---------------------------------------------------------------------------------
 def plot(recording: Path, out_dir: Path) -> list[Path]:
-    """The study's figures from a mission recording; return the PNGs written."""
+    """Draw the study's figures from a mission recording; return the PNGs written."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -184,7 +199,7 @@ def plot(recording: Path, out_dir: Path) -> list[Path]:
     written: list[Path] = []
     t, truth = _series(rec, "hydrodynamics", "eta.x", "eta.y", "eta.z")
     ti, est = _series(rec, "ins", "eta_hat.x", "eta_hat.y", "eta_hat.z")
-    tm, wp = _series(rec, "mission", "wp.x", "wp.y", "wp.z")
+    _, wp = _series(rec, "mission", "wp.x", "wp.y", "wp.z")
     _, phase = _series(rec, "mission", "phase")
     truth_i = _at(t, truth, ti)
     seabed = float(truth[:, 2].max())
@@ -255,34 +270,48 @@ def _grasp_stages(rec: Any, plt: Any, path: Path, recording: Path) -> Path:
     when = {p["name"]: p for p in ph}
     # 1: a camera frame with the detection marked (rendered again from the recorded pose)
     ax = axes[0]
-    tc, det = _series(rec, "camera", "detected", "u", "v")
+    tc, det = _series(rec, "camera", "detected", "pixel.u", "pixel.v", "confidence")
     hit = np.nonzero(det[:, 0] > 0.5)[0]
+    if "hover" in when:  # the clearest view: hovering, the starfish under the camera
+        h = when["hover"]
+        inside = hit[(tc[hit] >= h["t_start"]) & (tc[hit] <= h["t_end"])]
+        hit = inside if len(inside) else hit
     if len(hit):
-        k = int(hit[0])
+        k = int(hit[np.argmax(det[hit, 3])])
         img = _render_frame(rec, float(tc[k]), recording)
         if img is not None:
             ax.imshow(img)
-            ax.plot(det[k, 1], det[k, 2], "o", mfc="none", mec="lime", ms=16, mew=2)
-        ax.set_title(f"Detection at t = {tc[k]:.0f} s")
+            ax.plot(det[k, 1], det[k, 2], "+", c="lime", ms=18, mew=2, label="detection")
+            ax.legend(fontsize=8, loc="lower right")
+        ax.set_title(f"Camera, detection at t = {tc[k]:.0f} s")
     else:
         ax.set_title("No detection")
     ax.set_xlabel("u (pixel)")
     ax.set_ylabel("v (pixel)")
-    # 2: hovering over the target: true horizontal track of the vehicle and the starfish
+    # 2: hovering over the target: where the camera (and the cup's workspace) is, against the starfish
     ax = axes[1]
-    t, truth = _series(rec, "hydrodynamics", "eta.x", "eta.y", "eta.z")
+    t, eta = _series(rec, "hydrodynamics", "eta.x", "eta.y", "eta.z", "eta.phi", "eta.theta", "eta.psi")
     _, obj = _series(rec, "arm", "object.x", "object.y", "object.z")
     if "hover" in when:
-        a, b = when["hover"]["t_start"] - 30.0, when.get("release", when["hover"])["t_end"]
+        a = when["hover"]["t_start"]
+        b = when["suction"]["t_start"] if "suction" in when else when["hover"]["t_end"]
         sel = (t >= a) & (t <= b)
-        ax.plot(truth[sel, 1], truth[sel, 0], label="vehicle (truth)")
-        k = int(np.searchsorted(t, when["hover"]["t_start"]))
-        ax.plot(obj[k, 1], obj[k, 0], "*", ms=14, c="tab:orange", label="starfish")
+        k0 = int(np.searchsorted(t, a))
+        prm = rec.metadata.get("parameters", {})
+        # the point the mission hovers over the starfish: grasp_offset ahead, in the heading frame
+        offset = np.array([float(prm.get(f"mission.grasp_offset.{a}", 0.0)) for a in "xy"])
+        psi = eta[sel, 5]
+        px = eta[sel, 0] + np.cos(psi) * offset[0] - np.sin(psi) * offset[1]
+        py = eta[sel, 1] + np.sin(psi) * offset[0] + np.cos(psi) * offset[1]
+        ax.plot(100 * (py - obj[k0, 1]), 100 * (px - obj[k0, 0]), lw=1, label="hover point (truth)")
+        ax.plot(0, 0, "*", ms=16, c="tab:orange", label="starfish")
         ax.set_aspect("equal", adjustable="datalim")
         ax.legend(fontsize=8)
-    ax.set_xlabel("East (m)")
-    ax.set_ylabel("North (m)")
-    ax.set_title("Hovering over the target")
+        ax.set_title(f"Hovering over the target, {b - a:.0f} s")
+    else:
+        ax.set_title("No hover")
+    ax.set_xlabel("East from the starfish (cm)")
+    ax.set_ylabel("North from the starfish (cm)")
     ax.grid(alpha=0.3)
     # 3: the arm grasping: side view (body x, z) of the links at the seal
     ax = axes[2]
@@ -311,7 +340,7 @@ def _grasp_stages(rec: Any, plt: Any, path: Path, recording: Path) -> Path:
 
 
 def _render_frame(rec: Any, t: float, recording: Path) -> NDArray[np.uint8] | None:
-    """The camera's view at time ``t``, rendered again from the recorded pose and parameters."""
+    """Render the camera's view at time ``t`` again, from the recorded pose and parameters."""
     try:
         from components.camera import Camera, CameraParams
     except ImportError:
@@ -323,11 +352,17 @@ def _render_frame(rec: Any, t: float, recording: Path) -> NDArray[np.uint8] | No
         comp, _, name = key.partition(".")
         if comp == "camera" and name in fields and isinstance(getattr(CameraParams(), name), float | int):
             kw[name] = type(getattr(CameraParams(), name))(float(val))
+    mount = [params.get(f"camera.mount.{a}") for a in "xyz"]
+    if all(m is not None for m in mount):
+        kw["mount"] = tuple(float(m) for m in mount)  # type: ignore[union-attr]
     cam = Camera(CameraParams(**kw))
     try:
         tt, eta = _series(rec, "hydrodynamics", "eta.x", "eta.y", "eta.z", "eta.phi", "eta.theta", "eta.psi")
         _, obj = _series(rec, "arm", "object.x", "object.y", "object.z")
         k = int(np.clip(np.searchsorted(tt, t), 0, len(tt) - 1))
-        return cam.render_rgb(eta[k], obj[k])
+        cam.set_target(obj[k])
+        for _ in range(3):  # let the auto exposure settle, as it had in the run
+            img = cam.render(eta[k])
+        return img
     finally:
         cam.close()

@@ -258,7 +258,7 @@ class Usbl:
         self.next_ping = 0.0
 
     def sigma(self, position: NDArray[np.float64]) -> float:
-        """Standard deviation (m, per horizontal axis) of a fix at ``position``."""
+        """Return the standard deviation (m, per horizontal axis) of a fix at ``position``."""
         slant = float(np.linalg.norm(np.asarray(position[:3]) - np.array(self.params.ship)))
         return max(self.params.floor, self.params.accuracy * slant)
 

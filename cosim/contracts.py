@@ -13,14 +13,21 @@ The JSON form (``--format json``) is stable::
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .errors import CosimError
 from .fmi import FmuModel, load_model
+from .replace import Replacement, replacement_model
 from .ssp import Connector, SystemStructureDescription, read_ssd
 from .ssp.model import Connection, System
 from .units import UnitRegistry
+
+if TYPE_CHECKING:
+    from .system import SystemStructure
 
 __all__ = ["Problem", "Report", "validate"]
 
@@ -92,10 +99,15 @@ class Report:
         return "\n".join(lines)
 
 
-def validate(path: str | Path) -> Report:
-    """Check an SSP system (or a single FMU) without running it."""
+def validate(path: str | Path, replace: Mapping[str, Replacement] | None = None) -> Report:
+    """Check an SSP system (or a single FMU) without running it.
+
+    With ``replace``, the named components' slots hold other FMUs (``--replace``): their
+    SSD connectors, connections and parameter bindings are the contract those must meet.
+    """
     p = Path(path)
     report = Report(str(p))
+    replace = dict(replace or {})
     if p.suffix.lower() == ".fmu":
         _check_fmu(p, "", report)
         return report
@@ -106,20 +118,53 @@ def validate(path: str | Path) -> Report:
             f"SystemStructure.ssd does not match the SSP schema: {s}",
             hint="Fix the SSD so that it validates against the SSP 1.0/1.1 XSD.",
         )
-    _Checker(ssd, report).run()
+    checker = _Checker(ssd, report, replace)
+    checker.run()
+    unknown = sorted(set(replace) - set(checker.models))
+    for u in unknown:
+        report.add(
+            "unknown-component",
+            f"--replace names '{u}', which the system does not have",
+            component=u,
+            hint=f"Use one of: {', '.join(checker.models)}.",
+        )
     if report.ok:
         from .system import load_system
 
         try:
-            load_system(p)
+            structure = load_system(p, replace)
         except CosimError as e:
             report.add("resolution", str(e))
+        else:
+            for prob in structure.problems:
+                report.add("resolution", prob, hint="Fix the SSD or the SSV parameter set.")
+            _parameter_ranges(structure, report)
     return report
 
 
-def _check_fmu(path: Path, comp: str, report: Report) -> FmuModel | None:
+def _parameter_ranges(structure: SystemStructure, report: Report) -> None:
+    """Parameters bound by the SSV files must lie within the FMU variables' ranges."""
+    for a in structure.parameters:
+        v = a.port.variable
+        if isinstance(a.value, bool) or not isinstance(a.value, int | float):
+            continue
+        lo = v.min if v.min is not None else -math.inf
+        hi = v.max if v.max is not None else math.inf
+        if not lo <= float(a.value) <= hi:
+            report.add(
+                "parameter-range",
+                f"the value bound in '{a.origin}' is outside the variable's declared range",
+                component=a.port.component,
+                connector=v.name,
+                expected=f"[{v.min}, {v.max}]",
+                found=repr(a.value),
+                hint="Change the SSV value, or check the unit it is given in.",
+            )
+
+
+def _check_fmu(path: Path, comp: str, report: Report, rep: Replacement | None = None) -> FmuModel | None:
     try:
-        model = load_model(path)
+        model = replacement_model(rep) if rep is not None else load_model(path)
     except CosimError as e:
         report.add("fmu-unreadable", str(e), component=comp, hint="Check the FMU file.")
         return None
@@ -138,9 +183,12 @@ def _check_fmu(path: Path, comp: str, report: Report) -> FmuModel | None:
 
 
 class _Checker:
-    def __init__(self, ssd: SystemStructureDescription, report: Report) -> None:
+    def __init__(
+        self, ssd: SystemStructureDescription, report: Report, replace: dict[str, Replacement] | None = None
+    ) -> None:
         self.ssd = ssd
         self.r = report
+        self.replace = replace or {}
         self.models: dict[str, FmuModel | None] = {}
         self.connectors: dict[tuple[str, str], Connector] = {}
         self.sources: dict[tuple[str, str], list[tuple[str, str]]] = {}
@@ -152,12 +200,10 @@ class _Checker:
     def _system(self, system: System, prefix: str) -> None:
         for c in system.components:
             name = prefix + c.name
-            model = (
-                _check_fmu(self.ssd.root / c.source, name, self.r)
-                if (self.ssd.root / c.source).exists()
-                else None
-            )
-            if not (self.ssd.root / c.source).exists():
+            rep = self.replace.get(name)
+            exists = rep is not None or (self.ssd.root / c.source).exists()
+            model = _check_fmu(self.ssd.root / c.source, name, self.r, rep) if exists else None
+            if not exists:
                 self.r.add(
                     "missing-fmu",
                     f"the FMU '{c.source}' does not exist in the SSP",
@@ -180,6 +226,15 @@ class _Checker:
 
     def _connector(self, comp: str, k: Connector, model: FmuModel) -> None:
         v = model.by_name.get(k.name)
+        if v is None and comp in self.replace and k.kind == "input":
+            self.r.note(
+                "unused-input",
+                f"the replacement '{model.path.name}' has no input for the slot's '{k.name}'; the "
+                "signal the system sends there is dropped",
+                component=comp,
+                connector=k.name,
+            )
+            return
         if v is None:
             self.r.add(
                 "missing-connector",
@@ -188,7 +243,8 @@ class _Checker:
                 connector=k.name,
                 expected=f"{k.kind} {k.type}",
                 found="no such variable",
-                hint="Rename the connector to an FMU variable, or replace the FMU.",
+                hint="Rename the connector to an FMU variable, or (for a replacement FMU) map the "
+                "slot's name to the FMU's variable with --map component=MAPPING.ssm.",
             )
             return
         kind_ok = (
@@ -216,7 +272,9 @@ class _Checker:
             )
         if k.unit and v.unit and k.unit != v.unit:
             reg = UnitRegistry.of(model.units, self.ssd.units)
-            conv = reg.conversion(v.unit, k.unit)
+            into = v.causality in ("input", "parameter")  # values go connector -> FMU
+            src, dst = (k.unit, v.unit) if into else (v.unit, k.unit)
+            conv = reg.conversion(src, dst)
             if conv is None:
                 self.r.add(
                     "unit-mismatch",
@@ -225,11 +283,13 @@ class _Checker:
                     connector=k.name,
                     expected=k.unit,
                     found=v.unit,
+                    hint="Map the connector to a variable of the same dimension, or fix the units.",
                 )
             else:
+                a, b = ("connector", "FMU") if into else ("FMU", "connector")
                 self.r.note(
                     "unit-conversion",
-                    f"FMU unit '{v.unit}' -> connector unit '{k.unit}': {conv}",
+                    f"{a} unit '{src}' -> {b} unit '{dst}': {conv}",
                     component=comp,
                     connector=k.name,
                 )
@@ -329,6 +389,46 @@ class _Checker:
                     component=end[0],
                     connector=end[1],
                 )
+        if vs is not None and ve is not None and ts == "Real":
+            self._ranges(start, end, vs, ve, us, ue, c.suppress_unit_conversion, ms, me)
+
+    def _ranges(self, start, end, vs, ve, us, ue, suppress, ms, me) -> None:  # type: ignore[no-untyped-def]
+        """Check that the source's declared range meets the target's (in the connection's units)."""
+
+        def span(v, model, unit):  # type: ignore[no-untyped-def]
+            lo = v.min if v.min is not None else -math.inf
+            hi = v.max if v.max is not None else math.inf
+            if v.unit and unit and v.unit != unit:
+                conv = UnitRegistry.of(model.units if model else {}, self.ssd.units).conversion(v.unit, unit)
+                if conv is not None:
+                    lo, hi = sorted((conv(lo), conv(hi)))
+            return lo, hi
+
+        lo, hi = span(vs, ms, us)
+        if us and ue and us != ue and not suppress:
+            reg = UnitRegistry.of(ms.units if ms else {}, me.units if me else {}, self.ssd.units)
+            conv = reg.conversion(us, ue)
+            if conv is not None:
+                lo, hi = sorted((conv(lo), conv(hi)))
+        tlo, thi = span(ve, me, ue)
+        if hi < tlo or lo > thi:
+            self.r.add(
+                "range-conflict",
+                f"{start[0]}.{start[1]} ranges over [{lo:g}, {hi:g}], entirely outside this input's range",
+                component=end[0],
+                connector=end[1],
+                expected=f"[{tlo:g}, {thi:g}]",
+                found=f"[{lo:g}, {hi:g}]",
+                hint="The two sides cannot agree on any value: check the units and the variables.",
+            )
+        elif (math.isfinite(lo) and lo < tlo) or (math.isfinite(hi) and hi > thi):
+            self.r.note(
+                "range-exceeds",
+                f"{start[0]}.{start[1]} may range over [{lo:g}, {hi:g}], beyond this input's "
+                f"[{tlo:g}, {thi:g}] (the run-time monitor watches it)",
+                component=end[0],
+                connector=end[1],
+            )
 
     def _inputs(self) -> None:
         for comp, model in self.models.items():
@@ -337,7 +437,8 @@ class _Checker:
             for v in model.variables:
                 if v.causality != "input":
                     continue
-                srcs = self.sources.get((comp, v.name), [])
+                names = {v.name} | {n for n, w in model.by_name.items() if w is v}  # mapped slot names
+                srcs = [s for n in names for s in self.sources.get((comp, n), [])]
                 if len(srcs) > 1:
                     self.r.add(
                         "multiple-sources",

@@ -9,11 +9,13 @@ nested systems. Every error names the file, the component and the connector.
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import InputError, SspError
 from .fmi import FmuModel, Variable, load_model
+from .replace import Replacement, replacement_model
 from .ssp import Component, Connector, ParameterBinding, SystemStructureDescription, read_ssd
 from .ssp.model import System
 from .units import IDENTITY, Conversion, UnitRegistry
@@ -130,18 +132,26 @@ def single_fmu(path: str | Path, name: str | None = None) -> SystemStructure:
     return SystemStructure(cname, Path(path), {cname: info}, [], [])
 
 
-def load_system(path: str | Path) -> SystemStructure:
-    """Read an SSP (archive, folder or .ssd) or a single FMU and resolve it."""
+def load_system(path: str | Path, replace: Mapping[str, Replacement] | None = None) -> SystemStructure:
+    """Read an SSP (archive, folder or .ssd) or a single FMU and resolve it.
+
+    ``replace`` puts other FMUs in named components' slots (see :mod:`cosim.replace`).
+    """
     p = Path(path)
     if p.suffix.lower() == ".fmu":
+        if replace:
+            raise InputError(f"--replace needs a system; '{p}' is a single FMU.")
         return single_fmu(p)
     ssd = read_ssd(p)
-    return _Resolver(ssd, p).resolve()
+    return _Resolver(ssd, p, dict(replace or {})).resolve()
 
 
 class _Resolver:
-    def __init__(self, ssd: SystemStructureDescription, shown: Path) -> None:
+    def __init__(
+        self, ssd: SystemStructureDescription, shown: Path, replace: dict[str, Replacement] | None = None
+    ) -> None:
         self.ssd = ssd
+        self.replace = replace or {}
         self.file = str(shown)
         self.components: dict[str, ComponentInfo] = {}
         self.problems: list[str] = []
@@ -153,6 +163,12 @@ class _Resolver:
 
     def resolve(self) -> SystemStructure:
         self._system(self.ssd.system, "")
+        unknown = set(self.replace) - set(self.components)
+        if unknown:
+            raise InputError(
+                f"--replace names {', '.join(sorted(unknown))}, which '{self.file}' does not have; "
+                f"its components are: {', '.join(self.components)}."
+            )
         conns = self._trace()
         self._parameters(self.ssd.system, "")
         return SystemStructure(
@@ -176,16 +192,21 @@ class _Resolver:
     def _component(self, c: Component, prefix: str) -> None:
         name = prefix + c.name
         source = self.ssd.root / c.source
+        rep = self.replace.get(name)
         try:
-            model = load_model(source)
+            model = replacement_model(rep) if rep is not None else load_model(source)
         except InputError as e:
             raise SspError(
-                f"'{self.file}': component '{name}' refers to '{c.source}', which cannot be loaded: {e}"
+                f"'{self.file}': component '{name}' refers to '{rep.fmu if rep else c.source}', which "
+                f"cannot be loaded: {e}"
             ) from e
         units = UnitRegistry.of(model.units, self.ssd.units)
-        info = ComponentInfo(name, c.source, model, c.step_size, {k.name: k for k in c.connectors}, units)
+        shown = str(rep.fmu) if rep is not None else c.source
+        info = ComponentInfo(name, shown, model, c.step_size, {k.name: k for k in c.connectors}, units)
         for k in c.connectors:
             v = model.by_name.get(k.name)
+            if v is None and rep is not None and k.kind == "input":
+                continue  # the replacement ignores this input (validate notes it)
             if v is None:
                 self.problems.append(
                     f"component '{name}': connector '{k.name}' declared in the SSD does not "
@@ -254,6 +275,9 @@ class _Resolver:
         for end, sources in self.edges.items():
             if end[0] not in self.components:
                 continue  # ends at a system connector: reached by tracing from FMU inputs
+            if end[0] in self.replace and end[1] not in self.components[end[0]].model.by_name:
+                log.info("%s.%s: the replacement FMU has no such input; the signal is dropped", *end)
+                continue
             if len(sources) > 1:
                 names = ", ".join(f"{s[0]}.{s[1]}" for s, _ in sources)
                 raise SspError(

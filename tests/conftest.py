@@ -63,9 +63,14 @@ def product_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
     out = tmp_path_factory.mktemp("product_fmus")
     fmus = {n: build(REPO / "fmus_src" / n / f"{n}.py", out) for n in PRODUCT_FMUS}
-    spec = importlib.util.spec_from_file_location("allocation_build", REPO / "fmus_src/allocation/build.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    fmus["allocation"] = module.build(out)
+    for name in ("allocation", "supplier_thrusters"):
+        spec = importlib.util.spec_from_file_location(f"{name}_build", REPO / f"fmus_src/{name}/build.py")
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        fmus[name] = module.build(out)
+    from fmus_src.common.c_fmu import build_c_fmu
+
+    g = REPO / "fmus_src/pressure_gauge"
+    fmus["pressure_gauge"] = build_c_fmu(g, "pressure_gauge", [g / "pressure_gauge.c", g / "stubs.c"], out, 3)
     return fmus

@@ -72,7 +72,9 @@ def _generic(rec: Any, path: Path, out: Path) -> list[Path]:
         names = [n for n, v in ch.values.items() if np.asarray(v).dtype.kind == "f"]
         if not names:
             continue
-        fig, axes = plt.subplots(len(names), 1, figsize=(7, 1.6 * len(names) + 0.8), sharex=True, squeeze=False)
+        fig, axes = plt.subplots(
+            len(names), 1, figsize=(7, 1.6 * len(names) + 0.8), sharex=True, squeeze=False
+        )
         for ax, n in zip(axes[:, 0], names, strict=True):
             ax.plot(ch.time, ch.values[n], lw=1)
             unit = ch.units.get(n, "") if hasattr(ch, "units") else ""

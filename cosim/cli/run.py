@@ -11,9 +11,11 @@ from typing import Any
 
 import numpy as np
 
+from ..contracts import validate
 from ..errors import InputError, UsageError
 from ..execution import Execution, Observer, RunOptions
 from ..observers import CsvRecorder, McapRecorder
+from ..replace import parse_replacements
 from ..system import load_system
 
 __all__ = ["register", "read_input_csv"]
@@ -47,7 +49,19 @@ def register(sub: Any) -> None:
     p.add_argument("--input", type=Path, metavar="IN.csv", help="drive inputs from a CSV table")
     p.add_argument("--no-check-finite", action="store_true", help="do not stop on NaN/Inf signals")
     p.add_argument(
-        "--profile", action="store_true", help="time every component's steps; print a table, add it to the summary"
+        "--replace",
+        action="append",
+        default=[],
+        metavar="COMP=OTHER.fmu",
+        help="run OTHER.fmu in component COMP's slot, validated first (repeatable)",
+    )
+    p.add_argument(
+        "--map", action="append", default=[], metavar="COMP=MAP.ssm", help="slot names -> replacement's names"
+    )
+    p.add_argument(
+        "--profile",
+        action="store_true",
+        help="time every component's steps; print a table, add it to the summary",
     )
     p.set_defaults(func=run)
 
@@ -87,7 +101,21 @@ class _Progress:
 
 def run(args: argparse.Namespace) -> int:
     """Run the simulation and print a short summary."""
-    structure = load_system(args.system)
+    replace = parse_replacements(args.replace, args.map)
+    if replace:
+        # the substitution is validated first: a replacement that breaks the slot's contract
+        # is refused with every problem named, before anything runs
+        report = validate(args.system, replace)
+        if not report.ok:
+            print(report.to_text(), file=sys.stderr)
+            raise UsageError(
+                f"The replacement(s) for {', '.join(replace)} do not honour the slot's interface "
+                f"contract in '{args.system}' ({len(report.problems)} problem(s) above); nothing was run."
+            )
+        for n in report.notes:
+            if n.component in replace:
+                print(f"note [{n.code}] {n.component}.{n.connector}: {n.message}", file=sys.stderr)
+    structure = load_system(args.system, replace)
     single = structure.ssd is None
     prefix = f"{next(iter(structure.components))}." if single else ""
     params: dict[str, str] = {}

@@ -71,7 +71,7 @@ class ArmFmu(ComponentFmu):
             "parameter",
             type="Boolean",
             start=False,
-            description="target.n/e are from where the vehicle first comes within landing_altitude of the seabed",
+            description="target.n/e count from where the vehicle first comes within landing_altitude",
         ),
         Var("landing_altitude", "parameter", start=50.0, unit="m", min=0.0),
         Var("seafloor_depth", "parameter", start=_P.seafloor_depth, unit="m", min=0.0),
@@ -85,7 +85,13 @@ class ArmFmu(ComponentFmu):
             for a, b in zip("xyz", _P.base, strict=True)
         ),
         *(
-            Var(f"basket.{a}", "parameter", start=b, unit="m", description="basket tray floor centre, vehicle frame")
+            Var(
+                f"basket.{a}",
+                "parameter",
+                start=b,
+                unit="m",
+                description="basket tray floor centre, vehicle frame",
+            )
             for a, b in zip("xyz", _P.basket, strict=True)
         ),
     )

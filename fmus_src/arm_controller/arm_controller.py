@@ -115,8 +115,6 @@ class ArmControllerFmu(ComponentFmu):
         qdd = np.zeros(3)
         for _ in range(n):  # the measurement is held over the step
             qdd = m.step(q, qd, dt / n)
-        self._resting = (
-            m.done and np.array_equal(before[0], m.q_des) and np.array_equal(before[1], m.qd_des)
-        )
+        self._resting = m.done and np.array_equal(before[0], m.q_des) and np.array_equal(before[1], m.qd_des)
         self._inputs = inputs
         self._publish(qdd)

@@ -47,7 +47,9 @@ class InsFmu(ComponentFmu):
         Var("fix.n", "input", start=0.0, unit="m"),
         Var("fix.e", "input", start=0.0, unit="m"),
         Var("fix.valid", "input", type="Boolean", start=False, description="a position fix is available"),
-        Var("fix.sigma", "input", start=2.0, unit="m", min=1e-3, description="fix standard deviation per axis"),
+        Var(
+            "fix.sigma", "input", start=2.0, unit="m", min=1e-3, description="fix standard deviation per axis"
+        ),
         *(Var(f"eta_hat.{a}", "output", unit="m", description="estimated position, NED") for a in "xyz"),
         *(Var(f"eta_hat.{a}", "output", unit="rad", description="estimated attitude") for a in _EULER),
         *(Var(f"vel.{a}", "output", unit="m/s", description="estimated velocity, NED") for a in "ned"),

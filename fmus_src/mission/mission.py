@@ -70,7 +70,9 @@ class MissionFmu(ComponentFmu):
         ),
         Var("done", "output", type="Boolean", start=False),
         Var("failed", "output", type="Boolean", start=False),
-        Var("finished", "output", type="Boolean", start=False, description="done or failed: the run may stop"),
+        Var(
+            "finished", "output", type="Boolean", start=False, description="done or failed: the run may stop"
+        ),
         Var(
             "failure",
             "output",

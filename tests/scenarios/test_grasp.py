@@ -3,6 +3,7 @@
 camera finds the starfish on a survey lane, the vehicle hovers over it, the arm reaches the
 pre-grasp point, seals the cup on it, lifts it, carries it to the basket and lets go."""
 
+import itertools
 import json
 
 import numpy as np
@@ -34,7 +35,19 @@ def test_the_mission_puts_the_starfish_in_the_basket(grasp_run):
     assert s["success"], s["failure"]
     assert s["stop_reason"] == "stop-when mission.finished"
     names = [p["name"] for p in s["phases"]]
-    expected = ["survey", "centre", "hover", "deploy", "reach", "suction", "lift", "transport", "release", "stow", "done"]
+    expected = [
+        "survey",
+        "centre",
+        "hover",
+        "deploy",
+        "reach",
+        "suction",
+        "lift",
+        "transport",
+        "release",
+        "stow",
+        "done",
+    ]
     assert [n for n in names if n in expected] == expected
     # the study's accuracy figures (issue 7)
     assert s["station_keeping_rms_m"] < 0.10
@@ -76,7 +89,7 @@ def test_the_held_starfish_follows_the_cup_and_rests_in_the_basket(grasp_run):
     # path is not much longer than the straight legs between the mission's targets
     tgt = np.stack([np.asarray(m.values[f"arm_target.{a}"]) for a in "xyz"], axis=1)[held]
     corners = [ee[held[0]], *(tgt[k] for k in range(len(tgt)) if k == 0 or np.any(tgt[k] != tgt[k - 1]))]
-    legs = sum(float(np.linalg.norm(b - a)) for a, b in zip(corners, corners[1:], strict=False))
+    legs = sum(float(np.linalg.norm(b - a)) for a, b in itertools.pairwise(corners))
     path = float(np.sum(np.linalg.norm(np.diff(ee[held], axis=0), axis=1)))
     assert path < 1.5 * legs, (path, legs)
     assert bool(np.asarray(arm.values["in_basket"])[-1])

@@ -41,7 +41,7 @@ def recovery_run(tmp_path_factory, product_fmus):
 
 def test_the_mission_succeeds_from_the_surface_to_the_basket(recovery_run):
     _, s = recovery_run
-    assert KEYS <= set(s), KEYS - set(s)
+    assert set(s) >= KEYS, KEYS - set(s)
     assert s["success"] and s["failure"] is None, s["failure"]
     names = [p["name"] for p in s["phases"]]
     order = ["descent", "approach", "survey", "centre", "hover", "deploy", "reach", "suction", "lift"]
@@ -85,3 +85,23 @@ def test_cosim_plot_writes_the_four_figures(recovery_run, tmp_path, capsys):
             assert w >= 600 and h >= 300
             # a figure, not a blank canvas: many distinct colours
             assert len(im.convert("RGB").getcolors(1 << 20)) > 50
+
+
+def test_the_mission_succeeds_with_the_supplier_thrusters_and_the_fmi3_gauge(tmp_path, product_fmus):
+    """Issue 8: the C thruster bank (kgf, its own names) and the FMI 3.0 depth gauge (bar)
+    in their slots, substituted on the command line without touching the SSD."""
+    fmu_dir = next(iter(product_fmus.values())).parent
+    ssp = pack_scenario(REPO / "scenarios" / "recovery", fmu_dir, tmp_path / "recovery.ssp")
+    out = tmp_path / "supplier.mcap"
+    args = ["--quiet", "run", str(ssp), "--seed", "1", "-o", str(out)]
+    args += ["--replace", f"thrusters={product_fmus['supplier_thrusters']}"]
+    args += ["--map", f"thrusters={REPO / 'fmus_src/supplier_thrusters/thrusters.ssm'}"]
+    args += ["--replace", f"pressure_sensor={product_fmus['pressure_gauge']}"]
+    args += ["--map", f"pressure_sensor={REPO / 'fmus_src/pressure_gauge/pressure_sensor.json'}"]
+    assert main(args) == 0
+    s = json.loads((tmp_path / "supplier.summary.json").read_text())
+    assert s["success"], s["failure"]
+    assert s["station_keeping_rms_m"] < 0.10 and s["object_final_position_error_m"] < 0.05
+    rec = read_mcap(out)
+    assert "Thruster1.Force" in rec.channels["thrusters"].values
+    assert rec.metadata["fmu:pressure_sensor"]["fmi_version"] == "3.0"

@@ -24,7 +24,17 @@ TARGET_S = 60.0
 def run(out: Path, *extra: str) -> tuple[float, dict]:
     t0 = time.perf_counter()
     subprocess.run(
-        [*COSIM, "--quiet", "run", str(REPO / "scenarios" / "recovery.ssp"), "--seed", "1", "-o", str(out), *extra],
+        [
+            *COSIM,
+            "--quiet",
+            "run",
+            str(REPO / "scenarios" / "recovery.ssp"),
+            "--seed",
+            "1",
+            "-o",
+            str(out),
+            *extra,
+        ],
         check=True,
         stdout=subprocess.DEVNULL,
         cwd=REPO,
@@ -40,7 +50,10 @@ def main() -> None:
     print("recovery mission (scenarios/recovery.ssp, seed 1), surface to basket")
     print(f"  success                  {s['success']}")
     print(f"  simulated                {s['sim_time_s']:10.1f} s")
-    print(f"  stepping (engine)        {s['wall_time_s']:10.2f} s wall  ({s['real_time_factor']:.0f}x real time)")
+    print(
+        f"  stepping (engine)        {s['wall_time_s']:10.2f} s wall  "
+        f"({s['real_time_factor']:.0f}x real time)"
+    )
     print(f"  whole command            {wall:10.2f} s wall  (start-up, FMU loading, summary included)")
     print(f"  against the 60 s target  {wall / TARGET_S:10.2f}x  ({'met' if wall < TARGET_S else 'MISSED'})")
     print(f"profiled run: {pwall:.1f} s wall; per FMU (do_step only), most expensive first")
@@ -50,7 +63,10 @@ def main() -> None:
     for name, r in ps["profile"].items():
         total += r["seconds"]
         print(f"  {name:<20}{r['seconds']:>8.2f}{r['us_per_call']:>10.1f}{1e3 * r['seconds'] / sim:>10.3f}")
-    print(f"  {'(all FMUs)':<20}{total:>8.2f}   of {ps['wall_time_s']:.2f} s stepping (the rest: master, transfer, MCAP)")
+    print(
+        f"  {'(all FMUs)':<20}{total:>8.2f}   of {ps['wall_time_s']:.2f} s stepping "
+        "(the rest: master, transfer, MCAP)"
+    )
 
 
 if __name__ == "__main__":

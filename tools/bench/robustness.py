@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -21,18 +22,32 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 
 
-def one(scenario: str, seed: int, tmp: Path) -> dict:
-    out = tmp / f"{scenario}-{seed}.mcap"
+def one(ssp: Path, seed: int, tmp: Path) -> dict:
+    out = tmp / f"{ssp.stem}-{seed}.mcap"
     proc = subprocess.run(
-        [sys.executable, "-m", "cosim.cli.main", "--quiet", "run", str(REPO / "scenarios" / f"{scenario}.ssp")]
-        + ["--seed", str(seed), "-o", str(out)],
+        [
+            sys.executable,
+            "-m",
+            "cosim.cli.main",
+            "--quiet",
+            "run",
+            str(ssp),
+            "--seed",
+            str(seed),
+            "-o",
+            str(out),
+        ],
         capture_output=True,
         text=True,
         cwd=REPO,
     )
     summary = out.with_name(out.stem + ".summary.json")
     if not summary.is_file():
-        return {"seed": seed, "success": False, "failure": f"no summary (exit {proc.returncode}): {proc.stderr[-300:]}"}
+        return {
+            "seed": seed,
+            "success": False,
+            "failure": f"no summary (exit {proc.returncode}): {proc.stderr[-300:]}",
+        }
     s = json.loads(summary.read_text())
     keep = ("success", "failure", "sim_time_s", "wall_time_s", "station_keeping_rms_m", "ee_error_pregrasp_m")
     row = {"seed": seed, **{k: s.get(k) for k in keep}}
@@ -50,16 +65,26 @@ def main() -> None:
     a = ap.parse_args()
     seeds = list(range(a.first, a.first + a.seeds))
     with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(a.jobs) as pool:
-        rows = list(pool.map(lambda s: one(a.scenario, s, Path(tmp)), seeds))
+        # a copy: a rebuild of scenarios/ while this runs must not mix two builds
+        ssp = Path(tmp) / f"{a.scenario}.ssp"
+        shutil.copy(REPO / "scenarios" / f"{a.scenario}.ssp", ssp)
+        rows = list(pool.map(lambda s: one(ssp, s, Path(tmp)), seeds))
     print(f"{a.scenario}: {len(seeds)} seeds, {a.jobs} at a time")
-    print(f"  {'seed':>4}  {'ok':<4}{'sim s':>8}{'wall s':>8}{'hold m':>8}{'ee m':>8}{'obj m':>8}{'INS %':>7}  failure")
+    print(
+        f"  {'seed':>4}  {'ok':<4}{'sim s':>8}{'wall s':>8}{'hold m':>8}{'ee m':>8}{'obj m':>8}"
+        f"{'INS %':>7}  failure"
+    )
 
     def f(x: object, fmt: str) -> str:
         return format(x, fmt) if isinstance(x, int | float) else "-"
 
     for r in rows:
         fail = r.get("failure")
-        why = "" if not fail else (fail["reason"] + " in " + fail["phase"] if isinstance(fail, dict) else str(fail))
+        why = (
+            ""
+            if not fail
+            else (fail["reason"] + " in " + fail["phase"] if isinstance(fail, dict) else str(fail))
+        )
         print(
             f"  {r['seed']:>4}  {'yes' if r['success'] else 'NO':<4}{f(r.get('sim_time_s'), '8.0f')}"
             f"{f(r.get('wall_time_s'), '8.1f')}{f(r.get('station_keeping_rms_m'), '8.3f')}"
