@@ -71,6 +71,9 @@ class ArmPhysicsParams:
     basket: tuple[float, float, float] = (1.25, 0.30, 0.55)
     basket_size: float = 0.25  # outer; the starfish (0.20 across) fits with 2 cm to spare each way
     time_step: float = 1.0 / 240.0
+    #: braked, unchanged setpoints and joints at rest (< 1e-3 rad/s) for this many steps
+    #: before the arm goes quiescent
+    settle_steps: int = 3
 
     @property
     def holding_force(self) -> float:
@@ -114,6 +117,7 @@ class ArmPhysics:
         self._settled_steps = 0
         self._q_des_prev: NDArray[np.float64] | None = None
         self._sleep: dict[str, Any] = {}
+        self._quiet_pose: tuple[float, ...] | None = None
         self.wrench = np.zeros(6)
         self.place(np.zeros(6))
 
@@ -234,6 +238,7 @@ class ArmPhysics:
         pb.resetBaseVelocity(self.target, [0, 0, 0], [0, 0, 0], physicsClientId=self.cid)
         if self.quiescent and not self._sleep["in_basket"]:
             self._sleep["object"] = np.array([north, east, z])
+            self._sleep["object_t"] = (north, east, z)
 
     def close(self) -> None:
         """Disconnect the physics client."""
@@ -261,6 +266,7 @@ class ArmPhysics:
 
     def to_body(self, world_point: NDArray[np.float64]) -> NDArray[np.float64]:
         """Express a world (NED) point in the vehicle body frame."""
+        self._sync()
         return self.r_body.T @ (np.asarray(world_point) - self.pose[:3])
 
     # -- state ----------------------------------------------------------------------------
@@ -279,6 +285,7 @@ class ArmPhysics:
         that is what lets the 3-DOF arm on the paper's elbow branch meet the seabed
         square on.
         """
+        self._sync()
         if self.quiescent:
             s = self._sleep
             return self.pose[:3] + self.r_body @ s["face"], self.r_body @ s["axis"]
@@ -289,6 +296,7 @@ class ArmPhysics:
 
     def object_pose(self) -> NDArray[np.float64]:
         """World position of the starfish."""
+        self._sync()
         if self.quiescent:
             s = self._sleep
             return self.pose[:3] + self.r_body @ s["object"] if s["in_basket"] else s["object"].copy()
@@ -306,6 +314,7 @@ class ArmPhysics:
 
     def in_basket(self) -> bool:
         """Whether the starfish is free (not held) inside the basket's walls."""
+        self._sync()
         if self.grasped:
             return False
         p = self.params
@@ -448,7 +457,65 @@ class ArmPhysics:
             "object": self.to_body(obj) if in_basket else obj,
             "in_basket": in_basket,
         }
+        self._sleep["face_t"] = tuple(self._sleep["face"].tolist())
+        self._sleep["object_t"] = tuple(self._sleep["object"].tolist())
         self.quiescent = True
+
+    def sleeping_through(self, q_des: tuple[float, ...], qd_des: tuple[float, ...], suction: bool) -> bool:
+        """Whether a step with these commands keeps the arm quiescent (no physics to run)."""
+        return self.quiescent and not suction and not any(qd_des) and q_des == self._sleep["q_des_raw"]
+
+    def quiet_step(
+        self, pose: tuple[float, ...], rho: float, g: float
+    ) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+        """Do a quiescent step in plain floats: cup face and starfish (world), starfish (body), wrench.
+
+        The same numbers as :meth:`step` + :meth:`cup_pose` / :meth:`object_pose` /
+        :meth:`_quiet_wrench` while asleep (tested equal), at a fraction of the cost: this
+        is what a stowed arm costs per step during the whole descent.
+        """
+        x, y, z, phi, theta, psi = pose
+        cf, sf, ct, st, cp, sp = (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta),
+                                  math.cos(psi), math.sin(psi))  # fmt: skip
+        r = (
+            (ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp),
+            (ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp),
+            (-st, sf * ct, cf * ct),
+        )
+        s = self._sleep
+        fx, fy, fz = s["face_t"]
+        ee = (x + r[0][0] * fx + r[0][1] * fy + r[0][2] * fz,
+              y + r[1][0] * fx + r[1][1] * fy + r[1][2] * fz,
+              z + r[2][0] * fx + r[2][1] * fy + r[2][2] * fz)  # fmt: skip
+        if s["in_basket"]:
+            ob = s["object_t"]
+            obj = (x + r[0][0] * ob[0] + r[0][1] * ob[1] + r[0][2] * ob[2],
+                   y + r[1][0] * ob[0] + r[1][1] * ob[1] + r[1][2] * ob[2],
+                   z + r[2][0] * ob[0] + r[2][1] * ob[1] + r[2][2] * ob[2])  # fmt: skip
+        else:
+            obj = s["object_t"]
+            dx, dy, dz = obj[0] - x, obj[1] - y, obj[2] - z
+            ob = (r[0][0] * dx + r[1][0] * dy + r[2][0] * dz,
+                  r[0][1] * dx + r[1][1] * dy + r[2][1] * dz,
+                  r[0][2] * dx + r[1][2] * dy + r[2][2] * dz)  # fmt: skip
+        cx, cy, cz = r[2]
+        k = g * (s["m"] - rho * s["v"])
+        mx, my, mz = s["m_r"]
+        vx, vy, vz = s["v_r"]
+        sx, sy, sz = g * (mx - rho * vx), g * (my - rho * vy), g * (mz - rho * vz)
+        wrench = (k * cx, k * cy, k * cz, sy * cz - sz * cy, sz * cx - sx * cz, sx * cy - sy * cx)
+        self._quiet_pose = pose  # the arrays follow when something needs them (see _sync)
+        self.rho, self.g = rho, g
+        return ee, obj, ob, wrench
+
+    def _sync(self) -> None:
+        """Bring the array state up to the last quiet_step's pose."""
+        pose = getattr(self, "_quiet_pose", None)
+        if pose is not None:
+            self._quiet_pose = None
+            self.pose = np.array(pose, dtype=float)
+            self.r_body = rotation(*self.pose[3:])
+            self.wrench = self._quiet_wrench()
 
     def _quiet_wrench(self) -> NDArray[np.float64]:
         """Compute the static wrench: weight less buoyancy of each link, along world down.
@@ -486,6 +553,7 @@ class ArmPhysics:
     ) -> None:
         """Advance ``dt`` seconds: move with the vehicle, track the setpoints, apply the fluid."""
         p, c = self.params, self.cid
+        self._sync()
         self.rho, self.g = rho, g
         if self.quiescent:
             raw = tuple(map(float, q_des))
@@ -509,7 +577,7 @@ class ArmPhysics:
         settled = settled and float(np.max(np.abs(qd))) < 1e-3
         self._q_des_prev = q_des.copy()
         self._settled_steps = self._settled_steps + 1 if settled else 0
-        if self._settled_steps > 10:
+        if self._settled_steps > p.settle_steps:
             self.place(end)
             self._fall_asleep(q_des, raw)
             self.wrench = self._quiet_wrench()

@@ -103,6 +103,17 @@ class CompiledFunction:
         self._fn = fn
         self._call_args = (self._arg, self._res, self._iw, self._w, ctypes.c_int(0))
 
+    @property
+    def inputs(self) -> list[NDArray[np.float64]]:
+        """The input buffers, to fill in place before :meth:`run` (compiled only)."""
+        return self._ins
+
+    def run(self) -> list[NDArray[np.float64]]:
+        """Evaluate on the input buffers as they are; return the output buffers (compiled only)."""
+        if self._fn(*self._call_args):
+            raise RuntimeError(f"{self.name} failed")
+        return self._outs
+
     def __call__(self, *inputs: NDArray[np.float64]) -> list[NDArray[np.float64]]:
         """Evaluate; each input is copied into the function's buffers."""
         if self._lib is None:

@@ -23,6 +23,7 @@ covariance grows accordingly, and horizontal error grows with distance travelled
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 
@@ -73,16 +74,24 @@ r_to_euler = euler_of
 
 class _ProfileDepth:
     _tables: dict[float, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
+    _lists: dict[float, tuple[list[float], list[float]]] = {}
 
     @classmethod
     def depth(cls, p_sea: float, latitude: float) -> float:
         if latitude not in cls._tables:
             o = Ocean(OceanParams(latitude_deg=latitude, seafloor_depth=10800.0))
             cls._tables[latitude] = (o.p, o.z)
+            cls._lists[latitude] = (o.p.tolist(), o.z.tolist())
         p, z = cls._tables[latitude]
         if p_sea <= 0.0:  # above the surface (a negative sensor offset): extend the first segment
             return float(p_sea * (z[1] - z[0]) / (p[1] - p[0]))
-        return float(np.interp(p_sea, p, z))
+        pl, zl = cls._lists[latitude]
+        i = bisect.bisect_right(pl, p_sea)
+        if i >= len(pl):
+            return zl[-1]
+        # np.interp's formula, in floats: z0 + (p - p0) * slope
+        slope = (zl[i] - zl[i - 1]) / (pl[i] - pl[i - 1])
+        return zl[i - 1] + (p_sea - pl[i - 1]) * slope
 
 
 def depth_from_pressure(p_abs: float, method: str, latitude_deg: float) -> float:
@@ -310,15 +319,39 @@ class Ins:
                 self.update_dvl(v_body, sound_speed)
             self.update_depth(p_abs)
             return z
-        y = np.zeros(3) if v_body is None else np.asarray(v_body, dtype=float)
-        if v_body is not None and p.correct_sound_speed and sound_speed:
-            y = y * sound_speed / p.dvl_sound_speed_assumed
-        u = np.concatenate([omega, force, [dt, self.gravity()]])
+        fn = self._compiled["step"]
+        if not fn.compiled:
+            y = np.zeros(3) if v_body is None else np.asarray(v_body, dtype=float)
+            if v_body is not None and p.correct_sound_speed and sound_speed:
+                y = y * sound_speed / p.dvl_sound_speed_assumed
+            u = np.concatenate([omega, force, [dt, self.gravity()]])
+            sz = p.pressure_noise / (1030.0 * 9.8)
+            zm = np.array([z, sz**2 + p.depth_sigma_floor**2])
+            xn, cov, _ = fn(self.xn, self.cov.ravel(), u, y, np.array([float(v_body is not None)]), zm)
+            self.xn[:] = xn
+            self.cov = cov.reshape(N, N).copy()
+            return z
+        # compiled: fill the C function's buffers in place (the same numbers as above)
+        b_xn, b_cov, b_u, b_y, b_flag, b_zm = fn.inputs
+        b_xn[:] = self.xn
+        b_cov[:] = self.cov.ravel()
+        b_u[0:3] = omega
+        b_u[3:6] = force
+        b_u[6] = dt
+        b_u[7] = self.gravity()
+        if v_body is None:
+            b_y[:] = 0.0
+            b_flag[0] = 0.0
+        else:
+            scale = sound_speed / p.dvl_sound_speed_assumed if p.correct_sound_speed and sound_speed else 1.0
+            b_y[:] = v_body
+            if scale != 1.0:
+                b_y *= scale
+            b_flag[0] = 1.0
         sz = p.pressure_noise / (1030.0 * 9.8)
-        zm = np.array([z, sz**2 + p.depth_sigma_floor**2])
-        xn, cov, _ = self._compiled["step"](
-            self.xn, self.cov.ravel(), u, y, np.array([float(v_body is not None)]), zm
-        )
+        b_zm[0] = z
+        b_zm[1] = sz**2 + p.depth_sigma_floor**2
+        xn, cov, _ = fn.run()
         self.xn[:] = xn
         self.cov = cov.reshape(N, N).copy()
         return z

@@ -124,14 +124,51 @@ class Imu:
         dt: float,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Advance the bias processes by ``dt`` and return (rate, specific force), body frame."""
+        rate, force = self.sample_floats(
+            tuple(map(float, nu)), tuple(map(float, nu_dot)), float(euler[0]), float(euler[1]),
+            g, temperature, pressure, dt,
+        )  # fmt: skip
+        return np.array(rate), np.array(force)
+
+    def sample_floats(
+        self,
+        nu: tuple[float, ...],
+        nu_dot: tuple[float, ...],
+        phi: float,
+        theta: float,
+        g: float,
+        temperature: float,
+        pressure: float,
+        dt: float,
+    ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """Do :meth:`sample` in plain floats (the FMU's path: same draws, same numbers)."""
+        p = self.params
         pg, qg, pa, qa, ng, na = self._coefficients(dt)
-        n = self.rng.standard_normal(12)
-        self.gyro_gm = self.gyro_gm * pg + qg * n[0:3]
-        self.accel_gm = self.accel_gm * pa + qa * n[3:6]
-        bg, ba = self.biases(temperature, pressure)
-        rate = np.asarray(nu[3:6], dtype=float) + bg + ng * n[6:9]
-        force = specific_force(nu, nu_dot, euler, g) + ba + na * n[9:12]
-        return rate, force
+        n = self.rng.standard_normal(12).tolist()
+        gg = [b * pg + qg * x for b, x in zip(self.gyro_gm.tolist(), n[0:3], strict=True)]
+        ga = [b * pa + qa * x for b, x in zip(self.accel_gm.tolist(), n[3:6], strict=True)]
+        self.gyro_gm, self.accel_gm = np.array(gg), np.array(ga)
+        dt_c = temperature - p.t_cal
+        tg = p.gyro_temp_coeff * dt_c
+        tc, pc = p.accel_temp_coeff * dt_c, p.accel_pressure_coeff * pressure / 1e6
+        u, v, w, pr, q, r = nu
+        ct, st = math.cos(theta), math.sin(theta)
+        sf = (
+            nu_dot[0] + q * w - r * v + g * st,
+            nu_dot[1] + r * u - pr * w - g * ct * math.sin(phi),
+            nu_dot[2] + pr * v - q * u - g * ct * math.cos(phi),
+        )
+        on_g, on_a = self._turn_on
+        rate = tuple(nu[3 + i] + ((on_g[i] + gg[i]) + tg) + ng * n[6 + i] for i in range(3))
+        force = tuple(sf[i] + (((on_a[i] + ga[i]) + tc) + pc) + na * n[9 + i] for i in range(3))
+        return rate, force  # type: ignore[return-value]
+
+    @property
+    def _turn_on(self) -> tuple[list[float], list[float]]:
+        t = getattr(self, "_turn_on_lists", None)
+        if t is None:
+            t = self._turn_on_lists = (self.gyro_turn_on.tolist(), self.accel_turn_on.tolist())
+        return t
 
 
 @dataclass(frozen=True)
@@ -171,22 +208,35 @@ class Dvl:
         self, nu: NDArray[np.float64], euler: NDArray[np.float64], altitude: float, sound_speed: float
     ) -> tuple[NDArray[np.float64], float, bool]:
         """Return (velocity in the body frame, altitude, valid) for a flat seabed ``altitude`` below."""
+        vel, alt, valid = self.measure_floats(
+            float(nu[0]), float(nu[1]), float(nu[2]), float(euler[0]), float(euler[1]), altitude, sound_speed
+        )
+        return np.array(vel), alt, valid
+
+    def measure_floats(
+        self, u: float, v: float, w: float, phi: float, theta: float, altitude: float, sound_speed: float
+    ) -> tuple[tuple[float, float, float], float, bool]:
+        """Do :meth:`measure` in plain floats (the FMU's path)."""
         p = self.params
-        phi, theta = float(euler[0]), float(euler[1])
+        if not hasattr(self, "_b"):
+            self._b = [tuple(row) for row in self.beams.tolist()]
+            self._pinv = [tuple(row) for row in self.pinv.tolist()]
         ct = math.cos(theta)
         # the down component, in NED, of each beam: the beams dotted with R's last row
         r0, r1, r2 = -math.sin(theta), ct * math.sin(phi), ct * math.cos(phi)
-        b = self.beams
-        down = b[:, 0] * r0 + b[:, 1] * r1 + b[:, 2] * r2
-        if not altitude > 0 or down.min() <= 1e-6:
-            return np.zeros(3), 0.0, False
-        ranges = altitude / down
-        if ranges.min() < p.min_range or ranges.max() > p.max_range:
-            return np.zeros(3), 0.0, False
+        down = [b0 * r0 + b1 * r1 + b2 * r2 for b0, b1, b2 in self._b]
+        if not altitude > 0 or min(down) <= 1e-6:
+            return (0.0, 0.0, 0.0), 0.0, False
+        ranges = [altitude / d for d in down]
+        if min(ranges) < p.min_range or max(ranges) > p.max_range:
+            return (0.0, 0.0, 0.0), 0.0, False
         c_ratio = p.sound_speed_assumed / sound_speed
-        v_beam = b @ nu[:3] + p.beam_noise * self.rng.standard_normal(4)
-        velocity = self.pinv @ v_beam * (c_ratio * (1.0 + self.scale_error))
-        return velocity, altitude * c_ratio, True
+        noise = self.rng.standard_normal(4).tolist()
+        bn = p.beam_noise
+        vb = [b0 * u + b1 * v + b2 * w + bn * n for (b0, b1, b2), n in zip(self._b, noise, strict=True)]
+        k = c_ratio * (1.0 + self.scale_error)
+        vel = tuple((q0 * vb[0] + q1 * vb[1] + q2 * vb[2] + q3 * vb[3]) * k for q0, q1, q2, q3 in self._pinv)
+        return vel, altitude * c_ratio, True  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)

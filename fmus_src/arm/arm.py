@@ -161,6 +161,25 @@ class ArmFmu(ComponentFmu):
             # vehicle is not told where: it finds it with the camera)
             self.arm.place_target(v["eta.x"] + v["target.n"], v["eta.y"] + v["target.e"])
             self._target_placed = True
+        a = self.arm
+        q_des = (v["q_des[1]"], v["q_des[2]"], v["q_des[3]"])
+        qd_des = (v["qd_des[1]"], v["qd_des[2]"], v["qd_des[3]"])
+        if self._asleep and a.sleeping_through(q_des, qd_des, bool(v["suction"])):
+            # stowed and braked: the outputs follow the vehicle in plain floats (quiescent mode)
+            pose = (v["eta.x"], v["eta.y"], v["eta.z"], v["eta.phi"], v["eta.theta"], v["eta.psi"])
+            ee, obj, ob, wrench = a.quiet_step(pose, v["rho"], v["g"])
+            v["ee.x"], v["ee.y"], v["ee.z"] = ee
+            v["object.x"], v["object.y"], v["object.z"] = obj
+            v["object_body.x"], v["object_body.y"], v["object_body.z"] = ob
+            (
+                v["tau_arm.X"],
+                v["tau_arm.Y"],
+                v["tau_arm.Z"],
+                v["tau_arm.K"],
+                v["tau_arm.M"],
+                v["tau_arm.N"],
+            ) = wrench
+            return
         self.arm.step(
             dt,
             np.array([v[f"q_des[{j}]"] for j in _J]),

@@ -88,6 +88,7 @@ class ComponentFmu(Fmi2Slave):
         # value reference -> name, per type, for the vectorized get/set below
         self._names = {t: {i: v.name for i, v in enumerate(self.VARIABLES) if v.type == t} for t in _TYPES}
         self._real_inputs = [v.name for v in self.VARIABLES if v.causality == "input" and v.type == "Real"]
+        self._name_cache: dict[tuple[str, tuple[int, ...]], tuple[str, ...]] = {}
 
     def _register(self, var: Var) -> None:
         name = var.name
@@ -118,21 +119,29 @@ class ComponentFmu(Fmi2Slave):
             self.initialize()
             self._dirty = False
 
+    def _names_of(self, kind: str, vrs: list[int]) -> tuple[str, ...]:
+        """The variable names of ``vrs`` (cached: a master asks for the same sets every step)."""
+        key = (kind, tuple(vrs))
+        names = self._name_cache.get(key)
+        if names is None:
+            table = self._names[kind]
+            try:
+                names = tuple(table[vr] for vr in vrs)
+            except KeyError as e:
+                raise TypeError(f"value reference {e} is not a {kind} variable") from None
+            self._name_cache[key] = names
+        return names
+
     def _get(self, kind: str, vrs: list[int], cast: Any) -> list[Any]:
         self._refresh()
-        names, vals = self._names[kind], self.v
-        try:
-            return [cast(vals[names[vr]]) for vr in vrs]
-        except KeyError as e:
-            raise TypeError(f"value reference {e} is not a {kind} variable") from None
+        vals = self.v
+        return [cast(vals[n]) for n in self._names_of(kind, vrs)]
 
     def _put(self, kind: str, vrs: list[int], values: list[Any]) -> None:
-        names, vals = self._names[kind], self.v
-        try:
-            for vr, x in zip(vrs, values, strict=True):
-                vals[names[vr]] = x
-        except KeyError as e:
-            raise TypeError(f"value reference {e} is not a {kind} variable") from None
+        names = self._names_of(kind, vrs)
+        if len(names) != len(values):
+            raise ValueError(f"{len(vrs)} value references but {len(values)} values")
+        self.v.update(zip(names, values))
         self._dirty = True
 
     def get_real(self, vrs: list[int]) -> list[float]:  # type: ignore[override]
@@ -186,9 +195,11 @@ class ComponentFmu(Fmi2Slave):
         loggingOn = true).
         """
         vals = self.v
-        for name in self._real_inputs:
-            if not math.isfinite(vals[name]):
-                raise FmuInputError(f"input '{name}' is {vals[name]!r} at t = {current_time:g} s")
+        # the sum is finite when every input is (when it overflowed, the loop finds nothing)
+        if not math.isfinite(sum([vals[n] for n in self._real_inputs])):
+            for name in self._real_inputs:
+                if not math.isfinite(vals[name]):
+                    raise FmuInputError(f"input '{name}' is {vals[name]!r} at t = {current_time:g} s")
         self.step(current_time, step_size)
         return True
 

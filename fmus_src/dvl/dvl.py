@@ -1,7 +1,5 @@
 """DVL FMU: bottom-track velocity and altitude, lock within range, sound-speed scale error."""
 
-import numpy as np
-
 from components.sensors import Dvl, DvlParams
 from fmus_src.common.runtime import ComponentFmu, Var
 
@@ -65,10 +63,10 @@ class DvlFmu(ComponentFmu):
 
     def _measure(self):
         v = self.v
-        nu = np.array([v["nu.u"], v["nu.v"], v["nu.w"], 0.0, 0.0, 0.0])
-        euler = np.array([v["eta.phi"], v["eta.theta"], 0.0])
-        vel, alt, valid = self.model.measure(nu, euler, v["altitude"], v["c"])
-        v["v.x"], v["v.y"], v["v.z"] = (float(x) for x in vel)
+        vel, alt, valid = self.model.measure_floats(
+            v["nu.u"], v["nu.v"], v["nu.w"], v["eta.phi"], v["eta.theta"], v["altitude"], v["c"]
+        )
+        v["v.x"], v["v.y"], v["v.z"] = vel
         v["altitude_meas"] = alt
         v["valid"] = valid
 

@@ -1,5 +1,7 @@
 """IMU FMU: FOG-grade angular rate and specific force, with noise, biases and an AHRS attitude."""
 
+import math
+
 import numpy as np
 
 from components.sensors import DEG, Imu, ImuParams
@@ -96,18 +98,17 @@ class ImuFmu(ComponentFmu):
 
     def _sample(self, dt):
         v = self.v
-        nu = np.array([v[f"nu.{n}"] for n, _ in _NU])
-        nud = np.array([v[f"nudot.{n}"] for n, _ in _NU])
-        euler = np.array([v[f"eta.{a}"] for a in _EULER])
-        rate, force = self.model.sample(nu, nud, euler, v["g"], v["T"], v["p"], dt)
-        for i, a in enumerate("xyz"):
-            v[f"omega.{a}"] = float(rate[i])
-            v[f"f.{a}"] = float(force[i])
-        sig = np.array([v["ahrs_roll_pitch_sigma"]] * 2 + [v["ahrs_heading_sigma"]])
-        att = euler + sig * self.ahrs_rng.standard_normal(3)
-        att[2] = (att[2] + np.pi) % (2 * np.pi) - np.pi
-        for i, a in enumerate(_EULER):
-            v[f"attitude.{a}"] = float(att[i])
+        nu = (v["nu.u"], v["nu.v"], v["nu.w"], v["nu.p"], v["nu.q"], v["nu.r"])
+        nud = (v["nudot.u"], v["nudot.v"], v["nudot.w"], v["nudot.p"], v["nudot.q"], v["nudot.r"])
+        phi, theta, psi = v["eta.phi"], v["eta.theta"], v["eta.psi"]
+        rate, force = self.model.sample_floats(nu, nud, phi, theta, v["g"], v["T"], v["p"], dt)
+        v["omega.x"], v["omega.y"], v["omega.z"] = rate
+        v["f.x"], v["f.y"], v["f.z"] = force
+        n = self.ahrs_rng.standard_normal(3).tolist()
+        s_rp, s_h = v["ahrs_roll_pitch_sigma"], v["ahrs_heading_sigma"]
+        v["attitude.phi"] = phi + s_rp * n[0]
+        v["attitude.theta"] = theta + s_rp * n[1]
+        v["attitude.psi"] = (psi + s_h * n[2] + math.pi) % (2 * math.pi) - math.pi
 
     def step(self, t, dt):
         self._sample(dt)

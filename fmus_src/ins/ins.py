@@ -133,25 +133,27 @@ class InsFmu(ComponentFmu):
     def _publish(self):
         v, m = self.v, self.model
         x = m.xn.tolist()
-        rot = m.xn[6:15].reshape(3, 3)
         phi = math.atan2(x[13], x[14])
         theta = -math.asin(max(-1.0, min(1.0, x[12])))
         psi = math.atan2(x[9], x[6])
         v["eta_hat.x"], v["eta_hat.y"], v["eta_hat.z"] = x[0], x[1], x[2]
         v["eta_hat.phi"], v["eta_hat.theta"], v["eta_hat.psi"] = phi, theta, psi
         v["vel.n"], v["vel.e"], v["vel.d"] = x[3], x[4], x[5]
-        d = m.cov.diagonal()
-        v["sigma.n"], v["sigma.e"], v["sigma.d"] = (math.sqrt(max(float(d[i]), 0.0)) for i in range(3))
-        v["sigma.psi"] = math.sqrt(max(float(d[8]), 0.0))
-        vb = (rot.T @ m.xn[3:6]).tolist()
-        v["nu_hat.u"], v["nu_hat.v"], v["nu_hat.w"] = vb
+        d = m.cov.diagonal().tolist()
+        v["sigma.n"], v["sigma.e"], v["sigma.d"] = (math.sqrt(max(d[i], 0.0)) for i in range(3))
+        v["sigma.psi"] = math.sqrt(max(d[8], 0.0))
+        # body-frame velocity R^T v (R row-major in x[6:15])
+        vn, ve, vd = x[3], x[4], x[5]
+        v["nu_hat.u"] = x[6] * vn + x[9] * ve + x[12] * vd
+        v["nu_hat.v"] = x[7] * vn + x[10] * ve + x[13] * vd
+        v["nu_hat.w"] = x[8] * vn + x[11] * ve + x[14] * vd
         v["dvl_in_use"] = m.dvl_used
 
     def step(self, t, dt):
         v, m = self.v, self.model
-        dvl = np.array([v["dvl.x"], v["dvl.y"], v["dvl.z"]]) if v["dvl.valid"] else None
-        omega = np.array([v["omega.x"], v["omega.y"], v["omega.z"]])
-        force = np.array([v["f.x"], v["f.y"], v["f.z"]])
+        dvl = (v["dvl.x"], v["dvl.y"], v["dvl.z"]) if v["dvl.valid"] else None
+        omega = (v["omega.x"], v["omega.y"], v["omega.z"])
+        force = (v["f.x"], v["f.y"], v["f.z"])
         v["depth_meas"] = m.step(omega, force, dt, dvl, v["c"], v["p_meas"])
         if v["fix.valid"]:
             m.update_position(v["fix.n"], v["fix.e"], v["fix.sigma"])

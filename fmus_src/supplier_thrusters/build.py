@@ -36,7 +36,9 @@ UNITS = """  <UnitDefinitions>
 def model_description(guid: str) -> str:
     v: list[str] = []
 
-    def real(name: str, vr: int, causality: str, unit: str, desc: str, start: float | None = None, **kw: str) -> None:
+    def real(
+        name: str, vr: int, causality: str, unit: str, desc: str, start: float | None = None, **kw: str
+    ) -> None:
         var = {"input": "continuous", "output": "continuous", "parameter": "fixed"}[causality]
         init = ' initial="calculated"' if causality == "output" else ""
         s = f' start="{start!r}"' if start is not None else ""
@@ -63,9 +65,7 @@ def model_description(guid: str) -> str:
     real("Diameter", 38, "parameter", "m", "propeller diameter", 0.10, min="0")
     real("Efficiency", 39, "parameter", "1", "electrical to jet power", 0.5, min="0.01", max="1")
     real("NominalDensity", 40, "parameter", "g/cm3", "density the drive is tuned for", 1.025, min="0.5")
-    outs = "".join(
-        f'<Unknown index="{10 + k}" dependencies="" dependenciesKind=""/>' for k in range(25)
-    )
+    outs = "".join(f'<Unknown index="{10 + k}" dependencies="" dependenciesKind=""/>' for k in range(25))
     return (
         '<?xml version="1.0" encoding="UTF-8"?>\n'
         f'<fmiModelDescription fmiVersion="2.0" modelName="supplier_thrusters" guid="{guid}"\n'

@@ -234,7 +234,7 @@ def test_quiescent_mode_gives_the_full_physics_wrench_and_follows_the_vehicle():
     a = ArmPhysics(P)
     try:
         q = np.array(a.q0)
-        for _ in range(11):  # braked, not yet quiescent
+        for _ in range(P.settle_steps + 1):  # braked, not yet quiescent
             a.step(0.1, q, np.zeros(3), False, POSE, RHO, G)
         assert not a.quiescent
         full = a.wrench.copy()
@@ -264,3 +264,25 @@ def test_the_seal_holds_while_the_vehicle_rises_off_the_seabed(arm):
         assert arm.grasped
         assert arm._load() < 0.2 * P.holding_force
     assert arm.object_pose()[2] < TOP[2] - 1.0
+
+
+def test_the_plain_float_quiescent_step_equals_the_array_one():
+    a = ArmPhysics(P)
+    try:
+        q = np.array(a.q0)
+        for _ in range(P.settle_steps + 2):
+            a.step(0.1, q, np.zeros(3), False, POSE, RHO, G)
+        assert a.quiescent and a.sleeping_through(tuple(q.tolist()), (0.0, 0.0, 0.0), False)
+        assert not a.sleeping_through(tuple(q.tolist()), (0.0, 0.1, 0.0), False)
+        assert not a.sleeping_through(tuple(q.tolist()), (0.0, 0.0, 0.0), True)
+        rng = np.random.default_rng(4)
+        for _ in range(20):
+            pose = POSE + rng.normal(0, [3, 3, 3, 0.1, 0.1, 2.0])
+            ee, obj, ob, w = a.quiet_step(tuple(pose.tolist()), RHO * 1.01, G)
+            a.step(0.1, q, np.zeros(3), False, pose, RHO * 1.01, G)  # the array path, same pose
+            np.testing.assert_allclose(ee, a.cup_pose()[0], rtol=0, atol=1e-9)
+            np.testing.assert_allclose(obj, a.object_pose(), rtol=0, atol=1e-9)
+            np.testing.assert_allclose(ob, a.to_body(a.object_pose()), rtol=0, atol=1e-9)
+            np.testing.assert_allclose(w, a.wrench, rtol=1e-12, atol=1e-9)
+    finally:
+        a.close()

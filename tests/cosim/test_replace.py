@@ -58,7 +58,9 @@ def test_a_replacement_in_other_units_gets_converted_values_offset_and_scale(tmp
     np.testing.assert_allclose(res["slot.p_seen"], 3.5e5, rtol=1e-12)
 
 
-def test_the_placeholder_does_not_fit_and_an_unmapped_replacement_is_refused_with_every_problem(tmp_path, fmus):
+def test_the_placeholder_does_not_fit_and_an_unmapped_replacement_is_refused_with_every_problem(
+    tmp_path, fmus
+):
     ssp = _thermal_slot(tmp_path, fmus)
     assert not validate(ssp).ok  # the slot's contract names inputs the placeholder lacks
     rep = parse_replacements([f"slot={fmus['thermal_sink']}"])
@@ -78,11 +80,15 @@ def test_the_placeholder_does_not_fit_and_an_unmapped_replacement_is_refused_wit
 def test_cosim_run_refuses_a_replacement_that_breaks_the_contract_before_running(tmp_path, fmus, capsys):
     ssp = _thermal_slot(tmp_path, fmus)
     out = tmp_path / "run.mcap"
-    code = main(["run", str(ssp), "--replace", f"slot={fmus['linear']}", "--map", f"slot={tmp_path / 'no.json'}"])
+    code = main(
+        ["run", str(ssp), "--replace", f"slot={fmus['linear']}", "--map", f"slot={tmp_path / 'no.json'}"]
+    )
     assert code == 2 and "mapping file does not exist" in capsys.readouterr().err
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({"temperature": "u", "pressure": "y"}))  # y is an output: not an input
-    code = main(["run", str(ssp), "--replace", f"slot={fmus['linear']}", "--map", f"slot={bad}", "-o", str(out)])
+    code = main(
+        ["run", str(ssp), "--replace", f"slot={fmus['linear']}", "--map", f"slot={bad}", "-o", str(out)]
+    )
     err = capsys.readouterr().err
     assert code == 2 and "causality-mismatch" in err and "nothing was run" in err
     assert not out.exists()
@@ -94,7 +100,9 @@ def grasp_ssp(tmp_path_factory, product_fmus):
     return pack_scenario(REPO / "scenarios" / "grasp", fmu_dir, tmp_path_factory.mktemp("g") / "grasp.ssp")
 
 
-def test_an_unrelated_fmu_in_the_thrusters_slot_is_rejected_naming_each_missing_output(grasp_ssp, fmus, capsys):
+def test_an_unrelated_fmu_in_the_thrusters_slot_is_rejected_naming_each_missing_output(
+    grasp_ssp, fmus, capsys
+):
     code = main(["validate", str(grasp_ssp), "--replace", f"thrusters={fmus['linear']}", "--format", "json"])
     report = json.loads(capsys.readouterr().out)
     assert code == 1 and report["ok"] is False and report["schema_version"] == 1
@@ -107,7 +115,10 @@ def test_an_unrelated_fmu_in_the_thrusters_slot_is_rejected_naming_each_missing_
 
 def test_the_supplier_thruster_bank_and_the_fmi3_gauge_fit_their_slots(grasp_ssp, product_fmus):
     rep = parse_replacements(
-        [f"thrusters={product_fmus['supplier_thrusters']}", f"pressure_sensor={product_fmus['pressure_gauge']}"],
+        [
+            f"thrusters={product_fmus['supplier_thrusters']}",
+            f"pressure_sensor={product_fmus['pressure_gauge']}",
+        ],
         [
             f"thrusters={REPO / 'fmus_src/supplier_thrusters/thrusters.ssm'}",
             f"pressure_sensor={REPO / 'fmus_src/pressure_gauge/pressure_sensor.json'}",
@@ -145,7 +156,9 @@ def test_supplier_thruster_bank_lag_limits_rpm_and_load(product_fmus):
     t = res["time"]
     scale = 1.05 / 1.025
     # first-order lag to the demand, scaled by density: exact exponential per step
-    np.testing.assert_allclose(res["Thruster1.Force"], 10.0 * scale * (1 - np.exp(-t / 0.15)), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(
+        res["Thruster1.Force"], 10.0 * scale * (1 - np.exp(-t / 0.15)), rtol=1e-9, atol=1e-12
+    )
     # the reverse demand saturates at the reverse limit (112 N)
     lag = 1 - math.exp(-1.0 / 0.15)
     assert res["Thruster2.Force"][-1] == pytest.approx(-112.0 / KGF * scale * lag, rel=1e-9)
@@ -153,4 +166,6 @@ def test_supplier_thruster_bank_lag_limits_rpm_and_load(product_fmus):
     f = res["Thruster1.Force"][-1] * KGF
     n = math.sqrt(f / (0.40 * 1050.0 * 0.1**4)) * 60.0
     assert res["Thruster1.Speed"][-1] == pytest.approx(n, rel=1e-9)
-    assert res["Thruster1.Load"][-1] == pytest.approx(100.0 * res["Thruster1.Force"][-1] / (150.0 / KGF), rel=1e-9)
+    assert res["Thruster1.Load"][-1] == pytest.approx(
+        100.0 * res["Thruster1.Force"][-1] / (150.0 / KGF), rel=1e-9
+    )

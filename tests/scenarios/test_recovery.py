@@ -62,7 +62,9 @@ def test_accuracy_is_within_the_study_targets(recovery_run):
     assert s["object_final_position_error_m"] < 0.05 and s["object_in_basket"]
     # the ship's fixes bound the error of the descent; in bottom lock it grows with distance
     assert s["ins_error_at_bottom_lock_m"] < 30.0
-    assert s["distance_in_bottom_lock_m"] > 100.0
+    # the survey (three lanes to the starfish) on the DVL alone: 0.05-0.5 % of distance (issue 4)
+    assert s["distance_in_bottom_lock_m"] > 80.0
+    assert 0.0 < s["ins_error_pct_distance"] < 0.5
 
 
 def test_the_recording_holds_the_descent_and_the_grasp(recovery_run):

@@ -13,7 +13,7 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from vehicle import timed  # noqa: E402
+from vehicle import best_of  # noqa: E402
 
 import cosim  # noqa: E402
 
@@ -28,13 +28,15 @@ CASES = {
 def main() -> None:
     stop = 300.0
     print(f"wall ms per simulated second at 10 Hz ({stop:g} s simulated)")
-    total = 0.0
+    total = total_median = 0.0
     for name, params in CASES.items():
         system = cosim.load(REPO / "build" / "fmus" / f"{name}.fmu")
-        ms = timed(system, stop, 0.1, params=params) / stop * 1e3
+        best, median = best_of(system, stop, 0.1, params=params)
+        ms, med = best / stop * 1e3, median / stop * 1e3
         total += ms
-        print(f"  {name:16} {ms:7.3f}")
-    print(f"  {'sum':16} {total:7.3f}")
+        total_median += med
+        print(f"  {name:16} {ms:7.3f}   (median {med:.3f})")
+    print(f"  {'sum':16} {total:7.3f}   (median {total_median:.3f}; best of 5 runs each)")
     print("Target (issue 4): the four together under 1 ms per simulated second at 10 Hz.")
 
 

@@ -38,6 +38,15 @@ def timed(
         return time.perf_counter() - t0
 
 
+def best_of(
+    system: object, stop: float, step: float | None = None, repeat: int = 5, **kw: object
+) -> tuple[float, float]:
+    """(fastest, median) wall seconds of ``repeat`` runs: the fastest is the cost, the spread is
+    the machine's noise (a shared VM here), as timeit reports it."""
+    times = sorted(timed(system, stop, step, **kw) for _ in range(repeat))  # type: ignore[arg-type]
+    return times[0], times[len(times) // 2]
+
+
 def main() -> None:
     fmus = REPO / "build" / "fmus"
     stop = 600.0
