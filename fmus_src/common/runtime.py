@@ -141,7 +141,7 @@ class ComponentFmu(Fmi2Slave):
         names = self._names_of(kind, vrs)
         if len(names) != len(values):
             raise ValueError(f"{len(vrs)} value references but {len(values)} values")
-        self.v.update(zip(names, values))
+        self.v.update(zip(names, values, strict=True))
         self._dirty = True
 
     def get_real(self, vrs: list[int]) -> list[float]:  # type: ignore[override]

@@ -77,7 +77,8 @@ def model_description(guid: str) -> str:
         + UNITS
         + '  <DefaultExperiment stepSize="0.1"/>\n'
         "  <ModelVariables>\n" + "\n".join(v) + "\n  </ModelVariables>\n"
-        f"  <ModelStructure><Outputs>{outs}</Outputs><InitialUnknowns>{outs}</InitialUnknowns></ModelStructure>\n"
+        f"  <ModelStructure><Outputs>{outs}</Outputs>"
+        f"<InitialUnknowns>{outs}</InitialUnknowns></ModelStructure>\n"
         "</fmiModelDescription>\n"
     )
 

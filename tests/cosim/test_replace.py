@@ -31,10 +31,8 @@ def _thermal_slot(tmp_path, fmus):
             [("temperature", "input", "Real", "degC"), ("pressure", "input", "Real", "bar")],
         ),
     ]
-    conns = [
-        '<ssd:Connection startElement="src" startConnector="T" endElement="slot" endConnector="temperature"/>',
-        '<ssd:Connection startElement="src" startConnector="p" endElement="slot" endConnector="pressure"/>',
-    ]
+    link = '<ssd:Connection startElement="src" startConnector="{}" endElement="slot" endConnector="{}"/>'
+    conns = [link.format("T", "temperature"), link.format("p", "pressure")]
     units = (
         '<ssc:Unit name="degC"><ssc:BaseUnit K="1" offset="273.15"/></ssc:Unit>'
         '<ssc:Unit name="bar"><ssc:BaseUnit kg="1" m="-1" s="-2" factor="100000"/></ssc:Unit>'

@@ -30,7 +30,8 @@ def main() -> None:
     full = timed(system, stop_full, 0.1, params={"arm.suction": True}) / stop_full * 1e3
     print("arm FMU, wall ms per simulated second at 10 Hz")
     print(
-        f"  stowed (quiescent)     {stowed:8.3f}   ({stop:g} s simulated; best of 5, median {stowed_median:.3f})"
+        f"  stowed (quiescent)     {stowed:8.3f}   ({stop:g} s simulated; "
+        f"best of 5, median {stowed_median:.3f})"
     )
     print(f"  manipulating (physics) {full:8.3f}   ({stop_full:g} s simulated)")
     print(f"  quiescent speed-up     {full / stowed:8.1f}x")
