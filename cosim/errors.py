@@ -123,6 +123,22 @@ class SignalError(SimulationError):
         )
 
 
+class RangeError(SignalError):
+    """A signal left its declared range, and the range policy says stop."""
+
+    def __init__(
+        self, component: str, variable: str, value: float, time: float, lo: float, hi: float
+    ) -> None:
+        SimulationError.__init__(
+            self,
+            f"Component '{component}', variable '{variable}' = {value!r} at t = {time:g} s is outside "
+            f"its declared range [{lo:g}, {hi:g}] (range policy: stop). The run was stopped there; the "
+            "recording up to this time is kept. Check that component's inputs, or run with "
+            "--range-policy warn to go on.",
+        )
+        self.component, self.variable, self.value, self.time = component, variable, value, time
+
+
 class ValidationError(CosimError):
     """Static validation found problems (exit code 1)."""
 

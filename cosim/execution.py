@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .algorithm import FixedStepAlgorithm
-from .errors import CosimError, InputError, UsageError
+from .errors import CosimError, InputError, RangeError, UsageError
 from .fmi import Slave
 from .system import Port, SystemStructure
 from .time import TimeGrid, common_base_step, decimation
@@ -50,6 +50,12 @@ class RunOptions:
     #: time each component's do_step (the Python stepping path is used, so the total is
     #: a little slower than an unprofiled run); results in :attr:`Execution.profile`
     profile: bool = False
+    #: what a Real signal outside its declared min/max does: "off", "warn" (once per
+    #: variable, counted in the result) or "stop" (a RangeError naming it)
+    range_policy: str = "warn"
+    #: pace the steps to the wall clock: simulated seconds per wall second (None: as fast
+    #: as possible); overruns (steps finished after their wall-clock deadline) are counted
+    realtime: float | None = None
 
 
 @dataclass
@@ -64,6 +70,10 @@ class RunResult:
     wall_time: float
     failure: str | None = None
     error: CosimError | None = None
+    #: signals that left their declared range: "comp.var" -> (first time, value, count)
+    range_violations: dict[str, tuple[float, float, int]] = field(default_factory=dict)
+    #: with --realtime: factor, steps, overruns, worst lateness (s)
+    realtime: dict[str, float] | None = None
 
     @property
     def real_time_factor(self) -> float:
@@ -315,6 +325,51 @@ class Execution:
 
     # -- values ----------------------------------------------------------------------------
 
+    def _range_monitor(self) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]] | None:
+        """Slots of the Real outputs that declare a min or max, with their bounds."""
+        policy = self.options.range_policy
+        if policy not in ("off", "warn", "stop"):
+            raise UsageError(f"--range-policy {policy}: use off, warn or stop.")
+        if policy == "off":
+            return None
+        assert self.algorithm is not None
+        idx, lo, hi = [], [], []
+        for slot, (comp, var) in enumerate(self.algorithm.table.owners["Real"]):
+            v = self.structure.components[comp].model.by_name[var]
+            if v.min is None and v.max is None:
+                continue
+            idx.append(slot)
+            lo.append(v.min if v.min is not None else -math.inf)
+            hi.append(v.max if v.max is not None else math.inf)
+        if not idx:
+            return None
+        return np.array(idx, dtype=np.int64), np.array(lo), np.array(hi)
+
+    def _check_ranges(
+        self, ranges: tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]], t: float
+    ) -> None:
+        idx, lo, hi = ranges
+        assert self.algorithm is not None
+        x = self.algorithm.values["Real"][idx]
+        bad = (x < lo) | (x > hi)
+        if not bad.any():
+            return
+        owners = self.algorithm.table.owners["Real"]
+        for k in np.flatnonzero(bad):
+            comp, var = owners[int(idx[k])]
+            if self.options.range_policy == "stop":
+                raise RangeError(comp, var, float(x[k]), t, float(lo[k]), float(hi[k]))
+            key = f"{comp}.{var}"
+            first = self.range_violations.get(key)
+            if first is None:
+                log.warning(
+                    "%s = %r at t = %g s is outside its declared range [%g, %g] (reported once)",
+                    key, float(x[k]), t, lo[k], hi[k],
+                )  # fmt: skip
+                self.range_violations[key] = (t, float(x[k]), 1)
+            else:
+                self.range_violations[key] = (first[0], first[1], first[2] + 1)
+
     def reader(self, ports: Sequence[Port]) -> Callable[[], NDArray[np.float64]]:
         """Return a function giving the current values of ``ports`` as floats.
 
@@ -379,14 +434,27 @@ class Execution:
             every = max(1, n_end // 200)
             if check:
                 alg.check_finite(self.start_time)
+            ranges = self._range_monitor()
+            self.range_violations: dict[str, tuple[float, float, int]] = {}
+            pace = self.options.realtime
+            overruns, worst, t_pace = 0, 0.0, _time.perf_counter()
             while tick < n_end:
                 terminated = alg.step(tick)
                 tick += 1
                 t = grid.time(tick)
                 if check:
                     alg.check_finite(t)
-                for ob in observers:
+                if ranges is not None:
+                    self._check_ranges(ranges, t)
+                for ob in observers:  # a stopping violation leaves the last good sample last
                     ob.sample(tick, t)
+                if pace:
+                    late = _time.perf_counter() - (t_pace + (t - self.start_time) / pace)
+                    if late > 0:
+                        overruns += 1
+                        worst = max(worst, late)
+                    else:
+                        _time.sleep(-late)
                 if progress is not None and tick % every == 0:
                     progress(t, self.stop_time)
                 if terminated:
@@ -398,6 +466,15 @@ class Execution:
             result = RunResult(
                 True, reason, self.start_time, grid.time(tick), tick, _time.perf_counter() - t_wall
             )
+            result.range_violations = self.range_violations
+            if pace:
+                result.realtime = {
+                    "factor": pace,
+                    "steps": tick,
+                    "overruns": overruns,
+                    "overrun_fraction": overruns / tick if tick else 0.0,
+                    "worst_lateness_s": worst,
+                }
             return result
         except CosimError as e:
             result = RunResult(

@@ -12,7 +12,7 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-PY_MODELS = ["integrator", "counter", "thermal_source", "thermal_sink", "raiser"]
+PY_MODELS = ["integrator", "counter", "thermal_source", "thermal_sink", "raiser", "ranged"]
 
 
 @pytest.fixture(scope="session")

@@ -59,6 +59,21 @@ def register(sub: Any) -> None:
         "--map", action="append", default=[], metavar="COMP=MAP.ssm", help="slot names -> replacement's names"
     )
     p.add_argument(
+        "--range-policy",
+        choices=["off", "warn", "stop"],
+        default="warn",
+        help="a signal outside its declared min/max: warn once per variable (default) or stop",
+    )
+    p.add_argument(
+        "--realtime",
+        nargs="?",
+        type=float,
+        const=1.0,
+        metavar="FACTOR",
+        help="pace the steps to the wall clock (FACTOR simulated seconds per second, default 1); "
+        "overruns go in the summary",
+    )
+    p.add_argument(
         "--profile",
         action="store_true",
         help="time every component's steps; print a table, add it to the summary",
@@ -148,6 +163,8 @@ def run(args: argparse.Namespace) -> int:
         debug_logging=args.debug,
         progress=progress,
         profile=args.profile,
+        range_policy=args.range_policy,
+        realtime=args.realtime,
     )
     out: Path = args.output or Path(f"{Path(args.system).stem}.mcap")
     recorder: Observer
@@ -183,6 +200,12 @@ def run(args: argparse.Namespace) -> int:
             prof = getattr(ex, "profile", None)
             if prof:
                 summary["profile"] = _profile_table(prof, res.steps)
+            violations = getattr(ex, "range_violations", {})
+            summary["range_violations"] = {
+                k: {"first_time_s": a, "first_value": b, "steps": n} for k, (a, b, n) in violations.items()
+            }
+            if res.realtime is not None:
+                summary["realtime"] = res.realtime
             summary_path.write_text(json.dumps(summary, indent=2) + "\n")  # kept if the hook fails
             hook = structure.ssd.master.summary if structure.ssd is not None else None
             if hook and out.suffix.lower() == ".mcap":
