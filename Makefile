@@ -5,7 +5,7 @@ PY      = $(VENV)/bin/python
 COSIM   = $(VENV)/bin/cosim
 STAMP   = $(VENV)/.installed
 
-.PHONY: all venv fmus test lint demo bench robustness clean
+.PHONY: all venv fmus test lint demo bench robustness hil clean
 
 all: fmus
 
@@ -41,6 +41,10 @@ bench: fmus
 	$(PY) tools/bench/arm.py
 	$(PY) tools/bench/camera.py
 	$(PY) tools/bench/mission.py
+
+# The grasp scenario in real time with the thrusters on the emulated board (UDP), ~3 min.
+hil: fmus
+	$(PY) tools/hil_grasp.py
 
 # The recovery mission for 20 seeds (about 8 minutes on 2 cores): the success count.
 robustness: fmus

@@ -23,6 +23,7 @@ from .errors import CosimError
 from .fmi import FmuModel, load_model
 from .replace import Replacement, replacement_model
 from .ssp import Connector, SystemStructureDescription, read_ssd
+from .ssp.annotations import Contract, connector_contract
 from .ssp.model import Connection, System
 from .units import UnitRegistry
 
@@ -189,6 +190,7 @@ class _Checker:
         self.ssd = ssd
         self.r = report
         self.replace = replace or {}
+        self.contracts: dict[tuple[str, str], Contract] = {}
         self.models: dict[str, FmuModel | None] = {}
         self.connectors: dict[tuple[str, str], Connector] = {}
         self.sources: dict[tuple[str, str], list[tuple[str, str]]] = {}
@@ -213,8 +215,10 @@ class _Checker:
                     hint="Add the FMU to the archive under that path, or fix 'source'.",
                 )
             self.models[name] = model
+            step = c.step_size if c.step_size is not None else (model.default_step if model else None)
             for k in c.connectors:
                 self.connectors[(name, k.name)] = k
+                self._contract(name, k, step)
                 if model is not None:
                     self._connector(name, k, model)
         for sub in system.systems:
@@ -223,6 +227,27 @@ class _Checker:
             self.connectors[(prefix[:-1], k.name)] = k
         for conn in system.connections:
             self._connection(conn, prefix, system)
+
+    def _contract(self, comp: str, k: Connector, step: float | None) -> None:
+        """Read a connector's cosim:Contract; its rate must be the component's step."""
+        try:
+            contract = connector_contract(k.annotations, f"{comp}.{k.name}")
+        except CosimError as e:
+            self.r.add("contract", str(e), component=comp, connector=k.name)
+            return
+        if contract is None:
+            return
+        self.contracts[(comp, k.name)] = contract
+        if contract.rate is not None and step is not None and abs(step * contract.rate - 1.0) > 1e-9:
+            self.r.add(
+                "rate-mismatch",
+                f"the contract asks for {contract.rate:g} Hz, but the component steps every {step:g} s",
+                component=comp,
+                connector=k.name,
+                expected=f"{contract.rate:g} Hz (step {1 / contract.rate:g} s)",
+                found=f"{1 / step:g} Hz (step {step:g} s)",
+                hint="Set the component's stepSize annotation to 1/rate, or fix the contract.",
+            )
 
     def _connector(self, comp: str, k: Connector, model: FmuModel) -> None:
         v = model.by_name.get(k.name)
@@ -330,6 +355,18 @@ class _Checker:
         if not ok:
             return
         self.sources.setdefault(end, []).append(start)
+        cs, ce = self.contracts.get(start), self.contracts.get(end)
+        if cs and ce and cs.frame and ce.frame and cs.frame != ce.frame:
+            self.r.add(
+                "frame-mismatch",
+                f"{start[0]}.{start[1]} is expressed in the {cs.frame} frame, this input expects {ce.frame}",
+                component=end[0],
+                connector=end[1],
+                expected=ce.frame,
+                found=cs.frame,
+                hint="Rotate the signal into the input's frame (a component between them), or connect "
+                "the matching output.",
+            )
         ks, ke = self.connectors.get(start), self.connectors.get(end)
         ms, me = self.models.get(start[0]), self.models.get(end[0])
         vs = ms.by_name.get(start[1]) if ms else None

@@ -334,13 +334,29 @@ class Execution:
             return None
         assert self.algorithm is not None
         idx, lo, hi = [], [], []
+        from .ssp.annotations import connector_contract
+
         for slot, (comp, var) in enumerate(self.algorithm.table.owners["Real"]):
-            v = self.structure.components[comp].model.by_name[var]
-            if v.min is None and v.max is None:
+            info = self.structure.components[comp]
+            v = info.model.by_name[var]
+            a = v.min if v.min is not None else -math.inf
+            b = v.max if v.max is not None else math.inf
+            k = info.connectors.get(var)
+            contract = connector_contract(k.annotations, f"{comp}.{var}") if k is not None else None
+            if contract is not None and (contract.min is not None or contract.max is not None):
+                # the contract's range is in the connector's unit: into the FMU's
+                c_lo = contract.min if contract.min is not None else -math.inf
+                c_hi = contract.max if contract.max is not None else math.inf
+                if k is not None and k.unit and v.unit and k.unit != v.unit:
+                    conv = info.units.conversion(k.unit, v.unit)
+                    if conv is not None:
+                        c_lo, c_hi = sorted((conv(c_lo), conv(c_hi)))
+                a, b = max(a, c_lo), min(b, c_hi)
+            if not (math.isfinite(a) or math.isfinite(b)):
                 continue
             idx.append(slot)
-            lo.append(v.min if v.min is not None else -math.inf)
-            hi.append(v.max if v.max is not None else math.inf)
+            lo.append(a)
+            hi.append(b)
         if not idx:
             return None
         return np.array(idx, dtype=np.int64), np.array(lo), np.array(hi)

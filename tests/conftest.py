@@ -45,6 +45,7 @@ PRODUCT_FMUS = [
     "pressure_sensor",
     "ins",
     "usbl",
+    "hil_thrusters",
     "vehicle_controller",
     "allocation_pinv",
     "arm_controller",

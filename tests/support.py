@@ -112,3 +112,12 @@ def make_ssp(
             if f.is_file():
                 zf.write(f, f.relative_to(folder).as_posix())
     return ssp
+
+
+def free_port() -> int:
+    """A UDP port nobody listens on (now)."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])

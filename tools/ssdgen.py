@@ -44,6 +44,29 @@ class Scenario:
             self.connections.append((src, n, dst, (rename or {}).get(n, n)))
 
 
+#: connector name prefix -> the frame its vector is expressed in (the cosim:Contract's frame)
+FRAMES = (
+    (("eta_hat.", "eta.", "wp.", "vel.", "current.", "fix.", "attitude."), "NED"),
+    (
+        ("nu_hat.", "nu.", "nudot.", "tau_arm.", "tau.", "omega.", "f.", "v.", "dvl.x", "dvl.y", "dvl.z"),
+        "body",
+    ),
+    (("thrust_sp[", "thrust["), "thruster"),
+)
+
+
+def frame_of(connector: str, description: str = "") -> str | None:
+    """The frame of a connector's signal: as its FMU documents it, else by its name (None: a scalar)."""
+    if "NED" in description:
+        return "NED"
+    if "vehicle frame" in description or "body" in description:
+        return "body"
+    for prefixes, frame in FRAMES:
+        if connector.startswith(prefixes):
+            return frame
+    return None
+
+
 def write(s: Scenario, fmus: Path, folder: Path) -> Path:
     models = {n: load_model(fmus / f"{f}.fmu") for n, (f, _) in s.components.items()}
     used: dict[str, list[str]] = {n: [] for n in s.components}
@@ -74,9 +97,14 @@ def write(s: Scenario, fmus: Path, folder: Path) -> Path:
             unit = f' unit="{v.unit}"' if v.unit else ""
             if v.unit:
                 units.add(v.unit)
+            frame = frame_of(c, v.description or "")
+            contract = f' frame="{frame}"' if frame else ""
             out.append(
                 f'          <ssd:Connector name={quoteattr(c)} kind="{v.causality}">'
-                f"<ssc:{v.signal_type}{unit}/></ssd:Connector>"
+                f"<ssc:{v.signal_type}{unit}/>"
+                '<ssd:Annotations><ssc:Annotation type="org.cosim">'
+                f'<cosim:Contract rate="{1 / step:g}"{contract}/></ssc:Annotation></ssd:Annotations>'
+                "</ssd:Connector>"
             )
         out.append("        </ssd:Connectors>")
         out.append(

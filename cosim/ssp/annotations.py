@@ -35,6 +35,7 @@ value=".."`` on a component, and ``osp:FixedStepAlgorithm baseStepSize=".."`` (i
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 
 from lxml import etree
 
@@ -42,7 +43,30 @@ from ..errors import SspError
 from .model import Annotation, MasterSettings
 from .xml import NS, local
 
-__all__ = ["COSIM_NS", "COSIM_TYPE", "read_annotations", "master_settings", "component_step"]
+__all__ = [
+    "COSIM_NS",
+    "COSIM_TYPE",
+    "FRAMES",
+    "Contract",
+    "read_annotations",
+    "master_settings",
+    "component_step",
+    "connector_contract",
+]
+
+#: the frames a connector's contract may name
+FRAMES = {"NED", "body", "arm", "thruster", "none"}
+
+
+@dataclass(frozen=True)
+class Contract:
+    """A connector's contract beyond type and unit: its rate (Hz), frame and range (connector unit)."""
+
+    rate: float | None = None
+    frame: str | None = None
+    min: float | None = None
+    max: float | None = None
+
 
 COSIM_NS = "urn:cosim:ssp:1"
 COSIM_TYPE = "org.cosim"
@@ -110,6 +134,37 @@ def master_settings(annotations: tuple[Annotation, ...], where: str) -> MasterSe
                     "'package.module:function'."
                 )
     return MasterSettings(base, algo, stop, summary, plot)
+
+
+def connector_contract(annotations: tuple[Annotation, ...], where: str) -> Contract | None:
+    """Return the ``cosim:Contract`` of a connector, if it has one.
+
+    ``<cosim:Contract rate="10" frame="NED" min="0" max="12000"/>``: the signal is
+    exchanged at ``rate`` Hz, is expressed in ``frame`` (one of :data:`FRAMES`), and stays
+    within [min, max] in the connector's unit.
+    """
+    for e in _elements(annotations, {COSIM_TYPE}):
+        if local(e.tag) != "Contract":
+            continue
+        rate = _num(e.get("rate", ""), where, "rate") if e.get("rate") else None
+        frame = e.get("frame")
+        if frame is not None and frame not in FRAMES:
+            raise SspError(f"{where}: cosim:Contract frame='{frame}' is not one of {sorted(FRAMES)}.")
+        lo = _real(e.get("min"), where, "min")
+        hi = _real(e.get("max"), where, "max")
+        if lo is not None and hi is not None and lo > hi:
+            raise SspError(f"{where}: cosim:Contract min={lo:g} is above max={hi:g}.")
+        return Contract(rate, frame, lo, hi)
+    return None
+
+
+def _real(v: str | None, where: str, attr: str) -> float | None:
+    if v is None:
+        return None
+    try:
+        return float(v)
+    except ValueError as e:
+        raise SspError(f"{where}: annotation attribute {attr}='{v}' is not a number.") from e
 
 
 def component_step(annotations: tuple[Annotation, ...], where: str) -> float | None:

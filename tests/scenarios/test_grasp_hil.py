@@ -1,0 +1,77 @@
+"""The grasp scenario with the thrusters slot on the "hardware": the HIL bridge FMU talks
+UDP to the emulated thruster board, paced to the wall clock (issue 8). Killing the board
+mid-run stops the run with a message naming it, and the recording stays readable."""
+
+import json
+import signal
+import subprocess
+import sys
+import threading
+
+import pytest
+from conftest import REPO
+from support import free_port
+
+from cosim.cli.build import pack_scenario
+from cosim.cli.main import main
+from cosim.observers.mcap import read_mcap
+
+
+@pytest.fixture(scope="module")
+def grasp_ssp(tmp_path_factory, product_fmus):
+    fmu_dir = next(iter(product_fmus.values())).parent
+    return pack_scenario(REPO / "scenarios" / "grasp", fmu_dir, tmp_path_factory.mktemp("hil") / "grasp.ssp")
+
+
+def start_board(port):
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "components.hil", "--port", str(port)],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    assert "listening" in proc.stdout.readline()
+    return proc
+
+
+def hil_args(ssp, product_fmus, port, out, stop):
+    return [
+        "--quiet", "run", str(ssp), "--seed", "1", "-o", str(out), "--stop-time", str(stop),
+        "--replace", f"thrusters={product_fmus['hil_thrusters']}", "--param", f"thrusters.port={port}",
+    ]  # fmt: skip
+
+
+def test_the_grasp_runs_in_real_time_with_the_thrusters_on_the_board(grasp_ssp, product_fmus, tmp_path):
+    port = free_port()
+    board = start_board(port)
+    try:
+        out = tmp_path / "hil.mcap"
+        assert main([*hil_args(grasp_ssp, product_fmus, port, out, 30.0), "--realtime", "1"]) == 0
+    finally:
+        board.kill()
+        board.wait()
+    s = json.loads((tmp_path / "hil.summary.json").read_text())
+    rt = s["realtime"]
+    assert rt["steps"] == 300 and rt["overrun_fraction"] < 0.01, rt
+    assert 29.9 < s["wall_time_s"] < 31.0
+    th = read_mcap(out).channels["thrusters"]
+    assert not th.values["stale"][1:].any() and th.values["misses"][-1] == 0
+    assert max(abs(x) for x in th.values["thrust[3]"]) > 0.1  # the board delivered thrust
+
+
+def test_a_board_that_dies_mid_run_stops_it_with_a_clear_message(grasp_ssp, product_fmus, tmp_path, capsys):
+    port = free_port()
+    board = start_board(port)
+    threading.Timer(2.0, lambda: board.send_signal(signal.SIGKILL)).start()
+    out = tmp_path / "dead.mcap"
+    code = main([*hil_args(grasp_ssp, product_fmus, port, out, 60.0), "--realtime", "2"])
+    board.wait()
+    err = capsys.readouterr().err
+    assert code == 1
+    assert f"127.0.0.1:{port} stopped answering" in err and "'thrusters'" in err
+    rec = read_mcap(out)  # the recording is complete up to the failure
+    t_end = rec.channels["thrusters"].time[-1]
+    assert 2.0 < t_end < 10.0
+    assert bool(rec.channels["thrusters"].values["stale"][-1])
+    s = json.loads((tmp_path / "dead.summary.json").read_text())
+    assert s["success"] is False and "stopped answering" in s["failure"]
