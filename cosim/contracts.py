@@ -14,7 +14,7 @@ The JSON form (``--format json``) is stable::
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -25,7 +25,7 @@ from .replace import Replacement, replacement_model
 from .ssp import Connector, SystemStructureDescription, read_ssd
 from .ssp.annotations import Contract, connector_contract
 from .ssp.model import Connection, System
-from .units import UnitRegistry
+from .units import BUILTIN_UNITS, Unit, UnitRegistry
 
 if TYPE_CHECKING:
     from .system import SystemStructure
@@ -119,6 +119,7 @@ def validate(path: str | Path, replace: Mapping[str, Replacement] | None = None)
             f"SystemStructure.ssd does not match the SSP schema: {s}",
             hint="Fix the SSD so that it validates against the SSP 1.0/1.1 XSD.",
         )
+    _unit_definitions(ssd.units, "the SSD", "", report)
     checker = _Checker(ssd, report, replace)
     checker.run()
     unknown = sorted(set(replace) - set(checker.models))
@@ -180,7 +181,41 @@ def _check_fmu(path: Path, comp: str, report: Report, rep: Replacement | None = 
         model.binary_path()
     except CosimError as e:
         report.add("no-binary", str(e), component=comp)
+    _unit_definitions(model.units.values(), f"the modelDescription of '{path.name}'", comp, report)
     return model
+
+
+def _unit_definitions(units: Iterable[Unit], where: str, comp: str, report: Report) -> None:
+    """Check that a unit with a standard name is defined as that unit (m is not kg, km is 1000 m)."""
+    for u in units:
+        std = BUILTIN_UNITS.get(u.name)
+        if std is None:
+            continue
+        if u.exponents[:7] == std.exponents[:7] and u.exponents[7] != std.exponents[7]:
+            continue  # with or without rad (rpm as 1/min or as 2 pi rad/min): both conventions exist
+        if u.exponents != std.exponents:
+            report.add(
+                "unit-definition",
+                f"{where} defines unit '{u.name}' with the base-unit exponents of {u.dimension() or '1'}, "
+                f"but '{u.name}' is {std.dimension() or 'dimensionless'}",
+                component=comp,
+                expected=std.dimension() or "1",
+                found=u.dimension() or "1",
+                hint="Fix the BaseUnit exponents of the unit definition (a supplier's exporter bug).",
+            )
+        elif not (
+            math.isclose(u.factor, std.factor, rel_tol=1e-9)
+            and math.isclose(u.offset, std.offset, abs_tol=1e-9)
+        ):
+            report.add(
+                "unit-definition",
+                f"{where} defines unit '{u.name}' as {u.factor:g}*SI + {u.offset:g}, but '{u.name}' is "
+                f"{std.factor:g}*SI + {std.offset:g}",
+                component=comp,
+                expected=f"factor {std.factor:g}, offset {std.offset:g}",
+                found=f"factor {u.factor:g}, offset {u.offset:g}",
+                hint="Fix the factor/offset of the unit definition.",
+            )
 
 
 class _Checker:

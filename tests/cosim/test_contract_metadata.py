@@ -106,3 +106,20 @@ def test_a_contract_range_is_watched_at_run_time_in_the_connector_unit(tmp_path,
         {"thermal_source": fmus["thermal_source"], "thermal_sink": fmus["thermal_sink"]},
     )
     assert [p.code for p in validate(ssp2).problems] == ["contract"]
+
+
+def test_unit_definitions_with_nonsense_exponents_or_factors_are_rejected(tmp_path, fmus):
+    comps = [Comp("src", "thermal_source"), Comp("dst", "thermal_sink")]
+    units = (
+        '<ssc:Unit name="m"><ssc:BaseUnit kg="1"/></ssc:Unit>'  # a metre with a kilogram exponent
+        '<ssc:Unit name="km"><ssc:BaseUnit m="1"/></ssc:Unit>'  # a kilometre of one metre
+        '<ssc:Unit name="bar"><ssc:BaseUnit kg="1" m="-1" s="-2" factor="100000"/></ssc:Unit>'  # right
+    )
+    ssd = ssd_text("units", comps, [], units=units, stop=0.1)
+    ssp = make_ssp(
+        tmp_path / "u", ssd, {"thermal_source": fmus["thermal_source"], "thermal_sink": fmus["thermal_sink"]}
+    )
+    probs = [(p.code, p.expected, p.found) for p in validate(ssp).problems]
+    assert ("unit-definition", "m", "kg") in probs
+    assert ("unit-definition", "factor 1000, offset 0", "factor 1, offset 0") in probs
+    assert len(probs) == 2

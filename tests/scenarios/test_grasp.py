@@ -93,3 +93,29 @@ def test_the_held_starfish_follows_the_cup_and_rests_in_the_basket(grasp_run):
     path = float(np.sum(np.linalg.norm(np.diff(ee[held], axis=0), axis=1)))
     assert path < 1.5 * legs, (path, legs)
     assert bool(np.asarray(arm.values["in_basket"])[-1])
+
+
+def test_same_seed_same_bits_another_seed_other_noise(tmp_path, product_fmus):
+    fmu_dir = next(iter(product_fmus.values())).parent
+    ssp = pack_scenario(REPO / "scenarios" / "grasp", fmu_dir, tmp_path / "grasp.ssp")
+    runs = {}
+    for name, seed in (("a", 5), ("b", 5), ("c", 6)):
+        out = tmp_path / f"{name}.mcap"
+        assert (
+            main(["--quiet", "run", str(ssp), "--seed", str(seed), "--stop-time", "30", "-o", str(out)]) == 0
+        )
+        runs[name] = read_mcap(out)
+    for comp, ch in runs["a"].channels.items():
+        other = runs["b"].channels[comp]
+        for var, x in ch.values.items():
+            assert np.array_equal(x, other.values[var]), f"{comp}.{var} differs between identical runs"
+    # another seed: other sensor noise and turbulence, so other estimates and motion
+    assert not np.array_equal(
+        runs["a"].channels["imu"].values["f.x"], runs["c"].channels["imu"].values["f.x"]
+    )
+    assert not np.array_equal(
+        runs["a"].channels["ocean"].values["current.n"], runs["c"].channels["ocean"].values["current.n"]
+    )
+    assert not np.array_equal(
+        runs["a"].channels["ins"].values["eta_hat.x"], runs["c"].channels["ins"].values["eta_hat.x"]
+    )
