@@ -162,7 +162,16 @@ def summarize(recording: Path, summary: dict[str, Any]) -> str:
     rec = read_mcap(recording)
     s = mission_summary(rec)
     engine_ok = bool(summary.get("success"))
+    engine_failure = summary.get("failure")
     summary.update({k: v for k, v in s.items() if k != "success"})
+    if not engine_ok and engine_failure:  # the run itself failed (an FMU error, a monitor): say that
+        last = s["phases"][-1]["name"] if s["phases"] else "init"
+        summary["failure"] = {
+            "phase": last,
+            "code": None,
+            "reason": str(engine_failure),
+            "t": summary.get("sim_time_s"),
+        }
     summary["success"] = bool(s["success"] and engine_ok)
     f = summary["failure"] if isinstance(summary.get("failure"), dict) else None
     g = summary.get

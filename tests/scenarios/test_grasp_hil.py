@@ -74,4 +74,4 @@ def test_a_board_that_dies_mid_run_stops_it_with_a_clear_message(grasp_ssp, prod
     assert 2.0 < t_end < 10.0
     assert bool(rec.channels["thrusters"].values["stale"][-1])
     s = json.loads((tmp_path / "dead.summary.json").read_text())
-    assert s["success"] is False and "stopped answering" in s["failure"]
+    assert s["success"] is False and "stopped answering" in s["failure"]["reason"]
