@@ -222,9 +222,8 @@ def plot(recording: Path, out_dir: Path) -> list[Path]:
     survey = (phase[:, 0] >= Phase.SURVEY) & (phase[:, 0] < Phase.FAILED) & (wp[:, 2] >= below)
     if survey.any():
         w = wp[survey]
-        keep = np.ones(len(w), bool)
-        keep[1:] = np.any(np.abs(np.diff(w, axis=0)) > 0.25, axis=1)
-        ax.scatter(w[keep, 1], w[keep, 0], w[keep, 2], s=6, c="tab:red", label="commanded waypoints")
+        ax.plot(w[:, 1], w[:, 0], w[:, 2], "--", lw=1.0, c="tab:red", label="commanded waypoints")
+        ax.scatter(w[::50, 1], w[::50, 0], w[::50, 2], s=5, c="tab:red")
     ax.set_xlabel("East (m)")
     ax.set_ylabel("North (m)")
     ax.set_zlabel("Depth (m)")
