@@ -129,7 +129,7 @@ class MissionInputs:
     pitch: float = 0.0
 
     def level_offset(self) -> NDArray[np.float64]:
-        """The target's offset in the heading-aligned level frame (forward, starboard, down)."""
+        """Return the target's offset in the heading-aligned level frame (forward, starboard, down)."""
         x, y, z = (float(c) for c in self.target_offset)
         cf, sf, ct, st = math.cos(self.roll), math.sin(self.roll), math.cos(self.pitch), math.sin(self.pitch)
         return np.array([ct * x + st * (sf * y + cf * z), cf * y - sf * z, -st * x + ct * (sf * y + cf * z)])
