@@ -377,7 +377,7 @@ MISSION_FMUS = {
 }
 
 
-def mission(name: str, description: str, stop_time: float) -> Scenario:
+def mission(name: str, description: str, stop_time: float, stop_when: str = "mission.finished") -> Scenario:
     """Every FMU of the recovery, wired; the run ends when the mission is done or has failed."""
     s = Scenario(
         name,
@@ -385,7 +385,7 @@ def mission(name: str, description: str, stop_time: float) -> Scenario:
         dict(MISSION_FMUS),
         stop_time=stop_time,
         parameter_file=f"resources/{name}.ssv",
-        stop_when="mission.finished",
+        stop_when=stop_when,
         summary="components.report:summarize",
         plot="components.report:plot",
     )
@@ -399,10 +399,20 @@ def mission(name: str, description: str, stop_time: float) -> Scenario:
 def grasp() -> Scenario:
     return mission(
         "grasp",
-        "The manipulation half of the mission at 6000 m: from 3 m above the seabed the vehicle surveys a "
-        "lane, the camera finds the starfish, the vehicle hovers over it, the arm reaches, grasps it by "
+        "The manipulation half of the mission at 6000 m: the vehicle starts 3 m above the starfish, the "
+        "camera finds it at once, the vehicle goes down and hovers over it, the arm reaches, grasps it by "
         "suction, lifts it and puts it in the sample basket. Parameters: resources/grasp.ssv.",
         300.0,
+    )
+
+
+def survey() -> Scenario:
+    return mission(
+        "survey",
+        "One survey leg at 6000 m: 3 m above the seabed the vehicle runs a lane until the camera finds the "
+        "starfish 8 m ahead; the run ends at the detection. Parameters: resources/survey.ssv.",
+        120.0,
+        stop_when="camera.detected",
     )
 
 
@@ -420,6 +430,7 @@ def recovery() -> Scenario:
 SCENARIOS = {
     "recovery": recovery,
     "grasp": grasp,
+    "survey": survey,
     "descent": descent,
     "station_keeping": station_keeping,
     "station_keeping_pinv": lambda: station_keeping("allocation_pinv"),

@@ -16,7 +16,7 @@ from cosim.cli.build import pack_scenario
 from cosim.cli.main import main
 from cosim.observers.mcap import read_mcap
 
-TARGET = np.array([8.0, 0.2])
+TARGET = np.array([0.75, 0.05])  # just ahead of the start, in view (grasp.ssv)
 
 
 @pytest.fixture(scope="module")
