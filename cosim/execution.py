@@ -264,8 +264,32 @@ class Execution:
             s.exit_initialization()
         self.algorithm.refresh_outputs()
         self._stop_slot = self._stop_signal()
+        self.contract_violations = self._check_contract_rates()
         if self.options.profile:
             self._install_profiler()
+
+    def _check_contract_rates(self) -> list[dict[str, Any]]:
+        """Connectors whose cosim:Contract rate this run does not keep (e.g. after --step-size)."""
+        from .ssp.annotations import connector_contract
+
+        out: list[dict[str, Any]] = []
+        for name, info in self.structure.components.items():
+            step = self.grid.h0 * self.decimations[name]
+            for k in info.connectors.values():
+                try:
+                    c = connector_contract(k.annotations, f"{name}.{k.name}")
+                except CosimError:
+                    continue  # validate reports it
+                if c is None or c.rate is None or abs(step * c.rate - 1.0) < 1e-9:
+                    continue
+                out.append({"connector": f"{name}.{k.name}", "contract_hz": c.rate, "actual_hz": 1.0 / step})
+        if out:
+            log.warning(
+                "%d connector(s) run at another rate than their contract says, e.g. %s at %g Hz "
+                "(contract %g Hz); see the summary's contract_violations",
+                len(out), out[0]["connector"], out[0]["actual_hz"], out[0]["contract_hz"],
+            )  # fmt: skip
+        return out
 
     def _install_profiler(self) -> None:
         """Wrap every component's do_step with a wall-clock timer."""

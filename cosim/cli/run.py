@@ -206,6 +206,7 @@ def run(args: argparse.Namespace) -> int:
             }
             if res.realtime is not None:
                 summary["realtime"] = res.realtime
+            summary["contract_violations"] = getattr(ex, "contract_violations", [])
             summary_path.write_text(json.dumps(summary, indent=2) + "\n")  # kept if the hook fails
             hook = structure.ssd.master.summary if structure.ssd is not None else None
             if hook and out.suffix.lower() == ".mcap":

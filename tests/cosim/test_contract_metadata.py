@@ -123,3 +123,22 @@ def test_unit_definitions_with_nonsense_exponents_or_factors_are_rejected(tmp_pa
     assert ("unit-definition", "m", "kg") in probs
     assert ("unit-definition", "factor 1000, offset 0", "factor 1, offset 0") in probs
     assert len(probs) == 2
+
+
+def test_a_rate_the_run_does_not_keep_is_reported_in_the_summary(tmp_path, fmus):
+    comps = [Comp("src", "thermal_source", [("T", "output", "Real", "degC")]), Comp("dst", "thermal_sink")]
+    ssd = ssd_text("rated", comps, [], stop=0.5)
+    ssd = ssd.replace(
+        '<ssc:Real unit="degC"/></ssd:Connector>',
+        f'<ssc:Real unit="degC"/>{contract(rate=5)}</ssd:Connector>',
+        1,
+    )
+    ssp = make_ssp(
+        tmp_path / "rated",
+        ssd,
+        {"thermal_source": fmus["thermal_source"], "thermal_sink": fmus["thermal_sink"]},
+    )
+    out = tmp_path / "r.mcap"
+    assert main(["--quiet", "run", str(ssp), "--step-size", "0.1", "-o", str(out)]) == 0
+    v = json.loads((tmp_path / "r.summary.json").read_text())["contract_violations"]
+    assert v == [{"connector": "src.T", "contract_hz": 5.0, "actual_hz": 10.0}]
