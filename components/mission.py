@@ -79,9 +79,8 @@ class MissionParams:
     basket_clearance: float = 0.0
     #: the arm's shoulder in the vehicle frame (for the transport's swing)
     arm_base: tuple[float, float, float] = (0.45, 0.0, 0.30)
-    #: where the target should sit, horizontally, ahead and to starboard of the vehicle
-    #: origin in the level heading frame (the camera's offsets are levelled with the INS
-    #: roll and pitch) when hovering: under the camera and inside the arm's workspace
+    #: where the target should sit in the vehicle frame (x forward, y starboard) when
+    #: hovering: under the camera and inside the arm's workspace
     grasp_offset: tuple[float, float] = (0.0, 0.0)
     arm_tolerance: float = 0.02
     #: the target unseen this long while going down over it: climb back to look again (s)
@@ -124,15 +123,6 @@ class MissionInputs:
     arm_reachable: bool = True
     ee: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))  # end effector, vehicle frame
     grasped: bool = False
-    #: estimated roll and pitch (rad): the camera's vehicle-frame offset is levelled with them
-    roll: float = 0.0
-    pitch: float = 0.0
-
-    def level_offset(self) -> NDArray[np.float64]:
-        """Return the target's offset in the heading-aligned level frame (forward, starboard, down)."""
-        x, y, z = (float(c) for c in self.target_offset)
-        cf, sf, ct, st = math.cos(self.roll), math.sin(self.roll), math.cos(self.pitch), math.sin(self.pitch)
-        return np.array([ct * x + st * (sf * y + cf * z), cf * y - sf * z, -st * x + ct * (sf * y + cf * z)])
 
 
 @dataclass
@@ -285,7 +275,7 @@ class Mission:
                     self._go(Phase.SURVEY, i.t)
         elif ph == Phase.SURVEY:
             if i.detected:
-                self.target_world = _beside(i.pose[:2], i.pose[3], i.level_offset()[:2])
+                self.target_world = _beside(i.pose[:2], i.pose[3], i.target_offset[:2])
                 o.waypoint = np.array([self.target_world[0], self.target_world[1], o.waypoint[2], i.pose[3]])
                 self._go(Phase.CENTRE, i.t)
             else:
@@ -303,7 +293,7 @@ class Mission:
             # with every detection, until it is centred; then down to the grasp altitude,
             # still refining. Lost from view for long on the way down: back up to find it
             if i.detected:
-                est = _beside(i.pose[:2], i.pose[3], i.level_offset()[:2])
+                est = _beside(i.pose[:2], i.pose[3], i.target_offset[:2])
                 self.target_world = (
                     0.8 * self.target_world + 0.2 * est if self.target_world is not None else est
                 )

@@ -296,30 +296,28 @@ def _grasp_stages(rec: Any, plt: Any, path: Path, recording: Path) -> Path:
         ax.set_title("No detection")
     ax.set_xlabel("u (pixel)")
     ax.set_ylabel("v (pixel)")
-    # 2: hovering over the target: where the camera (and the cup's workspace) is, against the starfish
+    # 2: hovering over the target: the starfish in the vehicle frame, from where the mission
+    # holds it (its hover setpoint, grasp_offset ahead), from the hover to the seal
     ax = axes[1]
-    t, eta = _series(rec, "hydrodynamics", "eta.x", "eta.y", "eta.z", "eta.phi", "eta.theta", "eta.psi")
-    _, obj = _series(rec, "arm", "object.x", "object.y", "object.z")
+    t, _eta = _series(rec, "hydrodynamics", "eta.x")
+    _, ob_body = _series(rec, "arm", "object_body.x", "object_body.y")
     if "hover" in when:
         a = when["hover"]["t_start"]
         b = when["suction"]["t_start"] if "suction" in when else when["hover"]["t_end"]
         sel = (t >= a) & (t <= b)
-        k0 = int(np.searchsorted(t, a))
         prm = rec.metadata.get("parameters", {})
-        # the point the mission hovers over the starfish: grasp_offset ahead, in the heading frame
-        offset = np.array([float(prm.get(f"mission.grasp_offset.{a}", 0.0)) for a in "xy"])
-        psi = eta[sel, 5]
-        px = eta[sel, 0] + np.cos(psi) * offset[0] - np.sin(psi) * offset[1]
-        py = eta[sel, 1] + np.sin(psi) * offset[0] + np.cos(psi) * offset[1]
-        ax.plot(100 * (py - obj[k0, 1]), 100 * (px - obj[k0, 0]), lw=1, label="hover point (truth)")
-        ax.plot(0, 0, "*", ms=16, c="tab:orange", label="starfish")
+        gx, gy = (float(prm.get(f"mission.grasp_offset.{c}", 0.0)) for c in "xy")
+        dx, dy = 100 * (ob_body[sel, 0] - gx), 100 * (ob_body[sel, 1] - gy)
+        ax.plot(dy, dx, lw=1, label="starfish (truth)")
+        ax.plot(dy[-1], dx[-1], "*", ms=14, c="tab:orange", label="at the seal")
+        ax.plot(0, 0, "+", ms=16, mew=2, c="k", label="hover setpoint")
         ax.set_aspect("equal", adjustable="datalim")
         ax.legend(fontsize=8)
         ax.set_title(f"Hovering over the target, {b - a:.0f} s")
     else:
         ax.set_title("No hover")
-    ax.set_xlabel("East from the starfish (cm)")
-    ax.set_ylabel("North from the starfish (cm)")
+    ax.set_xlabel("Starboard of the setpoint, vehicle frame (cm)")
+    ax.set_ylabel("Ahead of the setpoint (cm)")
     ax.grid(alpha=0.3)
     # 3: the arm grasping: side view (body x, z) of the links at the seal
     ax = axes[2]

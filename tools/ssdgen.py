@@ -280,9 +280,7 @@ TAU_ARM = ("tau_arm.X", "tau_arm.Y", "tau_arm.Z", "tau_arm.K", "tau_arm.M", "tau
 
 def manipulation(s: Scenario) -> None:
     """The mission, camera, arm controller and arm on the vehicle, navigation and control."""
-    s.connect(
-        "ins", "mission", "eta_hat.x", "eta_hat.y", "eta_hat.z", "eta_hat.psi", "eta_hat.phi", "eta_hat.theta"
-    )
+    s.connect("ins", "mission", "eta_hat.x", "eta_hat.y", "eta_hat.z", "eta_hat.psi")
     s.connect(
         "dvl",
         "mission",

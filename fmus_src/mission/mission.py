@@ -36,8 +36,6 @@ class MissionFmu(ComponentFmu):
             Var(f"eta_hat.{a}", "input", start=0.0, unit=u)
             for a, u in (("x", "m"), ("y", "m"), ("z", "m"), ("psi", "rad"))
         ),
-        Var("eta_hat.phi", "input", start=0.0, unit="rad", description="estimated roll"),
-        Var("eta_hat.theta", "input", start=0.0, unit="rad", description="estimated pitch"),
         Var("altitude", "input", start=0.0, unit="m", description="DVL altitude"),
         Var("altitude_valid", "input", type="Boolean", start=False, description="DVL bottom lock"),
         Var("detected", "input", type="Boolean", start=False, description="camera detection"),
@@ -140,8 +138,6 @@ class MissionFmu(ComponentFmu):
             bool(v["arm_reachable"]),
             np.array([v[f"ee.{a}"] for a in "xyz"]),
             bool(v["grasped"]),
-            v["eta_hat.phi"],
-            v["eta_hat.theta"],
         )
         self.model.step(i)
         self._publish()
