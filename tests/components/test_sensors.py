@@ -155,3 +155,31 @@ def test_usbl_fix_errors_have_the_stated_sigma_and_the_seed_decides_them():
     a, b = Usbl(UsblParams(seed=2)), Usbl(UsblParams(seed=3))
     a.step(0.0, pos), b.step(0.0, pos)
     assert a.step(10.0, pos) != b.step(10.0, pos)
+
+
+def test_the_float_imu_path_is_bit_identical_to_the_array_formulas():
+    from components.sensors import specific_force
+
+    a, b = Imu(ImuParams(seed=3)), Imu(ImuParams(seed=3))
+    nu = np.array([0.3, 0.1, -0.2, 0.01, 0.02, -0.03])
+    nd = np.array([0.01, 0.0, 0.02, 0.0, 0.0, 0.001])
+    eu = np.array([0.05, -0.1, 1.0])
+    for _ in range(200):
+        rate, force = a.sample(nu, nd, eu, 9.81, 2.0, 6e7, 0.1)
+        # the numpy formulas: Gauss-Markov biases, turn-on, temperature and pressure terms, noise
+        pg, qg, pa, qa, ng, na = b._coefficients(0.1)
+        n = b.rng.standard_normal(12)
+        b.gyro_gm = b.gyro_gm * pg + qg * n[0:3]
+        b.accel_gm = b.accel_gm * pa + qa * n[3:6]
+        bg, ba = b.biases(2.0, 6e7)
+        assert np.array_equal(rate, nu[3:6] + bg + ng * n[6:9])
+        assert np.array_equal(force, specific_force(nu, nd, eu, 9.81) + ba + na * n[9:12])
+
+
+def test_the_depth_profile_bisection_equals_np_interp_bit_for_bit():
+    from components.ins import _ProfileDepth
+
+    ps = np.linspace(1.0, 70e6, 3001)
+    got = [_ProfileDepth.depth(float(p), 36.0) for p in ps]
+    table_p, table_z = _ProfileDepth._tables[36.0]
+    assert got == [float(np.interp(p, table_p, table_z)) for p in ps]
