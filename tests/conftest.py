@@ -28,7 +28,8 @@ def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     lin = REPO / "fmus_src/linear"
     paths["linear"] = build_c_fmu(lin, "linear", [lin / "linear.c"], out)
     c = REPO / "tests/fmus/c"
-    lib = compile_shared([c / "linear3.c", c / "linear3_stubs.c"], out / "linear3.so")
+    stubs = REPO / "fmus_src/common/fmi3_stubs.c"
+    lib = compile_shared([c / "linear3.c", stubs], out / "linear3.so")
     paths["linear3"] = pack(out / "linear3.fmu", (c / "linear3.xml").read_bytes(), lib, "linear3", 3)
     lib1 = compile_shared([c / "linear1.c"], out / "linear1.so")
     paths["linear1"] = pack(out / "linear1.fmu", (c / "linear1.xml").read_bytes(), lib1, "linear1", 1)
@@ -73,5 +74,7 @@ def product_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     from fmus_src.common.c_fmu import build_c_fmu
 
     g = REPO / "fmus_src/pressure_gauge"
-    fmus["pressure_gauge"] = build_c_fmu(g, "pressure_gauge", [g / "pressure_gauge.c", g / "stubs.c"], out, 3)
+    fmus["pressure_gauge"] = build_c_fmu(
+        g, "pressure_gauge", [g / "pressure_gauge.c", REPO / "fmus_src/common/fmi3_stubs.c"], out, 3
+    )
     return fmus

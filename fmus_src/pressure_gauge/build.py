@@ -11,4 +11,9 @@ sys.path.insert(0, str(HERE.parents[1]))
 from fmus_src.common.c_fmu import main  # noqa: E402
 
 if __name__ == "__main__":
-    main(HERE, "pressure_gauge", [HERE / "pressure_gauge.c", HERE / "stubs.c"], fmi_major=3)
+    main(
+        HERE,
+        "pressure_gauge",
+        [HERE / "pressure_gauge.c", HERE.parent / "common" / "fmi3_stubs.c"],
+        fmi_major=3,
+    )

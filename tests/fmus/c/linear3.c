@@ -62,6 +62,9 @@ fmi3Status fmi3GetInt32(fmi3Instance i, const fmi3ValueReference vr[], size_t n,
     for (size_t j = 0; j < n; j++) { if (vr[j] != 5) return fmi3Error; v[j] = m->n; }
     return fmi3OK;
 }
+fmi3Status fmi3SetInt32(fmi3Instance i, const fmi3ValueReference vr[], size_t n, const fmi3Int32 v[], size_t nv) {
+    (void)i; (void)vr; (void)v; (void)nv; return n ? fmi3Error : fmi3OK;  /* n is an output */
+}
 fmi3Status fmi3GetBoolean(fmi3Instance i, const fmi3ValueReference vr[], size_t n, fmi3Boolean v[], size_t nv) {
     M* m = (M*)i; (void)nv;
     for (size_t j = 0; j < n; j++) { if (vr[j] != 6) return fmi3Error; v[j] = m->y > 0.0; }

@@ -1,5 +1,7 @@
-/* Every other FMI 3.0 function, present so that the library links and loads; each
-   returns fmi3Error (3) if ever called. */
+/* Every FMI 3.0 function a co-simulation FMU written for cosim does not implement (all but
+   the CS life cycle, Float64, Int32 and Boolean access), present so that the library links
+   and loads; each returns fmi3Error (3) if ever called. Shared by fmus_src/pressure_gauge
+   and the test FMU tests/fmus/c/linear3.c. */
 #define STUB(name) int name(void) { return 3; }
 STUB(fmi3ActivateModelPartition) STUB(fmi3CompletedIntegratorStep) STUB(fmi3DeserializeFMUState)
 STUB(fmi3EnterConfigurationMode) STUB(fmi3EnterContinuousTimeMode) STUB(fmi3EnterEventMode)
