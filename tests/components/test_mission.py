@@ -7,6 +7,11 @@ from components.mission import Mission, MissionInputs, MissionParams, Phase
 
 SEABED = 6000.0
 TARGET = np.array([30.0, 8.0])  # world north, east: unknown to the mission
+#: the phases of a successful mission, in order
+ORDER = [
+    Phase.INIT, Phase.DESCENT, Phase.APPROACH, Phase.SURVEY, Phase.CENTRE, Phase.HOVER, Phase.DEPLOY,
+    Phase.REACH, Phase.SUCTION, Phase.LIFT, Phase.TRANSPORT, Phase.RELEASE, Phase.STOW, Phase.DONE,
+]  # fmt: skip
 
 
 class World:
@@ -67,22 +72,7 @@ def test_every_phase_in_order_to_done():
     m = Mission()
     w = World(m)
     phases = run(w)
-    assert phases == [
-        Phase.INIT,
-        Phase.DESCENT,
-        Phase.APPROACH,
-        Phase.SURVEY,
-        Phase.CENTRE,
-        Phase.HOVER,
-        Phase.DEPLOY,
-        Phase.REACH,
-        Phase.SUCTION,
-        Phase.LIFT,
-        Phase.TRANSPORT,
-        Phase.RELEASE,
-        Phase.STOW,
-        Phase.DONE,
-    ]
+    assert phases == ORDER
     assert m.out.release_weight and m.out.done and not m.out.failed
     assert np.allclose(m.target_world, TARGET, atol=1e-6)
 
@@ -95,24 +85,7 @@ def test_descent_uses_the_dvl_altitude_not_the_depth():
     assert SEABED - w.pose[2] < m.params.release_altitude + 2.0
 
 
-@pytest.mark.parametrize(
-    "phase",
-    [
-        Phase.INIT,
-        Phase.DESCENT,
-        Phase.APPROACH,
-        Phase.SURVEY,
-        Phase.CENTRE,
-        Phase.HOVER,
-        Phase.DEPLOY,
-        Phase.REACH,
-        Phase.SUCTION,
-        Phase.LIFT,
-        Phase.TRANSPORT,
-        Phase.RELEASE,
-        Phase.STOW,
-    ],
-)
+@pytest.mark.parametrize("phase", ORDER[:-1])  # every phase but done
 def test_each_phase_times_out_into_failed(phase):
     timeouts = {p: 1e9 for p in MissionParams().timeouts}
     timeouts[phase] = 0.0  # this phase times out immediately
