@@ -106,13 +106,11 @@ def unconstrained_function(matrix: NDArray[np.float64], name: str = "allocation_
     solution (the bounds are inactive, the KKT conditions hold), so the FMU tries it first
     and runs the active-set iterations only when a thruster would saturate.
     """
-    n = matrix.shape[1]
     tau, w, lam = ca.MX.sym("tau", 6), ca.MX.sym("w", 6), ca.MX.sym("lambda")
     b = ca.DM(matrix)
     w2 = ca.diag(w * w)
     h = 2 * (b.T @ w2 @ b + lam * ca.DM(null_projector(matrix)))
     c = 2 * (b.T @ w2 @ tau)
-    del n
     return ca.Function(name, [tau, w, lam], [ca.solve(h, c, "qr")], ["tau", "w", "lambda"], ["f"])
 
 

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from .algorithm import FixedStepAlgorithm
 from .errors import CosimError, InputError, RangeError, UsageError
 from .fmi import Slave
+from .ssp.annotations import Contract
 from .system import Port, SystemStructure
 from .time import TimeGrid, common_base_step, decimation
 
@@ -135,6 +136,7 @@ class Execution:
         self.observers = list(observers)
         self.slaves: dict[str, Slave] = {}
         self.algorithm: FixedStepAlgorithm | None = None
+        self._contract_table: dict[tuple[str, str], Contract] | None = None
         self._resolve_times()
 
     # -- settings --------------------------------------------------------------------------
@@ -268,21 +270,35 @@ class Execution:
         if self.options.profile:
             self._install_profiler()
 
-    def _check_contract_rates(self) -> list[dict[str, Any]]:
-        """Connectors whose cosim:Contract rate this run does not keep (e.g. after --step-size)."""
-        from .ssp.annotations import connector_contract
+    def _contracts(self) -> dict[tuple[str, str], Contract]:
+        """Return the connectors' cosim:Contract annotations by (component, connector), read once."""
+        if self._contract_table is None:
+            from .ssp.annotations import connector_contract
 
+            table: dict[tuple[str, str], Contract] = {}
+            for name, info in self.structure.components.items():
+                for k in info.connectors.values():
+                    try:
+                        c = connector_contract(k.annotations, f"{name}.{k.name}")
+                    except CosimError:
+                        continue  # `cosim validate` reports an unreadable contract
+                    if c is not None:
+                        table[(name, k.name)] = c
+            self._contract_table = table
+        return self._contract_table
+
+    def _check_contract_rates(self) -> list[dict[str, Any]]:
+        """List the connectors whose contract rate this run does not keep.
+
+        A safety net: the master steps each component at its SSD step, which `cosim
+        validate` checks against the contracts.
+        """
         out: list[dict[str, Any]] = []
-        for name, info in self.structure.components.items():
+        for (name, conn), c in self._contracts().items():
             step = self.grid.h0 * self.decimations[name]
-            for k in info.connectors.values():
-                try:
-                    c = connector_contract(k.annotations, f"{name}.{k.name}")
-                except CosimError:
-                    continue  # validate reports it
-                if c is None or c.rate is None or abs(step * c.rate - 1.0) < 1e-9:
-                    continue
-                out.append({"connector": f"{name}.{k.name}", "contract_hz": c.rate, "actual_hz": 1.0 / step})
+            if c.rate is None or abs(step * c.rate - 1.0) < 1e-9:
+                continue
+            out.append({"connector": f"{name}.{conn}", "contract_hz": c.rate, "actual_hz": 1.0 / step})
         if out:
             log.warning(
                 "%d connector(s) run at another rate than their contract says, e.g. %s at %g Hz "
@@ -358,15 +374,14 @@ class Execution:
             return None
         assert self.algorithm is not None
         idx, lo, hi = [], [], []
-        from .ssp.annotations import connector_contract
-
+        contracts = self._contracts()
         for slot, (comp, var) in enumerate(self.algorithm.table.owners["Real"]):
             info = self.structure.components[comp]
             v = info.model.by_name[var]
             a = v.min if v.min is not None else -math.inf
             b = v.max if v.max is not None else math.inf
             k = info.connectors.get(var)
-            contract = connector_contract(k.annotations, f"{comp}.{var}") if k is not None else None
+            contract = contracts.get((comp, var))
             if contract is not None and (contract.min is not None or contract.max is not None):
                 # the contract's range is in the connector's unit: into the FMU's
                 c_lo = contract.min if contract.min is not None else -math.inf
