@@ -36,11 +36,50 @@ _DTYPE = {"Real": np.float64, "Integer": np.int64, "Boolean": np.bool_}
 _OUTPUT_LIKE = {"output", "calculatedParameter"}
 
 
+def element_names(v: Variable) -> list[str]:
+    """Names of an FMI 3.0 array variable's elements (row-major, 1-based): ``x[1]``, ``A[1,2]``."""
+    if not v.shape:
+        return [v.name]
+    import itertools
+
+    return [
+        f"{v.name}[{','.join(str(i + 1) for i in idx)}]"
+        for idx in itertools.product(*(range(d) for d in v.shape))
+    ]
+
+
+def element_ports(port: Port) -> list[Port]:
+    """Return a port, or for an FMI 3.0 array one port per element (named ``x[1]``...)."""
+    v = port.variable
+    if not v.shape:
+        return [port]
+    import dataclasses
+
+    return [
+        Port(port.component, dataclasses.replace(v, name=n, shape=(), array=v.name, index=i))
+        for i, n in enumerate(element_names(v))
+    ]
+
+
+def n_elements(v: Variable) -> int:
+    """Return the number of values of a variable (1 for a scalar; -1 if an array's size is not fixed)."""
+    n = 1
+    for d in v.shape:
+        if d < 0:
+            return -1
+        n *= d
+    return n
+
+
 @dataclass
 class SignalTable:
-    """Where each source variable's current value lives: (signal type, slot)."""
+    """Where each source variable's current value lives: (signal type, first slot).
+
+    An FMI 3.0 array variable takes ``width[name]`` consecutive slots, row-major.
+    """
 
     slots: dict[str, tuple[str, int]] = field(default_factory=dict)
+    width: dict[str, int] = field(default_factory=dict)
     sizes: dict[str, int] = field(default_factory=lambda: {"Real": 0, "Integer": 0, "Boolean": 0})
     names: dict[str, list[str]] = field(default_factory=lambda: {"Real": [], "Integer": [], "Boolean": []})
     owners: dict[str, list[tuple[str, str]]] = field(
@@ -49,22 +88,28 @@ class SignalTable:
     by_component: dict[str, list[tuple[Variable, str, int]]] = field(default_factory=dict)
 
     def add(self, port: Port) -> tuple[str, int]:
-        """Give ``port`` a slot (once) and return it."""
+        """Give ``port`` its slots (once) and return (signal type, first slot)."""
         key = port.name
         if key not in self.slots:
             st = port.variable.signal_type
-            if st not in _DTYPE or not port.variable.is_scalar:
-                kind = port.variable.type + (" array" if port.variable.shape else "")
+            n = n_elements(port.variable)
+            if st not in _DTYPE or n < 0:
+                kind = port.variable.type + (" array sized by a structural parameter" if n < 0 else "")
                 raise SimulationError(
                     f"Variable '{key}' is of type {kind}; "
-                    "cosim exchanges scalar Real, Integer and Boolean signals. Leave it unconnected or "
-                    "convert it in the FMU."
+                    "cosim exchanges Real, Integer and Boolean signals (scalars and fixed-size arrays). "
+                    "Leave it unconnected or convert it in the FMU."
                 )
-            self.slots[key] = (st, self.sizes[st])
-            self.sizes[st] += 1
-            self.names[st].append(key)
-            self.owners[st].append((port.component, port.variable.name))
-            self.by_component.setdefault(port.component, []).append((port.variable, st, self.sizes[st] - 1))
+            start = self.sizes[st]
+            self.slots[key] = (st, start)
+            self.width[key] = n
+            self.sizes[st] += n
+            for i, e in enumerate(element_names(port.variable)):
+                self.names[st].append(f"{port.component}.{e}")
+                self.owners[st].append((port.component, e))
+                if port.variable.shape:
+                    self.slots[f"{port.component}.{e}"] = (st, start + i)
+            self.by_component.setdefault(port.component, []).append((port.variable, st, start))
         return self.slots[key]
 
 
@@ -129,7 +174,11 @@ class _OutputGroup:
 
 @dataclass
 class ComponentPlan:
-    """Everything the hot loop needs for one component."""
+    """Everything the hot loop needs for one component.
+
+    ``init_inputs`` feed parameters (fixed or structural): they are set during
+    initialization only, as FMI allows no later change.
+    """
 
     name: str
     slave: Slave
@@ -137,6 +186,11 @@ class ComponentPlan:
     inputs: list[_InputGroup] = field(default_factory=list)
     outputs: list[_OutputGroup] = field(default_factory=list)
     overrides: list[Callable[[float], None]] = field(default_factory=list)
+    init_inputs: list[_InputGroup] = field(default_factory=list)
+    #: whether the FMU accepts a communication step other than its own (a last shorter step)
+    variable_step: bool = True
+    #: the tick at which its last step ended
+    done: int = 0
 
 
 class FixedStepAlgorithm:
@@ -172,10 +226,7 @@ class FixedStepAlgorithm:
         self.algorithm = algorithm
         self.table = SignalTable()
         names = list(structure.components)
-        edges: dict[str, set[str]] = {n: set() for n in names}
-        for c in structure.connections:
-            if c.source.component != c.target.component:
-                edges[c.source.component].add(c.target.component)
+        edges = component_edges(structure)
         self.order, self.delayed = step_order(names, edges, feedthrough_components(structure))
         if self.delayed and algorithm == "gauss-seidel":
             log.info(
@@ -187,11 +238,15 @@ class FixedStepAlgorithm:
             st: np.zeros(max(n, 1), dtype=_DTYPE[st]) for st, n in self.table.sizes.items()
         }
         self.values = {st: self._base[st][: self.table.sizes[st]] for st in _DTYPE}
+        self._init_system_values()
         self.plans = [self._plan(n, decimations[n], structure.connections) for n in self.order]
         self._by_name = {p.name: p for p in self.plans}
         self._schedule_cache: dict[int, list[ComponentPlan]] = {}
         self.terminated_by: str | None = None
         self._native: NativeStepper | bool | None = None
+        #: called with the time before every base step (drives system inputs from tables)
+        self.pre_tick: list[Callable[[float], None]] = []
+        self._outputs_map = self._system_output_map()
 
     # -- planning --------------------------------------------------------------------------
 
@@ -202,25 +257,71 @@ class FixedStepAlgorithm:
         for name in self.order:
             info = self.structure.components[name]
             for v in info.model.variables:
-                if v.signal_type not in _DTYPE or not v.is_scalar:
+                if v.signal_type not in _DTYPE or n_elements(v) < 0:
                     continue
                 if v.causality in _OUTPUT_LIKE or f"{name}.{v.name}" in sources:
                     self.table.add(Port(name, v))
+        for port in self.structure.system_inputs.values():
+            self.table.add(port)
+        for c in self.structure.system_outputs:
+            self.table.add(c.target)
+
+    def _init_system_values(self) -> None:
+        for port in self.structure.system_inputs.values():
+            st, slot = self.table.slots[port.name]
+            self.values[st][slot] = 0
+
+    def _system_output_map(
+        self,
+    ) -> dict[str, tuple[NDArray[np.intp], NDArray[np.intp], NDArray[Any], NDArray[Any]]]:
+        out: dict[str, tuple[list[int], list[int], list[float], list[float]]] = {}
+        for c in self.structure.system_outputs:
+            st, dst = self.table.slots[c.target.name]
+            sst, src = self.table.slots[c.source.name]
+            if sst != st:
+                raise SimulationError(
+                    f"System output '{c.target.name}' is a {st} connector fed by the {sst} output "
+                    f"'{c.source.name}'; connect variables of one type."
+                )
+            o = out.setdefault(st, ([], [], [], []))
+            o[0].append(dst)
+            o[1].append(src)
+            o[2].append(c.conversion.a)
+            o[3].append(c.conversion.b)
+        return {
+            st: (np.array(d, dtype=np.intp), np.array(s_, dtype=np.intp), np.array(a), np.array(b))
+            for st, (d, s_, a, b) in out.items()
+        }
+
+    def update_system_outputs(self) -> None:
+        """Copy (and convert) the sources of the system's output connectors into their slots."""
+        for st, (dst, src, a, b) in self._outputs_map.items():
+            v = self.values[st]
+            if st == "Real":
+                v[dst] = a * v[src] + b
+            else:
+                v[dst] = v[src]
+
+    def set_system_value(self, port: Port, value: Any) -> None:
+        """Set a top-level system input or parameter connector."""
+        st, slot = self.table.slots[port.name]
+        self.values[st][slot] = value
 
     def _plan(self, name: str, decimation: int, connections: list[ResolvedConnection]) -> ComponentPlan:
         slave = self.slaves[name]
         plan = ComponentPlan(name, slave, decimation)
+        plan.variable_step = slave.model.can_handle_variable_step or not slave.native_capable
         by_type: dict[str, list[tuple[Variable, str, int]]] = {}
         for var, st, slot in self.table.by_component.get(name, []):
             by_type.setdefault(var.type, []).append((var, st, slot))
         for fmi_type, items in by_type.items():
             items.sort(key=lambda x: x[2])
             st = items[0][1]
-            slots = [s for _, _, s in items]
-            io = slave.io(fmi_type, [v.value_reference for v, _, _ in items])
+            slots = [s + k for v, _, s in items for k in range(n_elements(v))]
+            io = slave.io(fmi_type, [v.value_reference for v, _, _ in items], len(slots))
             vec = self._base[st]
             contiguous = slots == list(range(slots[0], slots[0] + len(slots)))
-            direct = contiguous and io.values.dtype == vec.dtype
+            direct = contiguous and io.values.dtype == vec.dtype and slave.native_capable
             if direct:
                 # make the FMU write straight into the signal vector
                 ctype = type(io.buffer)._type_
@@ -228,34 +329,46 @@ class FixedStepAlgorithm:
                 io.buffer = (ctype * len(slots)).from_address(addr)
                 io._args = (*io._args[:3], io.buffer, *io._args[4:])
                 io.values = vec[slots[0] : slots[0] + len(slots)]
-            plan.outputs.append(_OutputGroup(io, vec, slots[0], slots[-1] + 1, direct and contiguous, st))
-        ins: dict[str, list[tuple[Variable, int, float, float, str]]] = {}
+            plan.outputs.append(_OutputGroup(io, vec, slots[0], slots[-1] + 1, direct, st))
+        ins: dict[tuple[str, bool], list[tuple[Variable, list[int], float, float, str]]] = {}
         for c in connections:
             if c.target.component != name:
                 continue
             st, slot = self.table.slots[c.source.name]
-            if st != c.target.variable.signal_type:
+            tv = c.target.variable
+            if st != tv.signal_type:
                 raise SimulationError(
                     f"Connection {c.source.name} -> {c.target.name} joins a {st} output to a "
-                    f"{c.target.variable.signal_type} input; connect variables of one type."
+                    f"{tv.signal_type} input; connect variables of one type."
                 )
-            ins.setdefault(c.target.variable.type, []).append(
-                (c.target.variable, slot, c.conversion.a, c.conversion.b, st)
+            width = self.table.width[c.source.name]
+            tw = n_elements(tv)
+            if tw != width:
+                raise SimulationError(
+                    f"Connection {c.source.name} -> {c.target.name} joins {width} value(s) to {tw}; an array "
+                    "connection needs the same shape on both sides."
+                )
+            init_only = tv.causality in ("parameter", "structuralParameter") and tv.variability in (
+                "fixed",
+                "constant",
             )
-        for fmi_type, items2 in ins.items():
-            io = slave.io(fmi_type, [v.value_reference for v, *_ in items2])
+            ins.setdefault((tv.type, init_only), []).append(
+                (tv, list(range(slot, slot + width)), c.conversion.a, c.conversion.b, st)
+            )
+        for (fmi_type, init_only), items2 in ins.items():
+            src = [s for _, ss, _, _, _ in items2 for s in ss]
+            a = [a_ for _, ss, a_, _, _ in items2 for _ in ss]
+            b = [b_ for _, ss, _, b_, _ in items2 for _ in ss]
+            io = slave.io(fmi_type, [v.value_reference for v, *_ in items2], len(src))
             vec = self._base[items2[0][4]]
-            plan.inputs.append(
-                _InputGroup(
-                    io,
-                    vec,
-                    [s for _, s, _, _, _ in items2],
-                    [a for *_, a, _, _ in items2],
-                    [b for *_, b, _ in items2],
-                    items2[0][4],
-                )
-            )
+            group = _InputGroup(io, vec, src, a, b, items2[0][4])
+            (plan.init_inputs if init_only else plan.inputs).append(group)
         return plan
+
+    def sync_done(self, tick: int) -> None:
+        """After stepping every base step before ``tick``: where each component's last step ended."""
+        for p in self.plans:
+            p.done = -(-tick // p.decimation) * p.decimation
 
     def plan(self, name: str) -> ComponentPlan:
         """Return the plan of component ``name``."""
@@ -271,22 +384,31 @@ class FixedStepAlgorithm:
             self._schedule_cache[key] = due
         return due
 
+    @property
+    def max_decimation(self) -> int:
+        """The longest communication step, in base steps."""
+        return max((p.decimation for p in self.plans), default=1)
+
     # -- initialization --------------------------------------------------------------------
 
     def propagate_initial_values(self, max_iterations: int = 100) -> None:
         """In initialization mode: push outputs along connections until nothing changes."""
+        self.update_system_outputs()
         for p in self.plans:
             for o in p.outputs:
                 o.store()
         for _ in range(max_iterations):
             before = {st: v.copy() for st, v in self.values.items()}
             for p in self.plans:
+                for i in p.init_inputs:
+                    i.load()
                 for i in p.inputs:
                     i.load()
                 for f in p.overrides:
                     f(self.grid.t0)
                 for o in p.outputs:
                     o.store()
+            self.update_system_outputs()
             if all(np.array_equal(before[st], v, equal_nan=True) for st, v in self.values.items()):
                 return
         loops = self.algebraic_loops()
@@ -315,35 +437,51 @@ class FixedStepAlgorithm:
         for p in self.plans:
             for o in p.outputs:
                 o.store()
+        self.update_system_outputs()
 
     # -- stepping --------------------------------------------------------------------------
 
     def step(self, tick: int) -> bool:
         """Advance every due component from ``tick``; return True if one terminated."""
+        if self.pre_tick:
+            t = self.grid.time(tick)
+            for f in self.pre_tick:
+                f(t)
         if self._native is None:
             self._native = NativeStepper.build(self) or False
-        if isinstance(self._native, NativeStepper):
-            return self._native.step(tick)
-        return self.step_python(tick)
+        native = self._native
+        done = native.step(tick) if isinstance(native, NativeStepper) else self.step_python(tick)
+        if self._outputs_map:
+            self.update_system_outputs()
+        return done
 
     @property
     def native(self) -> bool:
         """Whether the native kernel steps this system (known after the first step)."""
         return bool(self._native)
 
-    def step_python(self, tick: int) -> bool:
-        """:meth:`step` in pure Python (used when the native kernel cannot be)."""
+    def step_python(self, tick: int, end: int | None = None) -> bool:
+        """:meth:`step` in pure Python (used when the native kernel cannot be).
+
+        With ``end`` (the last tick of the run), a component whose period would run past
+        it is left for :meth:`step_final`, so that no component steps beyond the stop time.
+        """
         due = self.due(tick)
-        t = self.grid.time(tick)
-        h0 = self.grid.h0
+        if end is not None:
+            due = [p for p in due if tick + p.decimation <= end or not p.variable_step]
+        return self._step_plans(due, tick, [(p.decimation * self.grid.h0) for p in due])
+
+    def _step_plans(self, due: list[ComponentPlan], tick: int, hs: list[float]) -> bool:
+        t0 = self.grid.time(tick)
         terminated = False
         if self.algorithm == "gauss-seidel":
-            for p in due:
+            for p, h in zip(due, hs, strict=True):
+                t = self.grid.time(p.done) if p.done != tick else t0
                 for i in p.inputs:
                     i.load()
                 for f in p.overrides:
                     f(t)
-                if p.slave.do_step(t, p.decimation * h0) is StepOutcome.TERMINATED:
+                if p.slave.do_step(t, h) is StepOutcome.TERMINATED:
                     terminated = True
                     self.terminated_by = p.name
                 for o in p.outputs:
@@ -353,12 +491,79 @@ class FixedStepAlgorithm:
                 for i in p.inputs:
                     i.load()
                 for f in p.overrides:
-                    f(t)
-            for p in due:
-                if p.slave.do_step(t, p.decimation * h0) is StepOutcome.TERMINATED:
+                    f(self.grid.time(p.done))
+            for p, h in zip(due, hs, strict=True):
+                if p.slave.do_step(self.grid.time(p.done), h) is StepOutcome.TERMINATED:
                     terminated = True
                     self.terminated_by = p.name
             for p in due:
+                for o in p.outputs:
+                    o.store()
+        for p in due:
+            p.done = tick + p.decimation
+        return terminated
+
+    def step_near_end(self, tick: int, end: int) -> bool:
+        """:meth:`step` for the last base steps: no component steps past tick ``end``."""
+        if self.pre_tick:
+            t = self.grid.time(tick)
+            for f in self.pre_tick:
+                f(t)
+        done = self.step_python(tick, end)
+        if self._outputs_map:
+            self.update_system_outputs()
+        return done
+
+    def step_final(self, end: int, stop: float) -> tuple[bool, list[str]]:
+        """Take each component from the end of its last step to ``stop`` in one shorter step.
+
+        Returns (terminated, the components that cannot take a shorter step and so end
+        short of the stop time).
+        """
+        eps = 1e-9 * max(1.0, abs(stop))
+        due, hs, short = [], [], []
+        for p in self.plans:
+            t = self.grid.time(p.done)
+            h = stop - t
+            if h <= eps:
+                continue
+            if not p.variable_step:
+                short.append(p.name)
+                continue
+            due.append(p)
+            hs.append(h)
+        if not due:
+            return False, short
+        if self.pre_tick:
+            for f in self.pre_tick:
+                f(self.grid.time(end))
+        terminated = self._step_plans_at(due, hs)
+        if self._outputs_map:
+            self.update_system_outputs()
+        return terminated, short
+
+    def _step_plans_at(self, due: list[ComponentPlan], hs: list[float]) -> bool:
+        terminated = False
+        ordered = list(zip(due, hs, strict=True))
+        if self.algorithm == "gauss-seidel":
+            for p, h in ordered:
+                for i in p.inputs:
+                    i.load()
+                t = self.grid.time(p.done)
+                for f in p.overrides:
+                    f(t)
+                if p.slave.do_step(t, h) is StepOutcome.TERMINATED:
+                    terminated, self.terminated_by = True, p.name
+                for o in p.outputs:
+                    o.store()
+        else:
+            for p, _ in ordered:
+                for i in p.inputs:
+                    i.load()
+            for p, h in ordered:
+                if p.slave.do_step(self.grid.time(p.done), h) is StepOutcome.TERMINATED:
+                    terminated, self.terminated_by = True, p.name
+            for p, _ in ordered:
                 for o in p.outputs:
                     o.store()
         return terminated
@@ -372,6 +577,16 @@ class FixedStepAlgorithm:
             raise SignalError(comp, var, float(r[slot]), time)
 
 
+def component_edges(structure: SystemStructure) -> dict[str, set[str]]:
+    """Component -> the components its outputs feed (system connectors left out)."""
+    edges: dict[str, set[str]] = {n: set() for n in structure.components}
+    for c in structure.connections:
+        a, b = c.source.component, c.target.component
+        if a != b and a in edges:
+            edges[a].add(b)
+    return edges
+
+
 def feedthrough_components(structure: SystemStructure) -> set[str]:
     """Components that feed another component of their own loop through a direct feed-through.
 
@@ -381,15 +596,12 @@ def feedthrough_components(structure: SystemStructure) -> set[str]:
     as dependent on every input.
     """
     names = list(structure.components)
-    edges: dict[str, set[str]] = {n: set() for n in names}
-    for c in structure.connections:
-        if c.source.component != c.target.component:
-            edges[c.source.component].add(c.target.component)
+    edges = component_edges(structure)
     scc_of = {n: i for i, scc in enumerate(strongly_connected(names, edges)) for n in scc}
     out = set()
     for c in structure.connections:
         a, b = c.source.component, c.target.component
-        if a == b or scc_of[a] != scc_of[b]:
+        if a == b or a not in scc_of or scc_of[a] != scc_of[b]:
             continue
         model = structure.components[a].model
         deps = model.output_dependencies.get(c.source.variable.name)
@@ -435,7 +647,8 @@ class NativeStepper:
         g.fn = ctypes.cast(fn, ctypes.c_void_p).value
         g.elem = _elem_code(io)
         g.sig = self._SIG[sig]
-        g.n = len(io.vrs)
+        g.n = io.n_values
+        g.nvr = len(io.vrs)
         g.vr = ctypes.addressof(io.vrs)
         g.buf = ctypes.addressof(io.buffer)
         idx = np.ascontiguousarray(idx, dtype=np.int64)
@@ -453,7 +666,7 @@ class NativeStepper:
         """Return a stepper, or None when the kernel is unavailable or cannot run this system."""
         from .native import load_kernel
 
-        if any(p.overrides for p in alg.plans):
+        if any(p.overrides for p in alg.plans) or not all(p.slave.native_capable for p in alg.plans):
             return None
         for p in alg.plans:
             for io in [g.io for g in p.inputs] + [o.io for o in p.outputs]:

@@ -20,7 +20,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from .algorithm import FixedStepAlgorithm
+from .algorithm import FixedStepAlgorithm, n_elements
 from .errors import CosimError, InputError, RangeError, UsageError
 from .fmi import Slave
 from .ssp.annotations import Contract
@@ -57,6 +57,9 @@ class RunOptions:
     #: pace the steps to the wall clock: simulated seconds per wall second (None: as fast
     #: as possible); overruns (steps finished after their wall-clock deadline) are counted
     realtime: float | None = None
+    #: relative tolerance of model-exchange FMUs: one value for all, or per component
+    tolerance: float | None = None
+    tolerances: Mapping[str, float] = field(default_factory=dict)
 
 
 @dataclass
@@ -75,6 +78,8 @@ class RunResult:
     range_violations: dict[str, tuple[float, float, int]] = field(default_factory=dict)
     #: with --realtime: factor, steps, overruns, worst lateness (s)
     realtime: dict[str, float] | None = None
+    #: why the run ended short of the stop time, or other things the user should know
+    notes: list[str] = field(default_factory=list)
 
     @property
     def real_time_factor(self) -> float:
@@ -93,6 +98,15 @@ class Observer(Protocol):
 
     def finish(self, result: RunResult) -> None:
         """Close, once, at the end (also after a failure)."""
+
+
+def _sample_final(ob: Observer, tick: int, time: float) -> None:
+    """Give an observer the state at the stop time when it is not on the grid."""
+    fn = getattr(ob, "sample_final", None)
+    if fn is not None:
+        fn(tick, time)
+    else:
+        ob.sample(tick, time)
 
 
 def parse_value(port: Port, text: Any) -> float | int | bool | str:
@@ -192,15 +206,26 @@ class Execution:
         for n, h in steps.items():
             if h and h != base * self.decimations[n] and not s.components[n].model.can_handle_variable_step:
                 log.warning("component %s: step %g rounded to %g", n, h, base * self.decimations[n])
+        if s.system_inputs or s.system_outputs:
+            self.decimations[s.system_name] = 1
         self.algorithm_name = o.algorithm or (ssd.master.algorithm if ssd else None) or "gauss-seidel"
         self.stop_when = o.stop_when or (ssd.master.stop_when if ssd else None)
 
     # -- lifecycle -------------------------------------------------------------------------
 
+    def _make_slave(self, name: str) -> Slave:
+        c = self.structure.components[name]
+        if c.interface == "ModelExchange":
+            from .fmi.me import ModelExchangeSlave
+
+            tol = self.options.tolerances.get(name) or self.options.tolerance or c.tolerance
+            return ModelExchangeSlave(c.model, name, logging_on=self.options.debug_logging, tolerance=tol)
+        return Slave(c.model, name, logging_on=self.options.debug_logging)
+
     def __enter__(self) -> Execution:
         try:
-            for name, c in self.structure.components.items():
-                slave = Slave(c.model, name, logging_on=self.options.debug_logging)
+            for name in self.structure.components:
+                slave = self._make_slave(name)
                 self.slaves[name] = slave
                 slave.instantiate()
         except BaseException:
@@ -241,12 +266,25 @@ class Execution:
         for port, value, _ in assignments:
             final[port.name] = (port, value)  # later assignments take precedence
         grouped: dict[tuple[str, str], tuple[list[int], list[Any]]] = {}
+        self._system_values: list[tuple[Port, Any]] = []
         for port, value in final.values():
+            if port.component not in self.slaves:
+                self._system_values.append((port, value))  # a system connector: set in the signal table
+                continue
             vrs, vals = grouped.setdefault((port.component, port.variable.type), ([], []))
             vrs.append(port.variable.value_reference)
-            vals.append(value)
+            if isinstance(value, tuple | list):
+                vals.extend(value)
+            else:
+                vals.append(value)
         for (comp, fmi_type), (vrs, vals) in grouped.items():
-            self.slaves[comp].set_values(fmi_type, vrs, vals)
+            try:
+                self.slaves[comp].set_values(fmi_type, vrs, vals)
+            except CosimError as e:
+                names = [
+                    p.name for p, _ in final.values() if p.component == comp and p.variable.type == fmi_type
+                ]
+                raise type(e)(f"{e} (setting the start values/parameters {', '.join(names[:6])})") from e
 
     def initialize(self) -> None:
         """Set up the experiment, apply parameters and propagate initial outputs."""
@@ -258,6 +296,8 @@ class Execution:
         self.algorithm = FixedStepAlgorithm(
             self.structure, self.slaves, self.grid, self.decimations, self.algorithm_name
         )
+        for port, value in self._system_values:
+            self.algorithm.set_system_value(port, value)
         self._install_inputs()
         for s in self.slaves.values():
             s.enter_initialization()
@@ -327,26 +367,46 @@ class Execution:
             slave.do_step = timed  # type: ignore[method-assign]
 
     def _install_inputs(self) -> None:
+        """Drive inputs from tables: linear interpolation for continuous Reals, else hold.
+
+        At a time that appears twice in the table (a step), the later row applies from
+        that time on, as in the FMI cross-check input files. An input no connection
+        feeds is set before each base step (the native kernel keeps running); one that a
+        connection also feeds is overridden after the connection's transfer.
+        """
         assert self.algorithm is not None
+        connected = {c.target.name for c in self.structure.connections}
         for key, (times, values) in self.options.inputs.items():
             port = self.structure.port(key)
-            plan = self.algorithm.plan(port.component)
-            io = plan.slave.io(port.variable.type, [port.variable.value_reference])
+            if port.variable.causality not in ("input", "parameter"):
+                log.warning("--input column '%s': %s is not an input (causality %s); ignored",
+                            key, port.name, port.variable.causality)  # fmt: skip
+                continue
             t_arr = np.asarray(times, dtype=float)
             v_arr = np.asarray(values, dtype=float)
             continuous = port.variable.signal_type == "Real" and port.variable.variability == "continuous"
+            value_at = _table(t_arr, v_arr, continuous)
+            if port.component not in self.slaves:
+                def drive(
+                    t: float, p: Port = port, f: Any = value_at, alg: FixedStepAlgorithm = self.algorithm
+                ) -> None:
+                    alg.set_system_value(p, f(t))
 
-            def apply(
-                t: float, io: Any = io, ta: Any = t_arr, va: Any = v_arr, cont: bool = continuous
-            ) -> None:
-                if cont:
-                    io.values[0] = np.interp(t, ta, va)
-                else:
-                    i = max(int(np.searchsorted(ta, t + 1e-12, side="right")) - 1, 0)
-                    io.values[0] = va[i]
+                self.algorithm.pre_tick.append(drive)
+                drive(self.start_time)
+                continue
+            plan = self.algorithm.plan(port.component)
+            io = plan.slave.io(port.variable.type, [port.variable.value_reference])
+
+            def apply(t: float, io: Any = io, f: Any = value_at) -> None:
+                io.values[0] = f(t)
                 io.set()
 
-            plan.overrides.append(apply)
+            if port.name in connected:
+                plan.overrides.append(apply)
+            else:
+                self.algorithm.pre_tick.append(apply)
+                apply(self.start_time)
 
     def _stop_signal(self) -> tuple[str, int] | None:
         if not self.stop_when:
@@ -376,8 +436,10 @@ class Execution:
         idx, lo, hi = [], [], []
         contracts = self._contracts()
         for slot, (comp, var) in enumerate(self.algorithm.table.owners["Real"]):
-            info = self.structure.components[comp]
-            v = info.model.by_name[var]
+            info = self.structure.components.get(comp)
+            v = info.model.by_name.get(var) if info is not None else None
+            if info is None or v is None:
+                continue  # a system connector, or an element of an array
             a = v.min if v.min is not None else -math.inf
             b = v.max if v.max is not None else math.inf
             k = info.connectors.get(var)
@@ -435,7 +497,7 @@ class Execution:
         alg = self.algorithm
         row = np.zeros(len(ports))
         direct: dict[str, tuple[list[int], list[int]]] = {}
-        extra: list[tuple[Any, list[int]]] = []  # (IoGroup, row positions)
+        extra: list[tuple[Any, list[int], Any]] = []  # (IoGroup, row positions, values taken)
         by_comp: dict[tuple[str, str], tuple[list[int], list[int]]] = {}
         for i, p in enumerate(ports):
             slot = alg.table.slots.get(p.name)
@@ -448,14 +510,28 @@ class Execution:
                 b[0].append(i)
                 b[1].append(p.variable.value_reference)
         for (comp, fmi_type), (idx, vrs) in by_comp.items():
-            extra.append((self.slaves[comp].io(fmi_type, vrs), idx))
+            model = self.structure.components[comp].model
+            uniq: list[int] = []
+            offset: dict[int, int] = {}
+            n = 0
+            for vr in vrs:
+                if vr not in offset:
+                    offset[vr] = n
+                    uniq.append(vr)
+                    var = next(
+                        (v for v in model.variables if v.value_reference == vr and v.type == fmi_type), None
+                    )
+                    n += max(1, n_elements(var)) if var is not None else 1
+            group = self.slaves[comp].io(fmi_type, uniq, n)
+            pos = [offset[ports[i].variable.value_reference] + ports[i].variable.index for i in idx]
+            extra.append((group, idx, np.asarray(pos, dtype=np.intp)))
         direct_np = [(alg.values[st], np.asarray(i), np.asarray(sl)) for st, (i, sl) in direct.items()]
 
         def read() -> NDArray[np.float64]:
             for vec, idx, slots in direct_np:
                 row[idx] = vec[slots]
-            for io, pos in extra:
-                row[pos] = io.get()
+            for io, pos, sel in extra:
+                row[pos] = io.get()[sel]
             return row
 
         return read
@@ -493,10 +569,22 @@ class Execution:
             self.range_violations: dict[str, tuple[float, float, int]] = {}
             pace = self.options.realtime
             overruns, worst, t_pace = 0, 0.0, _time.perf_counter()
+            # near the end, a component whose period would run past the stop time waits for
+            # the last, shorter step; before that the (native) loop runs undisturbed
+            n_safe = max(0, n_end - alg.max_decimation + 1)
+            end_time = self.start_time
+            notes: list[str] = []
+            stopped = False
             while tick < n_end:
-                terminated = alg.step(tick)
+                if tick < n_safe:
+                    terminated = alg.step(tick)
+                else:
+                    if tick == n_safe:
+                        alg.sync_done(tick)
+                    terminated = alg.step_near_end(tick, n_end)
                 tick += 1
                 t = grid.time(tick)
+                end_time = t
                 if check:
                     alg.check_finite(t)
                 if ranges is not None:
@@ -514,13 +602,34 @@ class Execution:
                     progress(t, self.stop_time)
                 if terminated:
                     reason = f"terminated by component '{alg.terminated_by}'"
+                    stopped = True
                     break
                 if stop_vec is not None and stop_vec[stop_idx]:
                     reason = f"stop-when {self.stop_when}"
+                    stopped = True
                     break
-            result = RunResult(
-                True, reason, self.start_time, grid.time(tick), tick, _time.perf_counter() - t_wall
-            )
+            if not stopped:
+                if n_safe >= n_end:
+                    alg.sync_done(tick)  # the native loop ran to the end: where each step ended
+                terminated, short = alg.step_final(tick, self.stop_time)
+                if abs(self.stop_time - grid.time(tick)) > 1e-9 * max(1.0, abs(self.stop_time)) and not short:
+                    end_time = self.stop_time
+                    if check:
+                        alg.check_finite(end_time)
+                    for ob in observers:
+                        _sample_final(ob, tick + 1, end_time)
+                if terminated:
+                    reason = f"terminated by component '{alg.terminated_by}'"
+                if short:
+                    notes.append(
+                        f"the stop time {self.stop_time:g} s is not a multiple of the communication step of "
+                        f"{', '.join(short)}, whose FMU cannot take a shorter last step "
+                        "(canHandleVariableCommunicationStepSize is false): the run ends at "
+                        f"{grid.time(tick):g} s. Choose a step that divides the stop time to reach it."
+                    )
+                    log.warning("%s", notes[-1])
+            result = RunResult(True, reason, self.start_time, end_time, tick, _time.perf_counter() - t_wall)
+            result.notes = notes
             result.range_violations = self.range_violations
             if pace:
                 result.realtime = {
@@ -554,12 +663,36 @@ class Execution:
                     _time.perf_counter() - t_wall,
                     "interrupted",
                 )
+                self._final_time = self.grid.time(tick)
             for ob in started:
                 try:
                     ob.finish(result)
                 except Exception:
                     log.exception("observer %r failed to finish", ob)
             self.result = result
+
+
+def _table(
+    times: NDArray[np.float64], values: NDArray[np.float64], continuous: bool
+) -> Callable[[float], float]:
+    """Return a function of time from a table: linear between rows (continuous) or held.
+
+    A repeated time is a step, whose later row holds from that time on.
+    """
+    n = len(times)
+
+    def at(t: float) -> float:
+        i = int(np.searchsorted(times, t + 1e-12 * max(1.0, abs(t)), side="right")) - 1
+        if i < 0:
+            return float(values[0])
+        if i >= n - 1 or not continuous:
+            return float(values[min(i, n - 1)])
+        t0, t1 = times[i], times[i + 1]
+        if t1 <= t0:
+            return float(values[i + 1])
+        return float(values[i] + (values[i + 1] - values[i]) * (t - t0) / (t1 - t0))
+
+    return at
 
 
 _ = InputError

@@ -61,6 +61,9 @@ class Variable:
     start: str | None = None
     description: str | None = None
     shape: tuple[int, ...] = ()
+    #: for one element of an FMI 3.0 array: the array's name and the element's row-major index
+    array: str | None = None
+    index: int = 0
 
     @property
     def is_scalar(self) -> bool:
@@ -105,9 +108,35 @@ class FmuModel:
     generation_tool: str | None
     description: ModelDescription = field(repr=False)
     validation_problems: tuple[str, ...] = ()
+    #: the co-simulation and model-exchange model identifiers (None: no such interface)
+    cs_identifier: str | None = None
+    me_identifier: str | None = None
+    default_tolerance: float | None = None
+    #: model exchange: continuous states and event indicators (FMI 3.0: sums of sizes)
+    n_states: int = 0
+    n_event_indicators: int = 0
+    #: model exchange: whether completedIntegratorStep must be called after each step
+    needs_completed_integrator_step: bool = True
 
     def __post_init__(self) -> None:
         self.by_name = {v.name: v for v in self.variables}
+
+    @property
+    def has_cs(self) -> bool:
+        """Whether the FMU has a co-simulation interface."""
+        return self.cs_identifier is not None
+
+    @property
+    def has_me(self) -> bool:
+        """Whether the FMU has a model-exchange interface."""
+        return self.me_identifier is not None
+
+    def enumeration_items(self, name: str) -> dict[str, int]:
+        """Return the items (name -> value) of an Enumeration variable's declared type."""
+        for mv in self.description.modelVariables:
+            if mv.name == name and mv.declaredType is not None:
+                return {it.name: int(it.value) for it in (getattr(mv.declaredType, "items", None) or [])}
+        return {}
 
     @property
     def major(self) -> int:
@@ -125,14 +154,14 @@ class FmuModel:
                 f"FMU '{self.path.name}' has no variable '{name}'.{hint} `cosim inspect` lists its variables."
             ) from None
 
-    def binary_path(self) -> Path:
+    def binary_path(self, identifier: str | None = None) -> Path:
         """Return the shared library for this platform, or raise :class:`FmuLoadError`."""
         ext = fmpy.sharedLibraryExtension
         if self.major == 3:
             folder = self.directory / "binaries" / fmpy.platform_tuple
         else:
             folder = self.directory / "binaries" / fmpy.platform
-        lib = folder / (self.model_identifier + ext)
+        lib = folder / ((identifier or self.model_identifier) + ext)
         if not lib.exists():
             present = (
                 sorted(p.name for p in (self.directory / "binaries").glob("*") if p.is_dir())
@@ -241,37 +270,62 @@ def load_model(path: str | Path) -> FmuModel:
     InputError
         If the file is missing, not a zip or its modelDescription is unreadable.
     FmuLoadError
-        If the FMU has no co-simulation interface.
+        If the FMU has neither a co-simulation nor a model-exchange interface.
     """
     p = Path(path)
     if not p.is_file():
         raise InputError(f"The FMU '{p}' does not exist. Check the path (or the SSD's 'source').")
     directory, digest = CACHE.extract(p)
     md, problems = _read(directory, p)
-    cs = md.coSimulation
-    if cs is None:
+    cs, me = md.coSimulation, md.modelExchange
+    if cs is None and me is None:
         raise FmuLoadError(
-            f"FMU '{p}' has no co-simulation interface (it is Model Exchange only). cosim "
-            "runs co-simulation FMUs; export it for co-simulation."
+            f"FMU '{p}' declares neither a co-simulation nor a model-exchange interface in its "
+            "modelDescription.xml (scheduled execution only?); cosim cannot run it."
         )
     de = md.defaultExperiment
+    variables = _variables(md)
+    fmi_version = md.fmiVersion or "2.0"
+    n_states, n_z = _me_sizes(md, variables, fmi_version)
+    if me is not None:
+        if fmi_version.startswith("3"):
+            needs_cis = bool(getattr(me, "needsCompletedIntegratorStep", True))
+        else:
+            needs_cis = not bool(getattr(me, "completedIntegratorStepNotNeeded", False))
+    else:
+        needs_cis = True
+    iface = cs if cs is not None else me
+    assert iface is not None
     return FmuModel(
         path=p,
         directory=directory,
         sha256=digest,
-        fmi_version=md.fmiVersion or "2.0",
-        model_identifier=cs.modelIdentifier,
+        fmi_version=fmi_version,
+        model_identifier=iface.modelIdentifier,
         guid=md.guid or "",
         model_name=md.modelName or p.stem,
-        variables=_variables(md),
+        variables=variables,
         units=_units(md),
         output_dependencies=_dependencies(md),
         default_step=_num(de.stepSize) if de else None,
         default_start=_num(de.startTime) if de else None,
         default_stop=_num(de.stopTime) if de else None,
-        can_handle_variable_step=bool(getattr(cs, "canHandleVariableCommunicationStepSize", True)),
-        can_get_set_state=bool(getattr(cs, "canGetAndSetFMUstate", False)),
+        can_handle_variable_step=(
+            bool(getattr(cs, "canHandleVariableCommunicationStepSize", False)) if cs is not None else True
+        ),
+        can_get_set_state=bool(getattr(iface, "canGetAndSetFMUstate", False)),
         generation_tool=md.generationTool,
         description=md,
         validation_problems=problems,
+        cs_identifier=cs.modelIdentifier if cs is not None else None,
+        me_identifier=me.modelIdentifier if me is not None else None,
+        default_tolerance=_num(de.tolerance) if de else None,
+        n_states=n_states,
+        n_event_indicators=n_z,
+        needs_completed_integrator_step=needs_cis,
     )
+
+
+def _me_sizes(md: ModelDescription, variables: list[Variable], version: str) -> tuple[int, int]:
+    """Return the numbers of continuous states and event indicators (FMI 3.0: summed array sizes)."""
+    return int(md.numberOfContinuousStates or 0), int(md.numberOfEventIndicators or 0)

@@ -84,14 +84,19 @@ class IoGroup:
     :meth:`get`, then read it. One C call per group.
     """
 
-    __slots__ = ("slave", "fmi_type", "vrs", "buffer", "values", "_get", "_set", "_args", "_gname", "_sname")
+    __slots__ = (
+        "slave", "fmi_type", "vrs", "buffer", "values", "_get", "_set", "_args", "_gname", "_sname",
+        "n_values",
+    )  # fmt: skip
 
-    def __init__(self, slave: Slave, fmi_type: str, vrs: Sequence[int]) -> None:
+    def __init__(self, slave: Slave, fmi_type: str, vrs: Sequence[int], n_values: int | None = None) -> None:
         self.slave = slave
         self.fmi_type = fmi_type
-        n = len(vrs)
+        nvr = len(vrs)
+        n = nvr if n_values is None else n_values  # FMI 3.0 arrays: more values than references
+        self.n_values = n
         suffix, ctype = slave._ctype(fmi_type)
-        self.vrs = (ctypes.c_uint * n)(*vrs)
+        self.vrs = (ctypes.c_uint * nvr)(*vrs)
         self.buffer = (ctype * n)()
         self.values: NDArray[Any] = (
             np.ctypeslib.as_array(self.buffer) if ctype is not ctypes.c_char_p else np.empty(0)
@@ -102,9 +107,9 @@ class IoGroup:
         c = slave._c
         self._args: tuple[Any, ...]
         if slave.major == 3:
-            self._args = (c, self.vrs, ctypes.c_size_t(n), self.buffer, ctypes.c_size_t(n))
+            self._args = (c, self.vrs, ctypes.c_size_t(nvr), self.buffer, ctypes.c_size_t(n))
         else:
-            self._args = (c, self.vrs, ctypes.c_size_t(n), self.buffer)
+            self._args = (c, self.vrs, ctypes.c_size_t(nvr), self.buffer)
 
     def get(self) -> NDArray[Any]:
         """Read the FMU's values into :attr:`values` and return it."""
@@ -121,7 +126,7 @@ class IoGroup:
 
 
 class Slave:
-    """One instance of an FMU.
+    """One instance of a co-simulation FMU.
 
     Parameters
     ----------
@@ -135,6 +140,9 @@ class Slave:
         (PythonFMU) otherwise drop even their error messages; OK-status messages are
         routed to :mod:`logging` at DEBUG level.
     """
+
+    #: whether the native kernel may call this slave's FMI functions directly
+    native_capable = True
 
     def __init__(self, model: FmuModel, instance_name: str, *, logging_on: bool = False) -> None:
         self.model = model
@@ -164,7 +172,9 @@ class Slave:
         from fmpy.fmi2 import FMU2Slave
         from fmpy.fmi3 import FMU3Slave
 
-        lib = self.model.binary_path()
+        if self.model.cs_identifier is None:
+            raise FmuLoadError(f"FMU '{self.model.path}' has no co-simulation interface.")
+        lib = self.model.binary_path(self.model.cs_identifier)
         cls = {1: FMU1Slave, 2: FMU2Slave, 3: FMU3Slave}.get(self.major)
         if cls is None:
             raise FmuLoadError(
@@ -174,7 +184,7 @@ class Slave:
             return cls(
                 guid=self.model.guid,
                 unzipDirectory=str(self.model.directory),
-                modelIdentifier=self.model.model_identifier,
+                modelIdentifier=self.model.cs_identifier,
                 instanceName=self.name,
                 libraryPath=str(lib),
             )
@@ -414,20 +424,23 @@ class Slave:
 
     # -- values ----------------------------------------------------------------------------
 
-    def io(self, fmi_type: str, vrs: Sequence[int]) -> IoGroup:
-        """Return a preallocated vectorized accessor for ``vrs`` of type ``fmi_type``."""
-        return IoGroup(self, fmi_type, vrs)
+    def io(self, fmi_type: str, vrs: Sequence[int], n_values: int | None = None) -> IoGroup:
+        """Return a preallocated vectorized accessor for ``vrs`` of type ``fmi_type``.
+
+        ``n_values`` is the total number of values when some of ``vrs`` are FMI 3.0 arrays.
+        """
+        return IoGroup(self, fmi_type, vrs, n_values)
 
     def _fmi_type(self, signal_type: str) -> str:
         if self.major == 3:
             return {"Real": "Float64", "Integer": "Int32"}.get(signal_type, signal_type)
         return signal_type
 
-    def get_values(self, fmi_type: str, vrs: Sequence[int]) -> list[Any]:
+    def get_values(self, fmi_type: str, vrs: Sequence[int], n_values: int | None = None) -> list[Any]:
         """Read variables of one FMI type (allocating; not for the hot loop)."""
         if not vrs:
             return []
-        g = self.io(fmi_type, vrs)
+        g = self.io(fmi_type, vrs, n_values)
         if fmi_type == "String":
             st = g._get(*g._args)
             if st:
@@ -435,11 +448,13 @@ class Slave:
             return [(b or b"").decode("utf-8") for b in g.buffer]
         return g.get().tolist()
 
-    def set_values(self, fmi_type: str, vrs: Sequence[int], values: Sequence[Any]) -> None:
+    def set_values(
+        self, fmi_type: str, vrs: Sequence[int], values: Sequence[Any], n_values: int | None = None
+    ) -> None:
         """Write variables of one FMI type (allocating; not for the hot loop)."""
         if not vrs:
             return
-        g = self.io(fmi_type, vrs)
+        g = self.io(fmi_type, vrs, n_values if n_values is not None else len(values))
         if fmi_type == "String":
             for i, v in enumerate(values):
                 g.buffer[i] = str(v).encode("utf-8")

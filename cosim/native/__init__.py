@@ -51,7 +51,7 @@ class Group(Structure):
         ("a", c_void_p),
         ("b", c_void_p),
         ("identity", c_int32),
-        ("pad", c_int32),
+        ("nvr", c_int32),
     ]
 
 

@@ -34,7 +34,7 @@ typedef struct {
     const double* a;
     const double* b;
     int32_t identity;
-    int32_t pad;
+    int32_t nvr;        /* number of value references (FMI 3.0 arrays: fewer than n values) */
 } group_t;
 
 typedef struct {
@@ -99,8 +99,8 @@ static void store(const group_t* g, double* R, int64_t* I, uint8_t* B) {
 }
 
 static int call_io(const slave_t* sl, const group_t* g) {
-    if (sl->abi == 3) return ((io3_t)g->fn)(sl->comp, g->vr, (size_t)g->n, g->buf, (size_t)g->n);
-    return ((io2_t)g->fn)(sl->comp, g->vr, (size_t)g->n, g->buf);
+    if (sl->abi == 3) return ((io3_t)g->fn)(sl->comp, g->vr, (size_t)g->nvr, g->buf, (size_t)g->n);
+    return ((io2_t)g->fn)(sl->comp, g->vr, (size_t)g->nvr, g->buf);
 }
 
 static int fail(result_t* res, int32_t i, int32_t what, int32_t grp, int st) {

@@ -27,9 +27,21 @@ the recording is closed: it adds the scenario's own keys to the summary dict (wr
 ``f(recording: Path, out_dir: Path) -> list[Path]`` that ``cosim plot`` calls (the hook is
 kept in the recording's metadata, so the plot needs only the MCAP).
 
-OSP's ``com.opensimulationplatform`` annotations are read as well: ``osp:StepSizeHint
-value=".."`` on a component, and ``osp:FixedStepAlgorithm baseStepSize=".."`` (inside
-``osp:Algorithm``) on the default experiment. cosim's own take precedence.
+A component may also say ``tolerance=".."`` (the relative tolerance a model-exchange FMU
+is integrated with) and ``isolate="true"`` (host the FMU in a worker process of its own,
+as ``cosim run --isolate`` does).
+
+Other tools' annotations are read as hints, cosim's own taking precedence:
+
+- OSP (``com.opensimulationplatform``, libcosim): ``osp:StepSizeHint value=".."`` on a
+  component, ``osp:FixedStepAlgorithm baseStepSize=".."`` (inside ``osp:Algorithm``) on
+  the default experiment; and the older ``org.open-simulation-platform``
+  ``osp:FixedStepMaster stepSize=".."``;
+- OpenModelica (``org.openmodelica``, OMSimulator): ``oms:FixedStepMaster stepSize``
+  and ``oms:SimulationInformation fixedStepSize`` for the base step, their
+  ``relativeTolerance`` (and ``oms:VariableStepSolver relativeTolerance``) for model
+  exchange;
+- Vico (``com.github.ntnu-ihb.vico``): ``vico:FixedStepAlgorithm baseStepSize``.
 """
 
 from __future__ import annotations
@@ -48,8 +60,10 @@ __all__ = [
     "COSIM_TYPE",
     "FRAMES",
     "Contract",
+    "ComponentSettings",
     "read_annotations",
     "master_settings",
+    "component_settings",
     "component_step",
     "connector_contract",
 ]
@@ -68,14 +82,30 @@ class Contract:
     max: float | None = None
 
 
+@dataclass(frozen=True)
+class ComponentSettings:
+    """What a component's annotations say about how to run it."""
+
+    step_size: float | None = None
+    tolerance: float | None = None
+    isolate: bool = False
+
+
 COSIM_NS = "urn:cosim:ssp:1"
 COSIM_TYPE = "org.cosim"
 OSP_TYPE = "com.opensimulationplatform"
+OSP_OLD_TYPE = "org.open-simulation-platform"
+OMS_TYPE = "org.openmodelica"
+VICO_TYPE = "com.github.ntnu-ihb.vico"
 _ALGORITHMS = {"gauss-seidel", "jacobi"}
 
 
-def read_annotations(el: etree._Element | None) -> tuple[Annotation, ...]:
-    """Read the ``ssc:Annotation`` children of an ``Annotations`` element."""
+def read_annotations(el: etree._Element | None, warnings: list[str] | None = None) -> tuple[Annotation, ...]:
+    """Read the ``ssc:Annotation`` children of an ``Annotations`` element.
+
+    Each keeps its content as XML text, with the namespace declarations it uses (also
+    those declared on the document's root), so it can be parsed on its own later.
+    """
     if el is None:
         return ()
     out = []
@@ -86,12 +116,12 @@ def read_annotations(el: etree._Element | None) -> tuple[Annotation, ...]:
 
 
 def _elements(annotations: tuple[Annotation, ...], types: set[str]) -> list[etree._Element]:
+    from .xml import parse_xml
+
     out = []
     for a in annotations:
         if a.type in types and a.xml:
-            wrapper = etree.fromstring(
-                f"<w>{a.xml}</w>".encode(), etree.XMLParser(resolve_entities=False, no_network=True)
-            )
+            wrapper = parse_xml(f"<w>{a.xml}</w>".encode(), f"annotation '{a.type}'", warnings=[])
             out.extend(wrapper.iter())
     return out
 
@@ -106,17 +136,43 @@ def _num(v: str, where: str, attr: str) -> float:
     return x
 
 
+def _hint(v: str | None) -> float | None:
+    """Return a peer tool's numeric hint: a positive number, or None (ignored) when it is not one."""
+    if v is None:
+        return None
+    try:
+        x = float(v)
+    except ValueError:
+        return None
+    return x if x > 0 and x == x and x != float("inf") else None
+
+
 def master_settings(annotations: tuple[Annotation, ...], where: str) -> MasterSettings:
-    """Return the master settings found in cosim's or OSP's annotations."""
-    base = algo = stop = summary = plot = None
-    for e in _elements(annotations, {OSP_TYPE}):
-        if local(e.tag) == "FixedStepAlgorithm" and e.get("baseStepSize"):
-            base = _num(e.get("baseStepSize", ""), where, "baseStepSize")
+    """Return the master settings found in cosim's annotations or those of other tools."""
+    base = algo = stop = summary = plot = tol = None
+    for e in _elements(annotations, {OSP_TYPE, OSP_OLD_TYPE, VICO_TYPE}):
+        tag = local(e.tag)
+        if tag == "FixedStepAlgorithm" and e.get("baseStepSize"):
+            base = _hint(e.get("baseStepSize")) or base
+        elif tag == "FixedStepMaster" and e.get("stepSize"):
+            base = _hint(e.get("stepSize")) or base
+    for e in _elements(annotations, {OMS_TYPE}):
+        tag = local(e.tag)
+        if tag == "FixedStepMaster":
+            base = base or _hint(e.get("stepSize"))
+            tol = tol or _hint(e.get("relativeTolerance"))
+        elif tag == "SimulationInformation":
+            base = base or _hint(e.get("fixedStepSize"))
+            tol = tol or _hint(e.get("relativeTolerance"))
+        elif tag == "VariableStepSolver":
+            tol = tol or _hint(e.get("relativeTolerance"))
     for e in _elements(annotations, {COSIM_TYPE}):
         if local(e.tag) != "Master":
             continue
         if e.get("baseStepSize"):
             base = _num(e.get("baseStepSize", ""), where, "baseStepSize")
+        if e.get("tolerance"):
+            tol = _num(e.get("tolerance", ""), where, "tolerance")
         if e.get("algorithm"):
             algo = e.get("algorithm")
             if algo not in _ALGORITHMS:
@@ -133,7 +189,7 @@ def master_settings(annotations: tuple[Annotation, ...], where: str) -> MasterSe
                     f"{where}: the cosim:Master {attr}='{hook}' must name a Python function as "
                     "'package.module:function'."
                 )
-    return MasterSettings(base, algo, stop, summary, plot)
+    return MasterSettings(base, tol, algo, stop, summary, plot)
 
 
 def connector_contract(annotations: tuple[Annotation, ...], where: str) -> Contract | None:
@@ -167,13 +223,31 @@ def _real(v: str | None, where: str, attr: str) -> float | None:
         raise SspError(f"{where}: annotation attribute {attr}='{v}' is not a number.") from e
 
 
-def component_step(annotations: tuple[Annotation, ...], where: str) -> float | None:
-    """Return a component's communication step from its annotations, if any."""
-    step = None
+def component_settings(annotations: tuple[Annotation, ...], where: str) -> ComponentSettings:
+    """Return a component's step, tolerance and isolation from its annotations."""
+    step = tol = None
+    isolate = False
     for e in _elements(annotations, {OSP_TYPE}):
         if local(e.tag) == "StepSizeHint" and e.get("value"):
-            step = _num(e.get("value", ""), where, "StepSizeHint")
+            step = _hint(e.get("value")) or step
+    for e in _elements(annotations, {OMS_TYPE}):
+        if local(e.tag) in ("SimulationInformation", "VariableStepSolver", "FixedStepSolver"):
+            tol = tol or _hint(e.get("relativeTolerance"))
     for e in _elements(annotations, {COSIM_TYPE}):
-        if local(e.tag) == "Component" and e.get("stepSize"):
+        if local(e.tag) != "Component":
+            continue
+        if e.get("stepSize"):
             step = _num(e.get("stepSize", ""), where, "stepSize")
-    return step
+        if e.get("tolerance"):
+            tol = _num(e.get("tolerance", ""), where, "tolerance")
+        if e.get("isolate"):
+            v = e.get("isolate", "")
+            if v not in ("true", "false", "1", "0"):
+                raise SspError(f"{where}: cosim:Component isolate='{v}' must be true or false.")
+            isolate = v in ("true", "1")
+    return ComponentSettings(step, tol, isolate)
+
+
+def component_step(annotations: tuple[Annotation, ...], where: str) -> float | None:
+    """Return a component's communication step from its annotations, if any."""
+    return component_settings(annotations, where).step_size

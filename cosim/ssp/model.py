@@ -20,6 +20,8 @@ __all__ = [
     "ParameterValue",
     "MappingEntry",
     "ParameterBinding",
+    "SignalDictionary",
+    "DictionaryReference",
     "Component",
     "System",
     "DefaultExperiment",
@@ -34,12 +36,19 @@ SIGNAL_TYPES = {
     "Float64": "Real",
     "Float32": "Real",
     "Integer": "Integer",
+    "Int8": "Integer",
+    "UInt8": "Integer",
+    "Int16": "Integer",
+    "UInt16": "Integer",
     "Int32": "Integer",
+    "UInt32": "Integer",
     "Int64": "Integer",
+    "UInt64": "Integer",
     "Boolean": "Boolean",
     "String": "String",
     "Enumeration": "Integer",
     "Binary": "Binary",
+    "Clock": "Clock",
 }
 
 
@@ -61,18 +70,27 @@ class LinearTransformation:
 
 @dataclass(frozen=True)
 class Connector:
-    """A connector of a component or system."""
+    """A connector of a component or system.
+
+    ``dimensions`` (SSP 2.0 ``ssc:Dimension``) gives an array connector's sizes; a size
+    set by ``sizeConnector`` is ``None`` (known only from the FMU).
+    """
 
     name: str
     kind: str
     type: str = "Real"
     unit: str | None = None
     annotations: tuple[Annotation, ...] = ()
+    dimensions: tuple[int | None, ...] = ()
 
 
 @dataclass(frozen=True)
 class Connection:
-    """A connection; an element of None means the enclosing system itself."""
+    """A connection; an element of None (absent or empty in the file) is the enclosing system.
+
+    ``start_indices``/``end_indices`` (SSP 2.0) restrict the link to one element of an
+    array connector, as the 1-based indices written in the file.
+    """
 
     start_element: str | None
     start_connector: str
@@ -80,15 +98,17 @@ class Connection:
     end_connector: str
     suppress_unit_conversion: bool = False
     transformation: LinearTransformation | None = None
+    start_indices: tuple[int, ...] = ()
+    end_indices: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True)
 class ParameterValue:
-    """One parameter of an SSV parameter set."""
+    """One parameter of an SSV parameter set (an SSP 2.0 array value is a tuple, row-major)."""
 
     name: str
     type: str
-    value: float | int | bool | str
+    value: float | int | bool | str | tuple[float | int | bool | str, ...]
     unit: str | None = None
 
 
@@ -103,27 +123,61 @@ class MappingEntry:
 
 @dataclass(frozen=True)
 class ParameterBinding:
-    """An ``ssd:ParameterBinding``: values from an SSV (inline or a file), maybe mapped."""
+    """An ``ssd:ParameterBinding``: values from an SSV (inline or a file), maybe mapped.
+
+    ``prefix`` is prepended to every parameter name before names are resolved and mapped
+    (SSP 1.0/2.0). ``mapped`` tells whether a ParameterMapping is attached: then only
+    the mapped parameters apply, under their target names (even if the mapping is empty).
+    """
 
     file: str
     prefix: str = ""
     parameters: tuple[ParameterValue, ...] = ()
     mapping: tuple[MappingEntry, ...] = ()
     units: tuple[Unit, ...] = ()
+    mapped: bool = False
+
+
+@dataclass(frozen=True)
+class SignalDictionary:
+    """An ``ssd:SignalDictionary`` of a system: its entries as connectors (name, type, unit)."""
+
+    name: str
+    entries: tuple[Connector, ...] = ()
+
+
+@dataclass(frozen=True)
+class DictionaryReference:
+    """An ``ssd:SignalDictionaryReference`` element: connectors that name dictionary entries."""
+
+    name: str
+    dictionary: str
+    connectors: tuple[Connector, ...] = ()
 
 
 @dataclass(frozen=True)
 class Component:
-    """An ``ssd:Component``: usually an FMU."""
+    """An ``ssd:Component``: usually an FMU.
+
+    ``implementation`` is the SSD's attribute: ``any`` (the default: co-simulation when
+    the FMU has it, else model exchange), ``CoSimulation`` or ``ModelExchange``.
+    ``tolerance`` is the relative tolerance a model-exchange FMU is integrated with,
+    from the SSD's annotations (cosim's or OpenModelica's).
+    """
 
     name: str
     source: str
     type: str = "application/x-fmu-sharedlibrary"
-    implementation: str = "CoSimulation"
+    implementation: str = "any"
     connectors: tuple[Connector, ...] = ()
     bindings: tuple[ParameterBinding, ...] = ()
     annotations: tuple[Annotation, ...] = ()
     step_size: float | None = None
+    tolerance: float | None = None
+    #: ``cosim:Component isolate="true"``: host this FMU in a worker process of its own
+    isolate: bool = False
+    #: the folder ``source`` is relative to (the SSD's own, for a component of a referenced SSP)
+    base: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -137,6 +191,8 @@ class System:
     connections: tuple[Connection, ...] = ()
     bindings: tuple[ParameterBinding, ...] = ()
     annotations: tuple[Annotation, ...] = ()
+    dictionaries: tuple[SignalDictionary, ...] = ()
+    dictionary_refs: tuple[DictionaryReference, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -156,6 +212,8 @@ class MasterSettings:
     """
 
     base_step: float | None = None
+    #: relative tolerance for model-exchange FMUs (cosim's, OpenModelica's annotations)
+    tolerance: float | None = None
     algorithm: str | None = None
     stop_when: str | None = None
     #: ``module:function`` that adds a scenario's own keys to the run summary
@@ -177,4 +235,9 @@ class SystemStructureDescription:
     default_experiment: DefaultExperiment = field(default_factory=DefaultExperiment)
     master: MasterSettings = field(default_factory=MasterSettings)
     annotations: tuple[Annotation, ...] = ()
+    #: where the file departs from the SSP schema of its version (warnings; errors with --strict)
     schema_problems: tuple[str, ...] = ()
+    #: other recoverable defects the reader worked around (undeclared prefixes, ignored parts)
+    warnings: tuple[str, ...] = ()
+    #: the file the user gave (an .ssp archive, a folder or the .ssd), for messages
+    source: Path | None = None

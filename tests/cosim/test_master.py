@@ -184,7 +184,7 @@ def test_ssm_mapping_and_parameter_units(tmp_path, fmus):
         'SSP1/SystemStructureParameterMapping" xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"'
         ' version="1.0"><ssm:MappingEntry source="gain" target="rate">'
         '<ssc:LinearTransformation factor="0.5"/>'
-        "</ssm:MappingEntry></ssm:ParameterMapping>"
+        '</ssm:MappingEntry><ssm:MappingEntry source="p0" target="p0"/></ssm:ParameterMapping>'
     )
     b = (
         '<ssd:ParameterBindings><ssd:ParameterBinding source="resources/p.ssv">'
@@ -202,6 +202,17 @@ def test_ssm_mapping_and_parameter_units(tmp_path, fmus):
     res = cosim.simulate(ssp)
     assert res["src.T"][-1] == pytest.approx(20.0 + 5.0 * 1.0)  # rate = 0.5 * gain
     assert res["src.p"][-1] == pytest.approx(2.5)  # 250 kPa = 2.5 bar
+    # SSP: once a mapping is attached, only what it maps applies (p0 unmapped: its start, 1 bar)
+    ssm_gain_only = ssm.replace('<ssm:MappingEntry source="p0" target="p0"/>', "")
+    ssp2 = make_ssp(
+        tmp_path / "map2",
+        ssd,
+        {"thermal_source": fmus["thermal_source"]},
+        {"resources/p.ssv": ssv, "resources/p.ssm": ssm_gain_only},
+    )
+    res2 = cosim.simulate(ssp2)
+    assert res2["src.T"][-1] == pytest.approx(25.0)
+    assert res2["src.p"][-1] == pytest.approx(1.0)
 
 
 def test_stop_when_boolean_output(tmp_path, fmus):
