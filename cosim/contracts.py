@@ -32,8 +32,8 @@ if TYPE_CHECKING:
 
 __all__ = ["Problem", "Report", "validate"]
 
-_SOURCE_KINDS = {"output", "parameter", "calculatedParameter", "constant", "inout"}
-_TARGET_KINDS = {"input", "parameter", "inout"}
+_SOURCE_KINDS = {"output", "parameter", "calculatedParameter", "constant", "inout", "local", "unspecified"}
+_TARGET_KINDS = {"input", "parameter", "inout", "structuralParameter", "unspecified"}
 
 
 @dataclass(frozen=True)
@@ -52,20 +52,31 @@ class Problem:
 
 @dataclass
 class Report:
-    """All findings for one file."""
+    """All findings for one file.
+
+    ``warnings`` are a foreign file's departures from the standard that cosim works
+    around (schema problems, undeclared prefixes, unknown parameter names, empty mapping
+    entries): listed, but not failures unless ``strict``, which makes them errors.
+    """
 
     file: str
     problems: list[Problem] = field(default_factory=list)
     notes: list[Problem] = field(default_factory=list)
+    warnings: list[Problem] = field(default_factory=list)
+    strict: bool = False
 
     @property
     def ok(self) -> bool:
-        """True when no error was found."""
-        return not self.problems
+        """True when no error was found (and, when strict, no warning)."""
+        return not self.problems and not (self.strict and self.warnings)
 
     def add(self, code: str, message: str, **kw: str) -> None:
         """Record an error."""
         self.problems.append(Problem(code, message, **kw))
+
+    def warn(self, code: str, message: str, **kw: str) -> None:
+        """Record a recoverable departure from the standard (an error with ``strict``)."""
+        self.warnings.append(Problem(code, message, severity="error" if self.strict else "warning", **kw))
 
     def note(self, code: str, message: str, **kw: str) -> None:
         """Record an accepted, noteworthy fact (e.g. a unit conversion)."""
@@ -77,7 +88,9 @@ class Report:
             "file": self.file,
             "ok": self.ok,
             "schema_version": 1,
+            "strict": self.strict,
             "problems": [asdict(p) for p in self.problems],
+            "warnings": [asdict(p) for p in self.warnings],
             "notes": [asdict(p) for p in self.notes],
         }
 
@@ -92,33 +105,48 @@ class Report:
             if p.hint:
                 s += f" Hint: {p.hint}"
             lines.append(s)
+        for w in self.warnings:
+            where = ".".join(x for x in (w.component, w.connector) if x)
+            s = f"{w.severity} [{w.code}] {where + ': ' if where else ''}{w.message}"
+            if w.hint:
+                s += f" Hint: {w.hint}"
+            lines.append(s)
         for n in self.notes:
             where = ".".join(x for x in (n.component, n.connector) if x)
             lines.append(f"note [{n.code}] {where + ': ' if where else ''}{n.message}")
-        verdict = "OK" if self.ok else f"{len(self.problems)} problem(s)"
+        errors = len(self.problems) + (len(self.warnings) if self.strict else 0)
+        verdict = "OK" if self.ok else f"{errors} problem(s)"
+        if self.warnings and not self.strict:
+            verdict += f", {len(self.warnings)} warning(s) (--strict makes them errors)"
         lines.append(f"{self.file}: {verdict}")
         return "\n".join(lines)
 
 
-def validate(path: str | Path, replace: Mapping[str, Replacement] | None = None) -> Report:
+def validate(
+    path: str | Path, replace: Mapping[str, Replacement] | None = None, strict: bool = False
+) -> Report:
     """Check an SSP system (or a single FMU) without running it.
 
     With ``replace``, the named components' slots hold other FMUs (``--replace``): their
     SSD connectors, connections and parameter bindings are the contract those must meet.
+    With ``strict``, the warnings (schema problems, recoverable defects) are errors.
     """
     p = Path(path)
-    report = Report(str(p))
+    report = Report(str(p), strict=strict)
     replace = dict(replace or {})
     if p.suffix.lower() == ".fmu":
         _check_fmu(p, "", report)
         return report
     ssd = read_ssd(p)
+    checked = "the official SSP 1.0 schema" if ssd.version == "1.0" else "cosim's SSP 2.0 structure check"
     for s in ssd.schema_problems:
-        report.add(
+        report.warn(
             "schema",
-            f"SystemStructure.ssd does not match the SSP schema: {s}",
-            hint="Fix the SSD so that it validates against the SSP 1.0/1.1 XSD.",
+            f"SystemStructure.ssd (version {ssd.version}) departs from {checked}: {s}",
+            hint="cosim reads the file anyway; fix it in the tool that wrote it.",
         )
+    for w in ssd.warnings:
+        report.warn("recovered", w)
     _unit_definitions(ssd.units, "the SSD", "", report)
     checker = _Checker(ssd, report, replace)
     checker.run()
@@ -140,6 +168,10 @@ def validate(path: str | Path, replace: Mapping[str, Replacement] | None = None)
         else:
             for prob in structure.problems:
                 report.add("resolution", prob, hint="Fix the SSD or the SSV parameter set.")
+            known = set(ssd.warnings)
+            for w in structure.warnings:
+                if w not in known:
+                    report.warn("resolution", w)
             _parameter_ranges(structure, report)
     return report
 
@@ -171,11 +203,12 @@ def _check_fmu(path: Path, comp: str, report: Report, rep: Replacement | None = 
         report.add("fmu-unreadable", str(e), component=comp, hint="Check the FMU file.")
         return None
     for prob in model.validation_problems:
-        report.add(
+        report.warn(
             "model-description",
             f"modelDescription.xml: {prob}",
             component=comp,
-            hint="The FMU's exporter wrote an invalid modelDescription; report it to its supplier.",
+            hint="The FMU's exporter wrote an invalid modelDescription; cosim runs it anyway. Report it "
+            "to its supplier.",
         )
     try:
         model.binary_path()
@@ -238,8 +271,9 @@ class _Checker:
         for c in system.components:
             name = prefix + c.name
             rep = self.replace.get(name)
-            exists = rep is not None or (self.ssd.root / c.source).exists()
-            model = _check_fmu(self.ssd.root / c.source, name, self.r, rep) if exists else None
+            base = c.base or self.ssd.root
+            exists = rep is not None or (base / c.source).exists()
+            model = _check_fmu(base / c.source, name, self.r, rep) if exists else None
             if not exists:
                 self.r.add(
                     "missing-fmu",
@@ -360,9 +394,36 @@ class _Checker:
         model = self.models.get(elem)
         return model is not None and conn in model.by_name
 
+    def _kind(self, node: tuple[str, str]) -> str:
+        k = self.connectors.get(node)
+        m = self.models.get(node[0])
+        v = m.by_name.get(node[1]) if m else None
+        if node[0] in self.models:
+            return v.causality if v is not None else (k.kind if k else "")
+        return k.kind if k else ""
+
+    def _gives(self, node: tuple[str, str], here: str) -> bool:
+        kind = self._kind(node)
+        if node[0] in self.models:
+            return kind in ("output", "calculatedParameter", "local")
+        inside = node[0] == here
+        return kind in (("input", "parameter") if inside else ("output", "calculatedParameter"))
+
+    def _takes(self, node: tuple[str, str], here: str) -> bool:
+        kind = self._kind(node)
+        if node[0] in self.models:
+            return kind in ("input", "parameter", "structuralParameter")
+        inside = node[0] == here
+        return kind in (("output", "calculatedParameter") if inside else ("input", "parameter"))
+
     def _connection(self, c: Connection, prefix: str, system: System) -> None:
+        refs = {r.name for r in system.dictionary_refs}
+        if c.start_element in refs or c.end_element in refs:
+            return  # a signal dictionary: checked when the system is resolved
         start = (prefix[:-1] if c.start_element is None else prefix + c.start_element, c.start_connector)
         end = (prefix[:-1] if c.end_element is None else prefix + c.end_element, c.end_connector)
+        if self._gives(end, prefix[:-1]) and self._takes(start, prefix[:-1]):
+            start, end = end, start  # SSP: start and end carry no direction; the kinds give it
         ok = True
         for e, role in ((start, "start"), (end, "end")):
             if (

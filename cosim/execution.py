@@ -109,9 +109,25 @@ def _sample_final(ob: Observer, tick: int, time: float) -> None:
         ob.sample(tick, time)
 
 
-def parse_value(port: Port, text: Any) -> float | int | bool | str:
-    """Convert ``text`` (a string from the command line, or a value) to ``port``'s type."""
+def parse_value(port: Port, text: Any) -> Any:
+    """Convert ``text`` (a string from the command line, or a value) to ``port``'s type.
+
+    An FMI 3.0 array takes a sequence, or a string of values separated by spaces or
+    commas (row-major), of exactly its size.
+    """
     st = port.variable.signal_type
+    if port.variable.shape:
+        items = list(text) if isinstance(text, list | tuple) else str(text).replace(",", " ").split()
+        n = n_elements(port.variable)
+        if len(items) != n:
+            raise UsageError(
+                f"Value '{text}' for {port.name}: the array has {n} element(s) (shape "
+                f"{'x'.join(map(str, port.variable.shape))}), {len(items)} given."
+            )
+        import dataclasses
+
+        scalar = Port(port.component, dataclasses.replace(port.variable, shape=()))
+        return tuple(parse_value(scalar, x) for x in items)
     try:
         if st == "Real":
             return float(text)
@@ -149,6 +165,7 @@ class Execution:
         self.options = options or RunOptions()
         self.observers = list(observers)
         self.slaves: dict[str, Slave] = {}
+        self._tolerance_params: set[str] = set()
         self.algorithm: FixedStepAlgorithm | None = None
         self._contract_table: dict[tuple[str, str], Contract] | None = None
         self._resolve_times()
@@ -213,12 +230,30 @@ class Execution:
 
     # -- lifecycle -------------------------------------------------------------------------
 
+    def _tolerance_param(self, name: str) -> float | None:
+        """``--param COMP.tolerance=X`` for a model-exchange component without such a variable."""
+        c = self.structure.components[name]
+        single = self.structure.ssd is None
+        for key in (f"{name}.tolerance", "tolerance") if single else (f"{name}.tolerance",):
+            if key in self.options.params and "tolerance" not in c.model.by_name:
+                self._tolerance_params.add(key)
+                try:
+                    return float(self.options.params[key])
+                except (TypeError, ValueError):
+                    raise UsageError(f"--param {key}={self.options.params[key]}: not a number.") from None
+        return None
+
     def _make_slave(self, name: str) -> Slave:
         c = self.structure.components[name]
         if c.interface == "ModelExchange":
             from .fmi.me import ModelExchangeSlave
 
-            tol = self.options.tolerances.get(name) or self.options.tolerance or c.tolerance
+            tol = (
+                self._tolerance_param(name)
+                or self.options.tolerances.get(name)
+                or self.options.tolerance
+                or c.tolerance
+            )
             return ModelExchangeSlave(c.model, name, logging_on=self.options.debug_logging, tolerance=tol)
         return Slave(c.model, name, logging_on=self.options.debug_logging)
 
@@ -252,6 +287,8 @@ class Execution:
                 if v is not None and v.causality == "parameter" and v.signal_type == "Integer":
                     out.append((Port(name, v), component_seed(self.options.seed, name), "--seed"))
         for key, value in self.options.params.items():
+            if key in self._tolerance_params:
+                continue
             port = self.structure.port(key)
             if port.variable.causality not in ("parameter", "input"):
                 raise UsageError(
@@ -377,7 +414,11 @@ class Execution:
         assert self.algorithm is not None
         connected = {c.target.name for c in self.structure.connections}
         for key, (times, values) in self.options.inputs.items():
-            port = self.structure.port(key)
+            try:
+                port = self.structure.port(key)
+            except InputError as e:
+                log.warning("--input column '%s' is left out: %s", key, e)
+                continue
             if port.variable.causality not in ("input", "parameter"):
                 log.warning("--input column '%s': %s is not an input (causality %s); ignored",
                             key, port.name, port.variable.causality)  # fmt: skip
@@ -387,6 +428,7 @@ class Execution:
             continuous = port.variable.signal_type == "Real" and port.variable.variability == "continuous"
             value_at = _table(t_arr, v_arr, continuous)
             if port.component not in self.slaves:
+
                 def drive(
                     t: float, p: Port = port, f: Any = value_at, alg: FixedStepAlgorithm = self.algorithm
                 ) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ..algorithm import feedthrough_components
+from ..algorithm import component_edges, feedthrough_components
 from ..graph import feedthrough_loops, step_order
 from ..system import SystemStructure, load_system
 
@@ -20,13 +20,31 @@ def register(sub: Any) -> None:
 
 
 def _fmt(x: object) -> str:
-    return "" if x is None else str(x)
+    """Return a value as it reads best: a number's shortest repr (``0.3``, not ``0.29999999999999999``)."""
+    if x is None:
+        return ""
+    if isinstance(x, float):
+        return repr(x)
+    if isinstance(x, str):
+        try:
+            f = float(x)
+        except ValueError:
+            return x
+        if x.strip().lstrip("+-").isdigit():
+            return str(int(x))
+        return repr(f)
+    return str(x)
 
 
 def run(args: argparse.Namespace) -> int:
     """Print the report."""
     s = load_system(args.system)
-    print(f"System '{s.name}' ({s.path})")
+    kind = (
+        f"SSP {s.ssd.version}"
+        if s.ssd is not None
+        else f"FMI {next(iter(s.components.values())).model.fmi_version}"
+    )
+    print(f"System '{s.name}' ({args.system}, {kind})")
     if s.ssd is not None:
         de = s.ssd.default_experiment
         m = s.ssd.master
@@ -38,16 +56,27 @@ def run(args: argparse.Namespace) -> int:
     for name, c in s.components.items():
         md = c.model
         step = c.step_size or md.default_step
+        iface = "model exchange, integrated by cosim" if c.interface == "ModelExchange" else "co-simulation"
         print(
-            f"\nComponent '{name}': {c.source} (FMI {md.fmi_version}, {md.generation_tool or 'unknown tool'})"
+            f"\nComponent '{name}': {c.source} (FMI {md.fmi_version} {iface}, "
+            f"{md.generation_tool or 'unknown tool'})"
         )
         print(f"  step {_fmt(step) or 'base'} s; guid {md.guid}; sha256 {md.sha256[:16]}")
         print(f"  {'variable':32} {'causality':12} {'type':9} {'unit':8} {'start':>10} {'min':>8} {'max':>8}")
         for v in md.variables:
+            name_ = v.name + (f"[{'x'.join(map(str, v.shape))}]" if v.shape else "")
             print(
-                f"  {v.name:32} {v.causality:12} {v.type:9} {_fmt(v.unit):8} {_fmt(v.start):>10} "
+                f"  {name_:32} {v.causality:12} {v.type:9} {_fmt(v.unit):8} {_fmt(v.start):>10} "
                 f"{_fmt(v.min):>8} {_fmt(v.max):>8}"
             )
+    if s.system_inputs or s.system_outputs:
+        print(f"\nSystem connectors of '{s.system_name}':")
+        for p in s.system_inputs.values():
+            v = p.variable
+            print(f"  {v.name:32} {v.causality:12} {v.type:9} {_fmt(v.unit)}")
+        for out in s.system_outputs:
+            v = out.target.variable
+            print(f"  {v.name:32} {'output':12} {v.type:9} <- {out.source.name}")
     _connections(s)
     _schedule(s)
     return 0
@@ -62,15 +91,12 @@ def _connections(s: SystemStructure) -> None:
     if s.parameters:
         print("\nParameters:")
         for a in s.parameters:
-            print(f"  {a.port.name} = {a.value!r}   ({a.origin})")
+            print(f"  {a.port.name} = {_fmt(a.value)}   ({a.origin})")
 
 
 def _schedule(s: SystemStructure) -> None:
     names = list(s.components)
-    edges: dict[str, set[str]] = {n: set() for n in names}
-    for c in s.connections:
-        if c.source.component != c.target.component:
-            edges[c.source.component].add(c.target.component)
+    edges = component_edges(s)
     order, delayed = step_order(names, edges, feedthrough_components(s))
     print("\nGauss-Seidel order: " + " -> ".join(order))
     if delayed:
@@ -90,3 +116,7 @@ def _schedule(s: SystemStructure) -> None:
         print("\nProblems:")
         for problem in s.problems:
             print(f"  {problem}")
+    if s.warnings:
+        print("\nWarnings (read anyway):")
+        for w in s.warnings:
+            print(f"  {w}")

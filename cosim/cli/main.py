@@ -6,6 +6,7 @@ import argparse
 import logging
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 from .. import __version__
 from ..errors import CosimError
@@ -25,10 +26,30 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"cosim {__version__}")
     p.add_argument("--debug", action="store_true", help="show tracebacks and FMU debug logging")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar, warnings only")
-    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    # the same switches after the subcommand (`cosim run X --debug`), without overriding the
+    # global ones when they are not given there
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+    common.add_argument(
+        "--quiet", "-q", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS
+    )
+    sub = _WithParents(p.add_subparsers(dest="command", required=True, metavar="COMMAND"), [common])
     for mod in (run, validate, inspect, build, plot):
         mod.register(sub)
     return p
+
+
+class _WithParents:
+    """A subparsers action whose every subcommand also takes the global switches."""
+
+    def __init__(self, action: Any, parents: list[argparse.ArgumentParser]) -> None:
+        self.action = action
+        self.parents = parents
+
+    def add_parser(self, name: str, **kw: Any) -> argparse.ArgumentParser:
+        kw["parents"] = [*kw.get("parents", []), *self.parents]
+        parser: argparse.ArgumentParser = self.action.add_parser(name, **kw)
+        return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -50,6 +71,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("cosim: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader of our output went away (`cosim inspect X | head`)
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except Exception as e:  # an internal error: say so, and how to see more
         if args.debug:
             raise

@@ -25,9 +25,9 @@ def register(sub: Any) -> None:
     """Add the ``run`` subcommand."""
     p = sub.add_parser("run", help="simulate a system (.ssp, folder, .ssd) or a single FMU")
     p.add_argument("system", help="SYSTEM.ssp, a folder with SystemStructure.ssd, or MODEL.fmu")
-    p.add_argument("--start-time", type=float)
-    p.add_argument("--stop-time", type=float)
-    p.add_argument("--step-size", type=float, help="base step in seconds")
+    p.add_argument("--start-time", type=_finite, metavar="T")
+    p.add_argument("--stop-time", type=_finite, metavar="T")
+    p.add_argument("--step-size", type=_positive, metavar="H", help="base step in seconds (> 0)")
     p.add_argument("--output", "-o", type=Path, help="recording: FILE.mcap (default) or FILE.csv")
     p.add_argument(
         "--param",
@@ -45,7 +45,14 @@ def register(sub: Any) -> None:
         metavar="NAMES",
         help="extra variables to record, comma-separated (globs; locals and states too)",
     )
-    p.add_argument("--interval", type=float, help="recording interval in seconds")
+    p.add_argument("--interval", type=_positive, metavar="S", help="recording interval in seconds (> 0)")
+    p.add_argument(
+        "--tolerance",
+        type=_positive,
+        metavar="RTOL",
+        help="relative tolerance of the model-exchange FMUs' integrator (default: the SSD's annotation, "
+        "the FMU's DefaultExperiment, or 1e-6); per component: --param COMP.tolerance=RTOL",
+    )
     p.add_argument("--input", type=Path, metavar="IN.csv", help="drive inputs from a CSV table")
     p.add_argument("--no-check-finite", action="store_true", help="do not stop on NaN/Inf signals")
     p.add_argument(
@@ -81,6 +88,25 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
+def _positive(text: str) -> float:
+    x = _finite(text)
+    if not x > 0:
+        raise argparse.ArgumentTypeError(f"{text} is not a positive number of seconds")
+    return x
+
+
+def _finite(text: str) -> float:
+    import math
+
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if not math.isfinite(x):
+        raise argparse.ArgumentTypeError(f"{text} is not a finite number")
+    return x
+
+
 def read_input_csv(path: Path, prefix: str = "") -> dict[str, tuple[Any, Any]]:
     """Read a cross-check style input table: a ``time`` column, then one column per input."""
     try:
@@ -91,10 +117,18 @@ def read_input_csv(path: Path, prefix: str = "") -> dict[str, tuple[Any, Any]]:
     if len(rows) < 2 or not rows[0] or rows[0][0].strip().lower() != "time":
         raise InputError(f"The input file '{path}' must start with a header whose first column is 'time'.")
     header = [h.strip() for h in rows[0]]
+    words = {"true": 1.0, "false": 0.0}
+
+    def num(x: str) -> float:
+        x = x.strip()
+        return words[x.lower()] if x.lower() in words else float(x)
+
     try:
-        data = np.array([[float(x) for x in r] for r in rows[1:] if r], dtype=float)
+        data = np.array([[num(x) for x in r] for r in rows[1:] if r], dtype=float)
     except ValueError as e:
         raise InputError(f"The input file '{path}' has a non-numeric value ({e}).") from e
+    if len(data) and np.any(np.diff(data[:, 0]) < 0):
+        raise InputError(f"The input file '{path}': the time column must not decrease.")
     if data.shape[1] != len(header):
         raise InputError(f"The input file '{path}' has rows of a different length than its header.")
     return {prefix + name: (data[:, 0], data[:, j]) for j, name in enumerate(header) if j > 0}
@@ -165,6 +199,7 @@ def run(args: argparse.Namespace) -> int:
         profile=args.profile,
         range_policy=args.range_policy,
         realtime=args.realtime,
+        tolerance=args.tolerance,
     )
     out: Path = args.output or Path(f"{Path(args.system).stem}.mcap")
     recorder: Observer

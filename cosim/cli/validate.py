@@ -18,6 +18,11 @@ def register(sub: Any) -> None:
     p.add_argument("systems", nargs="+", help="SYSTEM.ssp, folders, .ssd or .fmu files")
     p.add_argument("--format", choices=["text", "json"], default="text")
     p.add_argument(
+        "--strict",
+        action="store_true",
+        help="treat a foreign file's schema problems and recoverable defects as errors",
+    )
+    p.add_argument(
         "--replace",
         action="append",
         default=[],
@@ -37,7 +42,7 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Validate each file; print the report."""
     replace = parse_replacements(args.replace, args.map)
-    reports = [validate(s, replace) for s in args.systems]
+    reports = [validate(s, replace, strict=args.strict) for s in args.systems]
     if args.format == "json":
         data = [r.to_json() for r in reports]
         print(json.dumps(data[0] if len(data) == 1 else data, indent=2))

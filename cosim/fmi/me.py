@@ -56,14 +56,16 @@ class _Cvode:
         from fmpy.sundials.cvode import CVRhsFn, CVRootFn
         from fmpy.sundials.cvode_ls import CVodeSetLinearSolver
         from fmpy.sundials.nvector_serial import NV_DATA_S, N_VDestroy_Serial, N_VNew_Serial
-        from fmpy.sundials.sundials_context import SUNContext_Create, SUNContext_Free
+        from fmpy.sundials.sundials_context import SUNContext_Create
         from fmpy.sundials.sundials_types import SUN_COMM_NULL, SUNContext, sunrealtype
         from fmpy.sundials.sunlinsol_dense import SUNLinSol_Dense
         from fmpy.sundials.sunmatrix_dense import SUNDenseMatrix
 
         self._cv = cvode
         self._destroy = N_VDestroy_Serial
-        self._ctx_free = SUNContext_Free
+        self._ctx_free = libraries.sundials_core.SUNContext_Free
+        self._ctx_free.argtypes = [ctypes.POINTER(SUNContext)]
+        self._ctx_free.restype = c_int
         self.owner = owner
         self.rtol = rtol
         self.nx = max(owner.nx, 1)  # no states: one dummy state with zero derivative
@@ -169,6 +171,7 @@ class _Cvode:
             self.mem = None
             self._destroy(self.x)
             self._destroy(self.abstol)
+            self._ctx_free(byref(self.ctx))
 
 
 class _MeIo(IoGroup):
@@ -184,8 +187,17 @@ class _MeIo(IoGroup):
         self.discrete = fmi_type not in ("Real", "Float64", "Float32") or any(
             by_vr.get(int(v)) in ("discrete", "fixed", "tunable") for v in vrs
         )
-        if self.discrete:
-            self._set = self._deferred_set
+        self._set = self._deferred_set if self.discrete else self._continuous_set
+
+    def _continuous_set(self, *args: Any) -> int:
+        """Set continuous inputs now; a changed value restarts the integrator at the next step."""
+        slave: ModelExchangeSlave = self.slave  # type: ignore[assignment]
+        vals = np.ctypeslib.as_array(self.buffer)
+        prev = slave._continuous_last.get(id(self))
+        if prev is None or not np.array_equal(prev, vals):
+            slave._continuous_last[id(self)] = vals.copy()
+            slave._inputs_changed = True
+        return int(slave._raw(self._sname)(*self._args))
 
     def _deferred_set(self, *args: Any) -> int:
         slave: ModelExchangeSlave = self.slave  # type: ignore[assignment]
@@ -237,6 +249,8 @@ class ModelExchangeSlave(Slave):
         }
         self._pending: dict[int, _MeIo] = {}
         self._discrete_last: dict[int, NDArray[Any]] = {}
+        self._continuous_last: dict[int, NDArray[Any]] = {}
+        self._inputs_changed = False
         self._mode = "loaded"
         self._solver: _Cvode | None = None
         self._next_event: float | None = None
@@ -382,8 +396,9 @@ class ModelExchangeSlave(Slave):
             self._input_event()
             if self.terminated_early:
                 return StepOutcome.TERMINATED
-        if self._solver is not None:
-            self._solver.reset(self._t)  # the inputs may have changed at the communication point
+        if self._solver is not None and self._inputs_changed:
+            self._solver.reset(self._t)  # an input jumped at the communication point
+        self._inputs_changed = False
         cur = self._t
         guard = 0
         while cur < t_end - eps:

@@ -1,0 +1,150 @@
+"""Test FMUs in C on cosim's cfmu skeleton: model exchange and co-simulation, FMI 2.0 and 3.0.
+
+Each model is a C file in ``tests/fmus/c/models`` and an interface here (a
+:class:`CModel`); :func:`build` compiles one into an FMU with the chosen FMI version and
+interfaces (``me=True, cs=False`` gives a model-exchange-only FMU, as OpenModelica
+exports by default).
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import fmpy
+
+from fmus_src.common.c_fmu import compile_shared, pack
+from fmus_src.common.cfmu.describe import CModel, CVar, defines, model_description
+
+REPO = Path(__file__).resolve().parents[2]
+MODELS = REPO / "tests/fmus/c/models"
+SKELETON = REPO / "fmus_src/common/cfmu"
+
+
+def _der(state: str) -> CVar:
+    return CVar(f"der({state})", causality="local", derivative_of=state)
+
+
+def spec(name: str) -> CModel:
+    """Return the interface of test model ``name``."""
+    if name == "bouncing_ball":
+        return CModel(
+            name,
+            [
+                CVar("h", causality="output", initial="exact", start=1.0, unit="m", description="height"),
+                _der("h"),
+                CVar("v", causality="output", initial="exact", start=0.0, unit="m/s", description="speed"),
+                _der("v"),
+                CVar("g", causality="parameter", variability="fixed", start=-9.81, unit="m/s2"),
+                CVar("e", causality="parameter", variability="tunable", start=0.7),
+                CVar("v_min", variability="constant", start=0.1, unit="m/s"),
+                CVar("z", description="event indicator: the height", indicator=True),
+            ],
+            stop_time=3.0,
+            step_size=0.01,
+        )
+    if name == "dahlquist":
+        return CModel(
+            name,
+            [
+                CVar("x", causality="output", initial="exact", start=1.0),
+                _der("x"),
+                CVar("k", causality="parameter", variability="fixed", start=1.0),
+            ],
+            stop_time=10.0,
+            step_size=0.1,
+        )
+    if name == "vanderpol":
+        return CModel(
+            name,
+            [
+                CVar("x0", causality="output", initial="exact", start=2.0),
+                _der("x0"),
+                CVar("x1", causality="output", initial="exact", start=0.0),
+                _der("x1"),
+                CVar("mu", causality="parameter", variability="fixed", start=1.0),
+            ],
+            stop_time=20.0,
+            step_size=0.1,
+        )
+    if name == "stair":
+        return CModel(
+            name,
+            [
+                CVar(
+                    "counter", "Integer", causality="output", variability="discrete", initial="exact", start=1
+                ),
+            ],
+            stop_time=10.0,
+            step_size=0.2,
+        )
+    if name == "resource":
+        return CModel(
+            name,
+            [CVar("y", "Integer", causality="output", variability="discrete", description="resources/y.txt")],
+            stop_time=1.0,
+            step_size=0.1,
+        )
+    if name == "feedthrough":
+        return CModel(
+            name,
+            [
+                CVar("u", causality="input", start=0.0),
+                CVar("y", causality="output", depends_on=("u",)),
+                CVar("x", causality="output", initial="exact", start=0.0, description="integral of u"),
+                _der("x"),
+                CVar("k", "Integer", causality="input", variability="discrete", start=0),
+                CVar("ky", "Integer", causality="output", variability="discrete", depends_on=("k",)),
+                CVar("b", "Boolean", causality="input", variability="discrete", start=False),
+                CVar("by", "Boolean", causality="output", variability="discrete", depends_on=("b",)),
+            ],
+            stop_time=2.0,
+            step_size=0.1,
+        )
+    if name == "terminator":
+        return CModel(
+            name,
+            [
+                CVar("x", causality="output", initial="exact", start=0.0),
+                _der("x"),
+                CVar("t_end", causality="parameter", variability="fixed", start=0.5),
+            ],
+            stop_time=2.0,
+            step_size=0.1,
+        )
+    if name == "gain3":
+        return CModel(
+            name,
+            [
+                CVar("u", causality="input", start=(0.0, 0.0), size=2),
+                CVar("A", causality="parameter", variability="fixed", start=(1.0, 2.0, 3.0, 4.0), size=4),
+                CVar("y", causality="output", size=2, depends_on=("u",)),
+                CVar("total", causality="output", depends_on=("u",)),
+            ],
+            me=False,
+            stop_time=1.0,
+            step_size=0.1,
+        )
+    raise KeyError(name)
+
+
+def build(name: str, out: Path, version: int = 2, *, me: bool = True, cs: bool = True, tag: str = "") -> Path:
+    """Compile test model ``name`` into ``out/<name><tag>.fmu``."""
+    m = spec(name)
+    m.me = m.me and me
+    m.cs = m.cs and cs
+    md = model_description(m, version)
+    with tempfile.TemporaryDirectory() as tmp:
+        lib = compile_shared(
+            [MODELS / f"{name}.c"],
+            Path(tmp) / f"{name}{fmpy.sharedLibraryExtension}",
+            include=[SKELETON, MODELS],
+            defines=defines(m, version),
+        )
+        fmu = pack(out / f"{name}{tag}.fmu", md.encode(), lib, name, version)
+    if name == "resource":
+        import zipfile
+
+        with zipfile.ZipFile(fmu, "a") as zf:
+            zf.writestr("resources/y.txt", "a")
+    return fmu
