@@ -28,7 +28,7 @@ lint: $(STAMP)
 test: fmus
 	$(VENV)/bin/ruff check cosim components fmus_src tests tools
 	$(VENV)/bin/mypy
-	for s in scenarios/*.ssp; do $(COSIM) validate "$$s" || exit 1; done
+	for s in scenarios/*.ssp; do $(COSIM) validate --strict "$$s" || exit 1; done
 	$(PY) -m pytest -q
 
 demo: fmus

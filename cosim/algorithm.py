@@ -254,6 +254,9 @@ class FixedStepAlgorithm:
         # every output of every component gets a slot, component by component, so each
         # component's Real outputs are one contiguous slice
         sources = {c.source.name for c in connections}
+        sources |= {
+            f"{c.source.component}.{c.source.variable.array}" for c in connections if c.source.variable.array
+        }
         for name in self.order:
             info = self.structure.components[name]
             for v in info.model.variables:
@@ -341,7 +344,12 @@ class FixedStepAlgorithm:
                     f"Connection {c.source.name} -> {c.target.name} joins a {st} output to a "
                     f"{tv.signal_type} input; connect variables of one type."
                 )
-            width = self.table.width[c.source.name]
+            width = self.table.width.get(c.source.name, 1)
+            if tv.array:
+                raise SimulationError(
+                    f"Connection {c.source.name} -> {c.target.name} feeds one element of the array input "
+                    f"'{tv.array}'; cosim sets an array input whole: connect the whole array (same shape)."
+                )
             tw = n_elements(tv)
             if tw != width:
                 raise SimulationError(

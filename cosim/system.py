@@ -76,8 +76,8 @@ class ComponentInfo:
     isolate: bool = False
 
     def port(self, name: str) -> Port:
-        """Return the port for FMU variable ``name``, naming the component on error."""
-        v = self.model.by_name.get(name)
+        """Return the port for FMU variable ``name`` (or an array element), naming the component on error."""
+        v = self.model.find(name)
         if v is None:
             raise InputError(
                 f"Component '{self.name}' (FMU '{self.model.path.name}') has no variable "
@@ -310,8 +310,10 @@ class _Resolver:
                 )
             refs[r.name] = found
         for conn in system.connections:
-            start = self._endpoint(conn.start_element, conn.start_connector, prefix, system, refs)
-            end = self._endpoint(conn.end_element, conn.end_connector, prefix, system, refs)
+            sc = _indexed(conn.start_connector, conn.start_indices)
+            ec = _indexed(conn.end_connector, conn.end_indices)
+            start = self._endpoint(conn.start_element, sc, prefix, system, refs)
+            end = self._endpoint(conn.end_element, ec, prefix, system, refs)
             rs, re_ = self._role(start, sp), self._role(end, sp)
             if rs == "sink" and re_ == "source":
                 start, end = end, start
@@ -326,7 +328,7 @@ class _Resolver:
         kind = self.node_kind.get(owner)
         if owner in self.components:
             info = self.components[owner]
-            v = info.model.by_name.get(con)
+            v = info.model.find(con)
             k = info.connectors.get(con)
             what = v.causality if v is not None else (k.kind if k is not None else "")
             if what in _SOURCE_CAUSALITIES:
@@ -422,7 +424,7 @@ class _Resolver:
                 raise SspError(f"'{self.file}': '{comp}.{con}' is not a component variable.")
             return p
         info = self.components[comp]
-        v = info.model.by_name.get(con)
+        v = info.model.find(con)
         if v is None:
             raise SspError(
                 f"'{self.file}': a connection uses '{comp}.{con}', but FMU "
@@ -705,6 +707,11 @@ def _interface(implementation: str, model: FmuModel, name: str, file: str) -> st
             "let cosim integrate it."
         )
     return "CoSimulation" if model.has_cs else "ModelExchange"
+
+
+def _indexed(connector: str, indices: tuple[int, ...]) -> str:
+    """Name one element of an array connector, as an SSP 2.0 connection's indices select it."""
+    return f"{connector}[{','.join(map(str, indices))}]" if indices else connector
 
 
 def _show(node: Node) -> str:

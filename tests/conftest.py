@@ -78,3 +78,21 @@ def product_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         g, "pressure_gauge", [g / "pressure_gauge.c", REPO / "fmus_src/common/fmi3_stubs.c"], out, 3
     )
     return fmus
+
+
+@pytest.fixture(scope="session")
+def cfmu(tmp_path_factory: pytest.TempPathFactory):
+    """Build (once) a C test model of tests/fmus/c/models: ``cfmu("bouncing_ball", 3, cs=False)``."""
+    from fmus.cmodels import build
+
+    out = tmp_path_factory.mktemp("cfmus")
+    built: dict[tuple[str, int, bool, bool, str], Path] = {}
+
+    def get(name: str, version: int = 2, *, me: bool = True, cs: bool = True, **kw: object) -> Path:
+        key = (name, version, me, cs, repr(sorted(kw.items())))
+        if key not in built:
+            tag = f"_{version}{'me' if me else ''}{'cs' if cs else ''}_{len(built)}"
+            built[key] = build(name, out, version, me=me, cs=cs, tag=tag, **kw)  # type: ignore[arg-type]
+        return built[key]
+
+    return get

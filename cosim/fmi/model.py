@@ -131,6 +131,33 @@ class FmuModel:
         """Whether the FMU has a model-exchange interface."""
         return self.me_identifier is not None
 
+    def find(self, name: str) -> Variable | None:
+        """Return the variable called ``name``, or one element of an FMI 3.0 array (``y[2]``, ``A[1,2]``).
+
+        Element indices are 1-based and row-major, as cosim records them.
+        """
+        v = self.by_name.get(name)
+        if v is not None or not name.endswith("]") or "[" not in name:
+            return v
+        base, _, idx = name[:-1].rpartition("[")
+        arr = self.by_name.get(base)
+        if arr is None or not arr.shape:
+            return None
+        try:
+            index = [int(i) for i in idx.split(",")]
+        except ValueError:
+            return None
+        if len(index) != len(arr.shape) or any(
+            not 1 <= i <= d for i, d in zip(index, arr.shape, strict=True)
+        ):
+            return None
+        flat = 0
+        for i, d in zip(index, arr.shape, strict=True):
+            flat = flat * d + (i - 1)
+        import dataclasses
+
+        return dataclasses.replace(arr, name=name, shape=(), array=base, index=flat)
+
     def enumeration_items(self, name: str) -> dict[str, int]:
         """Return the items (name -> value) of an Enumeration variable's declared type."""
         for mv in self.description.modelVariables:
@@ -189,24 +216,144 @@ def _check_xml(directory: Path, path: Path) -> None:
 
 
 def _read(directory: Path, path: Path) -> tuple[ModelDescription, tuple[str, ...]]:
+    """Read the modelDescription: validated; else leniently; else after repairing its defects.
+
+    A defect the master can work around without risk (an illegal causality/variability
+    pair, a dangling declaredType or ModelStructure index) is repaired in a copy, with a
+    warning, and the FMU runs. A defect that would make the master address the wrong
+    memory or function (no value reference, no model identifier) is refused.
+    """
     _check_xml(directory, path)
     try:
         return _fmpy_read(str(directory), validate=True), ()
     except Exception as first:  # fmpy raises plain exceptions; re-read leniently
         problems = tuple(getattr(first, "problems", None) or [str(first)])
+    try:
+        md = _fmpy_read(str(directory), validate=False)
+    except Exception as e:
+        md, repairs = _read_repaired(directory, path, e)
+        problems = (*problems, *repairs)
+    _refuse_dangerous(md, path)
+    log.warning(
+        "FMU '%s': the modelDescription does not validate (%s); running it anyway.",
+        path.name,
+        "; ".join(problems[:3]),
+    )
+    return md, problems
+
+
+def _refuse_dangerous(md: ModelDescription, path: Path) -> None:
+    """Refuse what running would get wrong silently: FMI 3.0 variables sharing a value reference."""
+    if not (md.fmiVersion or "").startswith("3"):
+        return  # FMI 1.0/2.0: variables of one type sharing a value reference are aliases
+    seen: dict[int, str] = {}
+    for v in md.modelVariables:
+        vr = int(v.valueReference)
+        if vr in seen:
+            raise ModelDescriptionError(
+                f"The modelDescription.xml of FMU '{path}' gives variables '{seen[vr]}' and '{v.name}' the "
+                f"same valueReference {vr}; FMI 3.0 has no aliases, so setting one would change the other. "
+                "cosim refuses to run it: regenerate the FMU with its exporting tool or ask its supplier."
+            )
+        seen[vr] = v.name
+
+
+#: legal variabilities per causality (FMI 2.0 and 3.0), the first the one a repair picks
+_LEGAL = {
+    "parameter": ("fixed", "tunable"),
+    "calculatedParameter": ("fixed", "tunable"),
+    "structuralParameter": ("fixed", "tunable"),
+    "input": ("continuous", "discrete"),
+    "output": ("continuous", "discrete", "constant"),
+    "local": ("continuous", "discrete", "constant", "fixed", "tunable"),
+    "independent": ("continuous",),
+}
+_REAL_TYPES = {"Real", "Float64", "Float32"}
+
+
+def _read_repaired(directory: Path, path: Path, error: Exception) -> tuple[ModelDescription, list[str]]:
+    import tempfile
+
+    from lxml import etree
+
+    root = parse_xml((directory / "modelDescription.xml").read_bytes(), f"{path}!/modelDescription.xml")
+    repairs: list[str] = []
+    fatal: list[str] = []
+    v3 = (root.get("fmiVersion") or "").startswith("3")
+    if v3:
+        variables = [e for e in root.iterfind("ModelVariables/*") if isinstance(e.tag, str)]
+    else:
+        variables = list(root.iterfind("ModelVariables/ScalarVariable"))
+    types = {t.get("name") for t in root.iterfind("TypeDefinitions/*")}
+    for i, var in enumerate(variables):
+        name = var.get("name") or f"#{i + 1}"
+        vr = var.get("valueReference")
+        if vr is None or not vr.strip().isdigit():
+            fatal.append(f"variable '{name}' (line {var.sourceline}) has no valid valueReference ('{vr}')")
+        tag = var.tag if v3 else next((c.tag for c in var if isinstance(c.tag, str)), "Real")
+        causality = var.get("causality", "local")
+        variability = var.get("variability")
+        legal = _LEGAL.get(causality)
+        if legal is not None and variability is not None and variability not in legal:
+            new = legal[0]
+            if causality in ("input", "output") and tag not in _REAL_TYPES and "discrete" in legal:
+                new = "discrete"
+            var.set("variability", new)
+            if var.get("initial") is not None and causality in ("input",):
+                del var.attrib["initial"]
+            repairs.append(
+                f"variable '{name}' (line {var.sourceline}): causality='{causality}' with variability="
+                f"'{variability}' is illegal; read as variability='{new}'"
+            )
+        holder = var if v3 else next((c for c in var if isinstance(c.tag, str)), None)
+        if holder is not None and holder.get("declaredType") and holder.get("declaredType") not in types:
+            repairs.append(
+                f"variable '{name}': declaredType '{holder.get('declaredType')}' is not defined; ignored"
+            )
+            del holder.attrib["declaredType"]
+    if not v3:
+        n = len(variables)
+        for u in root.iterfind("ModelStructure/*/Unknown"):
+            idx = u.get("index", "")
+            if not idx.isdigit() or not 1 <= int(idx) <= n:
+                repairs.append(f"ModelStructure lists index '{idx}', which is no variable; dropped")
+                u.getparent().remove(u)
+                continue
+            deps = u.get("dependencies")
+            if deps is not None:
+                kept = [d for d in deps.split() if d.isdigit() and 1 <= int(d) <= n]
+                if len(kept) != len(deps.split()):
+                    repairs.append(f"ModelStructure: dependencies of index {idx} name no variable; dropped")
+                    u.set("dependencies", " ".join(kept))
+                    if u.get("dependenciesKind"):
+                        del u.attrib["dependenciesKind"]
+        for sv in variables:
+            holder = next((c for c in sv if isinstance(c.tag, str)), None)
+            der = holder.get("derivative") if holder is not None else None
+            if holder is not None and der is not None and (not der.isdigit() or not 1 <= int(der) <= n):
+                repairs.append(f"variable '{sv.get('name')}': derivative='{der}' names no variable; dropped")
+                del holder.attrib["derivative"]
+    if not any(root.find(k) is not None and root.find(k).get("modelIdentifier") for k in
+               ("CoSimulation", "ModelExchange")):  # fmt: skip
+        fatal.append("no CoSimulation or ModelExchange element with a modelIdentifier")
+    if fatal or not repairs:
+        what = "; ".join(fatal) if fatal else str(error)
+        raise ModelDescriptionError(
+            f"The modelDescription.xml of FMU '{path}' cannot be used: {what}. The FMU is malformed in a way "
+            "cosim does not work around (running it could address the wrong variables); regenerate it with "
+            "its exporting tool or ask its supplier."
+        ) from error
+    with tempfile.TemporaryDirectory() as tmp:
+        fixed = Path(tmp) / "modelDescription.xml"
+        fixed.write_bytes(etree.tostring(root, xml_declaration=True, encoding="UTF-8"))
         try:
-            md = _fmpy_read(str(directory), validate=False)
+            md = _fmpy_read(str(fixed), validate=False)
         except Exception as e:
             raise ModelDescriptionError(
-                f"The modelDescription.xml of FMU '{path}' cannot be read: {e}. The FMU is "
-                "malformed; regenerate it with its exporting tool."
+                f"The modelDescription.xml of FMU '{path}' cannot be read even after repairing "
+                f"{len(repairs)} defect(s) ({repairs[0]}): {e}. Regenerate it with its exporting tool."
             ) from e
-        log.warning(
-            "FMU '%s': the modelDescription does not validate (%s); running it anyway.",
-            path.name,
-            "; ".join(problems[:3]),
-        )
-        return md, problems
+    return md, repairs
 
 
 def _units(md: ModelDescription) -> dict[str, Unit]:

@@ -112,6 +112,20 @@ def spec(name: str) -> CModel:
             stop_time=2.0,
             step_size=0.1,
         )
+    if name == "bracket":
+        return CModel(
+            name,
+            [
+                CVar("u[1]", causality="input", start=0.0),
+                CVar("u[2]", causality="input", start=0.0),
+                CVar("outputs[1]", causality="output", depends_on=("u[1]",)),
+                CVar("outputs[2]", causality="output", depends_on=("u[2]",)),
+                CVar("outputs1", causality="output", depends_on=(), description="not outputs[1]"),
+            ],
+            me=False,
+            stop_time=1.0,
+            step_size=0.1,
+        )
     if name == "gain3":
         return CModel(
             name,
@@ -128,12 +142,30 @@ def spec(name: str) -> CModel:
     raise KeyError(name)
 
 
-def build(name: str, out: Path, version: int = 2, *, me: bool = True, cs: bool = True, tag: str = "") -> Path:
-    """Compile test model ``name`` into ``out/<name><tag>.fmu``."""
+def build(
+    name: str,
+    out: Path,
+    version: int = 2,
+    *,
+    me: bool = True,
+    cs: bool = True,
+    tag: str = "",
+    variable_step: bool = True,
+    edit: tuple[str, str] | None = None,
+) -> Path:
+    """Compile test model ``name`` into ``out/<name><tag>.fmu``.
+
+    ``variable_step=False`` declares canHandleVariableCommunicationStepSize="false";
+    ``edit`` replaces one piece of the modelDescription (to make a defective FMU).
+    """
     m = spec(name)
     m.me = m.me and me
     m.cs = m.cs and cs
+    m.can_handle_variable_step = variable_step
     md = model_description(m, version)
+    if edit is not None:
+        assert edit[0] in md, edit[0]
+        md = md.replace(*edit)
     with tempfile.TemporaryDirectory() as tmp:
         lib = compile_shared(
             [MODELS / f"{name}.c"],

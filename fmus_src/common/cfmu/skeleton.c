@@ -500,11 +500,11 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     return get_ints(I, vr, n, (int32_t *)v);
 }
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
-    bool tmp[64];
+    bool tmp[64] = {0};
     if (!allowed(I, "fmi2GetBoolean", GET_MASK)) return fmi2Error;
     if (n > 64) return fmi2Error;
     Status st = get_bools(I, vr, n, tmp);
-    for (size_t k = 0; k < n; k++) v[k] = tmp[k];
+    for (size_t k = 0; k < n && k < 64; k++) v[k] = tmp[k];
     return st;
 }
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {
