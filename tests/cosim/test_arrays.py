@@ -86,7 +86,7 @@ def test_array_of_another_shape_is_refused_clearly(tmp_path, cfmu):
         '<ssd:Connection startElement="a" startConnector="A" endElement="b" endConnector="u"/>',
         "shape",
     )
-    with pytest.raises(SimulationError, match="4 value.*to 2.*same shape"):
+    with pytest.raises(SimulationError, match=r"4 value.*to 2.*same shape"):
         cosim.simulate(ssp)
 
 

@@ -37,7 +37,7 @@ def test_stop_time_not_a_multiple_of_the_step_is_reached(cfmu, tmp_path):
     out = tmp_path / "d.csv"
     assert main(["run", str(cfmu("dahlquist", 2, me=False)), "--stop-time", "12.5664", "--step-size", "0.1",
                  "-o", str(out)]) == 0  # fmt: skip
-    header, data = _rows(out)
+    _header, data = _rows(out)
     assert data[-1, 0] == pytest.approx(12.5664)  # a last, shorter step
     assert data[-2, 0] == pytest.approx(12.5)
     assert data[-1, 1] == pytest.approx(math.exp(-12.5664), rel=1e-6)
@@ -52,7 +52,9 @@ def test_fixed_step_fmu_ends_short_with_a_note(cfmu, tmp_path):
 
 @pytest.mark.parametrize("version", [2, 3])
 def test_fmu_that_asks_to_terminate_ends_the_run_cleanly(cfmu, tmp_path, version):
-    fmu = cfmu("terminator", version, me=False)  # co-simulation: Discard + fmi2Terminated / terminateSimulation
+    fmu = cfmu(
+        "terminator", version, me=False
+    )  # co-simulation: Discard + fmi2Terminated / terminateSimulation
     out = tmp_path / f"t{version}.mcap"
     assert main(["run", str(fmu), "--stop-time", "2", "--step-size", "0.1", "-o", str(out)]) == 0
     summary = json.loads(out.with_name(out.stem + ".summary.json").read_text())
@@ -110,7 +112,9 @@ def test_bad_numbers_are_usage_errors(cfmu, argv, capsys):
 def test_debug_after_the_subcommand(cfmu, tmp_path):
     out = tmp_path / "x.csv"
     assert main(["run", str(cfmu("dahlquist", 2)), "--debug", "-o", str(out), "--stop-time", "0.2"]) == 0
-    assert main(["--quiet", "run", str(cfmu("dahlquist", 2)), "-q", "-o", str(out), "--stop-time", "0.2"]) == 0
+    assert (
+        main(["--quiet", "run", str(cfmu("dahlquist", 2)), "-q", "-o", str(out), "--stop-time", "0.2"]) == 0
+    )
 
 
 def test_inspect_shows_shortest_values_and_the_file_given(fmus, tmp_path, capsys):

@@ -25,7 +25,8 @@ NS = (
 
 def ssd(body: str, version: str = "1.0", extra: str = "", name: str = "x") -> str:
     return (
-        f'<?xml version="1.0"?>\n<ssd:SystemStructureDescription {NS} {extra} name="{name}" version="{version}">'
+        f'<?xml version="1.0"?>\n<ssd:SystemStructureDescription {NS} {extra} name="{name}" '
+        f'version="{version}">'
         f"{body}</ssd:SystemStructureDescription>"
     )
 
@@ -63,7 +64,8 @@ def oms_system(tmp_path, fmus, name="oms"):
         '<ssd:ParameterBindings><ssd:ParameterBinding source="resources/root.ssv"/></ssd:ParameterBindings>'
         '<ssd:Elements><ssd:System name="foo"><ssd:Connectors>'
         '<ssd:Connector name="F_cref" kind="parameter"><ssc:Real/></ssd:Connector></ssd:Connectors>'
-        '<ssd:Annotations><ssc:Annotation type="org.openmodelica"><oms:Annotations><oms:SimulationInformation>'
+        '<ssd:Annotations><ssc:Annotation type="org.openmodelica"><oms:Annotations>'
+        "<oms:SimulationInformation>"
         '<oms:VariableStepSolver description="cvode" relativeTolerance="0.0001"/>'
         "</oms:SimulationInformation></oms:Annotations></ssc:Annotation></ssd:Annotations></ssd:System>"
         f"{lin()}</ssd:Elements>"
@@ -73,7 +75,8 @@ def oms_system(tmp_path, fmus, name="oms"):
         '<ssd:Connection startElement="" startConnector="Input_cref" endElement="lin" endConnector="u"/>'
         '<ssd:Connection startElement="lin" startConnector="y" endElement="" endConnector="Output_cref"/>'
         "</ssd:Connections>"
-        '<ssd:Annotations><ssc:Annotation type="org.openmodelica"><oms:Annotations><oms:SimulationInformation>'
+        '<ssd:Annotations><ssc:Annotation type="org.openmodelica"><oms:Annotations>'
+        "<oms:SimulationInformation>"
         '<oms:FixedStepMaster description="oms-ma" stepSize="0.001000" absoluteTolerance="0.000100" '
         'relativeTolerance="0.000100"/></oms:SimulationInformation></oms:Annotations></ssc:Annotation>'
         "</ssd:Annotations></ssd:System>"
@@ -120,7 +123,7 @@ def test_cli_record_and_csv_of_system_outputs(tmp_path, fmus):
 def test_reversed_connection_follows_the_kinds(tmp_path, fmus):
     body = (
         '<ssd:System name="s"><ssd:Elements>'
-        f'{lin("a")}{lin("b")}</ssd:Elements><ssd:Connections>'
+        f"{lin('a')}{lin('b')}</ssd:Elements><ssd:Connections>"
         # written from the input to the output: SSP gives start and end no direction
         '<ssd:Connection startElement="b" startConnector="u" endElement="a" endConnector="y"/>'
         "</ssd:Connections></ssd:System>"
@@ -136,12 +139,14 @@ def test_ssp_2_0_reads_runs_and_validates(tmp_path, fmus, capsys):
         '<ssd:Component name="a" source="resources/linear.fmu" implementation="any">'
         '<ssd:Connectors><ssd:Connector name="y" kind="output"><ssc:Float64 unit="m"/>'
         '<ssd:ConnectorGeometry x="1" y="0.5"/></ssd:Connector></ssd:Connectors>'
-        '<ssd:Annotations><ssc:Annotation type="com.example">some text <x:note xmlns:x="urn:x"/></ssc:Annotation>'
+        '<ssd:Annotations><ssc:Annotation type="com.example">some text <x:note xmlns:x="urn:x"/>'
+        "</ssc:Annotation>"
         "</ssd:Annotations></ssd:Component>"
         '<ssd:Component name="b" source="resources/linear.fmu"><ssd:Connectors>'
         '<ssd:Connector name="u" kind="input"><ssc:Float64 unit="m"/></ssd:Connector></ssd:Connectors>'
         "</ssd:Component></ssd:Elements>"
-        '<ssd:Connections><ssd:Connection startElement="a" startConnector="y" endElement="b" endConnector="u"/>'
+        '<ssd:Connections><ssd:Connection startElement="a" startConnector="y" endElement="b" '
+        'endConnector="u"/>'
         "</ssd:Connections></ssd:System>"
         '<ssd:Units><ssc:Unit name="m"><ssc:BaseUnit m="1"/></ssc:Unit></ssd:Units>'
         '<ssd:DefaultExperiment startTime="0" stopTime="1"/>'
@@ -215,7 +220,7 @@ def test_ssm_entry_with_empty_source_maps_nothing(tmp_path, fmus):
 def test_signal_dictionary_carries_a_signal(tmp_path, fmus):
     body = (
         '<ssd:System name="s"><ssd:Elements>'
-        f'{lin("a")}{lin("b")}'
+        f"{lin('a')}{lin('b')}"
         '<ssd:SignalDictionaryReference name="busref" dictionary="bus"><ssd:Connectors>'
         '<ssd:Connector name="sig" kind="inout"><ssc:Real/></ssd:Connector></ssd:Connectors>'
         "</ssd:SignalDictionaryReference></ssd:Elements>"
@@ -259,7 +264,7 @@ def test_component_that_is_another_ssd(tmp_path, fmus):
 def test_component_without_source_is_refused_clearly(tmp_path, fmus):
     body = '<ssd:System name="s"><ssd:Elements><ssd:Component name="ghost"/></ssd:Elements></ssd:System>'
     ssp = make_ssp(tmp_path / "ghost", ssd(body, version="2.0"), {})
-    with pytest.raises(SspError, match="ghost.*no source attribute.*placeholder"):
+    with pytest.raises(SspError, match=r"ghost.*no source attribute.*placeholder"):
         cosim.load(ssp)
 
 

@@ -80,7 +80,7 @@ def test_stair_counts_by_time_events(cfmu, version):
     r = cosim.simulate(cfmu("stair", version, cs=False), stop_time=10.0, step_size=0.2)
     t, n = r["stair.time"], r["stair.counter"]
     # the time event at each whole second is handled at that communication point
-    assert list(n) == [int(math.floor(x + 1e-9)) + 1 for x in t]
+    assert list(n) == [math.floor(x + 1e-9) + 1 for x in t]
     assert n[-1] == 11
 
 
@@ -144,7 +144,23 @@ def test_implementation_attribute_selects_model_exchange(cfmu, tmp_path):
 def test_cli_runs_a_model_exchange_only_fmu_to_csv(cfmu, tmp_path, capsys):
     out = tmp_path / "bb.csv"
     fmu = cfmu("bouncing_ball", 3, cs=False)
-    assert main(["run", str(fmu), "--stop-time", "3", "--step-size", "0.01", "-o", str(out), "--tolerance", "1e-8"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                str(fmu),
+                "--stop-time",
+                "3",
+                "--step-size",
+                "0.01",
+                "-o",
+                str(out),
+                "--tolerance",
+                "1e-8",
+            ]
+        )
+        == 0
+    )
     rows = out.read_text().splitlines()
     assert rows[0] == '"time","h","v"'
     assert float(rows[-1].split(",")[0]) == pytest.approx(3.0)
