@@ -9,7 +9,7 @@ STAMP   = $(VENV)/.installed
 
 all: fmus
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml setup.py cosim/native/*.c
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[mission,dev]'

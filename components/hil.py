@@ -12,6 +12,11 @@ Protocol (little endian, one datagram each way per step):
 - request  ``CSM1`` u32 seq, f64 t, f64 dt, 8 x f64 thrust setpoint (N), f64 rho (kg/m3),
   6 x f64 body velocity (m/s, rad/s)
 - reply    ``CSR1`` u32 seq, f64 t, 8 x f64 thrust (N), 8 x f64 rotor speed (rev/s), f64 power (W)
+- stop     ``CSS1`` u32 seq: the run is over (or stopped by a fault): the board brings every
+  thruster to zero and answers ``CSA1`` u32 seq
+
+The board is fail-safe on its own side too: with no request for ``watchdog`` seconds (the
+master died, the link broke) it stops the thrusters, as a real controller board must.
 
 A reply carries the request's sequence number; late replies to older requests are
 dropped. No reply within ``timeout`` leaves the last values in place and raises the stale
@@ -33,6 +38,7 @@ __all__ = ["REQUEST", "REPLY", "BoardClient", "BoardTimeout", "serve"]
 
 REQUEST = struct.Struct("<4sIdd8dd6d")
 REPLY = struct.Struct("<4sId8d8dd")
+STOP = struct.Struct("<4sI")
 N = 8
 
 
@@ -62,8 +68,22 @@ class BoardClient:
         self.last_ok = time.monotonic()
 
     def close(self) -> None:
-        """Close the socket."""
-        self.sock.close()
+        """Tell the board to stop the thrusters (a few tries, answered or not), then close."""
+        try:
+            for _ in range(3):
+                self.seq = (self.seq + 1) & 0xFFFFFFFF
+                self.sock.sendto(STOP.pack(b"CSS1", self.seq), (self.host, self.port))
+                self.sock.settimeout(0.05)
+                try:
+                    data = self.sock.recv(REPLY.size + 16)
+                except (TimeoutError, ConnectionRefusedError):
+                    continue
+                if len(data) == STOP.size and STOP.unpack(data) == (b"CSA1", self.seq):
+                    break
+        except OSError:
+            pass
+        finally:
+            self.sock.close()
 
     def exchange(self, t: float, dt: float, setpoints: list[float], rho: float, nu: list[float]) -> None:
         """Send this step's request and wait up to ``timeout`` for its reply."""
@@ -104,25 +124,47 @@ class BoardClient:
             )
 
 
-def serve(port: int, host: str = "127.0.0.1", delay: float = 0.0, ready: bool = True) -> None:
+def serve(
+    port: int, host: str = "127.0.0.1", delay: float = 0.0, ready: bool = True, watchdog: float = 0.5
+) -> None:
     """Run the emulated thruster controller board until killed.
 
     Each request advances the rotor model of :class:`components.thrusters.Thrusters` by
     the request's ``dt`` with its setpoints, density and velocity, and answers with the
     thrust, rotor speeds and power (after ``delay`` seconds, to emulate processing time).
+    A stop request, or no request for ``watchdog`` seconds, stops every thruster.
     """
     from components.thrusters import Thrusters
 
     model = Thrusters()
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind((host, port))
+    sock.settimeout(watchdog)
     if ready:
         print(f"thruster board emulator listening on {host}:{sock.getsockname()[1]}", flush=True)
     last_t = None
+    running = False
     while True:
-        data, addr = sock.recvfrom(REQUEST.size + 16)
+        try:
+            data, addr = sock.recvfrom(REQUEST.size + 16)
+        except TimeoutError:
+            if running:  # the master went silent: fail safe
+                model = Thrusters()
+                running = False
+                print(f"no setpoints for {watchdog:g} s: thrusters stopped (watchdog)", flush=True)
+            continue
+        if len(data) == STOP.size:
+            magic, seq = STOP.unpack(data)
+            if magic == b"CSS1":
+                model = Thrusters()
+                running = False
+                last_t = None
+                sock.sendto(STOP.pack(b"CSA1", seq), addr)
+                print("stop requested: thrusters stopped", flush=True)
+            continue
         if len(data) != REQUEST.size:
             continue
+        running = True
         magic, seq, t, dt, *rest = REQUEST.unpack(data)
         if magic != b"CSM1":
             continue

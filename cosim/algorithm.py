@@ -241,11 +241,16 @@ class FixedStepAlgorithm:
         self._init_system_values()
         self.plans = [self._plan(n, decimations[n], structure.connections) for n in self.order]
         self._by_name = {p.name: p for p in self.plans}
+        self._index = {p.name: i for i, p in enumerate(self.plans)}
         self._schedule_cache: dict[int, list[ComponentPlan]] = {}
         self.terminated_by: str | None = None
         self._native: NativeStepper | bool | None = None
         #: called with the time before every base step (drives system inputs from tables)
         self.pre_tick: list[Callable[[float], None]] = []
+        #: two int32 (the plan being stepped, and the call: 0 set, 1 step, 2 get) that a
+        #: supervisor reads to name an FMU that hangs or crashes the process; None: not kept
+        self.where: Any = None
+        self.where_address: int | None = None
         self._outputs_map = self._system_output_map()
 
     # -- planning --------------------------------------------------------------------------
@@ -479,12 +484,26 @@ class FixedStepAlgorithm:
             due = [p for p in due if tick + p.decimation <= end or not p.variable_step]
         return self._step_plans(due, tick, [(p.decimation * self.grid.h0) for p in due])
 
+    def watch(self, where: Any) -> None:
+        """Keep the slave and call in progress in ``where`` (a ctypes array of three int32)."""
+        self.where = where
+        self.where_address = ctypes.addressof(where)
+
+    def _at(self, p: ComponentPlan, what: int) -> None:
+        if self.where is not None:
+            self.where[0] = self._index[p.name]
+            self.where[1] = what
+            self.where[2] += 1
+
     def _step_plans(self, due: list[ComponentPlan], tick: int, hs: list[float]) -> bool:
         t0 = self.grid.time(tick)
         terminated = False
+        at = self._at if self.where is not None else None
         if self.algorithm == "gauss-seidel":
             for p, h in zip(due, hs, strict=True):
                 t = self.grid.time(p.done) if p.done != tick else t0
+                if at:
+                    at(p, 1)
                 for i in p.inputs:
                     i.load()
                 for f in p.overrides:
@@ -696,6 +715,7 @@ class NativeStepper:
             self.jacobi,
             *self.vectors,
             ctypes.byref(r),
+            alg.where_address,
         )
         terminated = False
         if r.terminated:

@@ -168,12 +168,39 @@ def validate(
         else:
             for prob in structure.problems:
                 report.add("resolution", prob, hint="Fix the SSD or the SSV parameter set.")
+            for comp in replace:
+                if comp in structure.components:
+                    _try_instantiate(structure, comp, report)
             known = set(ssd.warnings)
             for w in structure.warnings:
                 if w not in known:
                     report.warn("resolution", w)
             _parameter_ranges(structure, report)
     return report
+
+
+def _try_instantiate(structure: SystemStructure, comp: str, report: Report) -> None:
+    """Instantiate a replacement in a worker process: a broken binary fails there, not here."""
+    from .fmi.remote import RemoteSlave
+
+    info = structure.components[comp]
+    slave = None
+    try:
+        slave = RemoteSlave(info.model, comp, interface=info.interface, timeout=60.0)
+        slave.instantiate()
+    except CosimError as e:
+        report.add(
+            "instantiation",
+            f"the replacement FMU could not be instantiated (tried in a worker process): {e}",
+            component=comp,
+            hint="The FMU's binary is faulty or needs a library this machine lacks; ask its supplier.",
+        )
+    else:
+        report.note("instantiated", "the replacement FMU loads and instantiates (in a worker process)",
+                    component=comp)  # fmt: skip
+    finally:
+        if slave is not None:
+            slave.close()
 
 
 def _parameter_ranges(structure: SystemStructure, report: Report) -> None:

@@ -21,6 +21,8 @@ __all__ = [
     "FmiError",
     "SignalError",
     "ValidationError",
+    "FmuCrashed",
+    "FmuTimeout",
 ]
 
 
@@ -143,3 +145,52 @@ class ValidationError(CosimError):
     """Static validation found problems (exit code 1)."""
 
     exit_code = 1
+
+
+class FmuCrashed(SimulationError):
+    """An FMU hosted in a worker process (or the run's own process) died.
+
+    Parameters
+    ----------
+    instance
+        The component.
+    function
+        The FMI call that was running, e.g. ``fmi2DoStep``.
+    how
+        How it died: ``killed by signal 11 (SIGSEGV)``, ``exited with code 0``.
+    time
+        The simulated time of the failing call.
+    output
+        The last lines the process wrote to its standard error.
+    """
+
+    def __init__(
+        self, instance: str, function: str, how: str, time: float | None, output: Sequence[str] = ()
+    ) -> None:
+        self.instance, self.function, self.how, self.time = instance, function, how, time
+        self.output = list(output)
+        at = f" at t = {time:g} s" if time is not None else ""
+        text = (
+            f"Component '{instance}': its FMU died during {function}{at}: the process {how}. "
+            "The run was stopped there; every other FMU was terminated, and the recording up to the "
+            "last finished step is kept."
+        )
+        lines = [x.strip() for x in self.output if x.strip() and not x.strip().startswith("File ")]
+        if lines:
+            text += " Its last output: " + " | ".join(lines[-4:])
+        text += " The FMU is faulty: report it to its supplier with this message and the recording."
+        super().__init__(text)
+
+
+class FmuTimeout(SimulationError):
+    """An FMU call did not return within the step timeout (``--step-timeout``)."""
+
+    def __init__(self, instance: str, function: str, timeout: float, time: float | None) -> None:
+        self.instance, self.function, self.timeout, self.time = instance, function, timeout, time
+        at = f" at t = {time:g} s" if time is not None else ""
+        super().__init__(
+            f"Component '{instance}': {function}{at} did not return within the step timeout of {timeout:g} s "
+            "(--step-timeout); its process was killed. The run was stopped there; every other FMU was "
+            "terminated, and the recording up to the last finished step is kept. Raise the timeout if the "
+            "FMU is only slow."
+        )

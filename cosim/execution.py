@@ -9,11 +9,12 @@ recordings, so a run that fails at time t leaves a valid recording up to t.
 
 from __future__ import annotations
 
+import ctypes
 import logging
 import math
 import time as _time
 import zlib
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -27,9 +28,34 @@ from .ssp.annotations import Contract
 from .system import Port, SystemStructure
 from .time import TimeGrid, common_base_step, decimation
 
-__all__ = ["RunOptions", "RunResult", "Observer", "Execution", "parse_value"]
+__all__ = ["RunOptions", "RunResult", "Observer", "Execution", "parse_value", "Beacon"]
 
 log = logging.getLogger(__name__)
+
+
+class Beacon(ctypes.Structure):
+    """Where a run is, kept in memory a supervising process can read (``cosim run``).
+
+    ``phase`` is one of :attr:`PHASES`; ``component`` indexes the system's components,
+    ``where`` (during stepping) is {the plan being stepped, the call (0 set, 1 step,
+    2 get), a call counter}, written by the stepping loop itself.
+    """
+
+    _fields_ = [
+        ("tick", ctypes.c_int64),
+        ("time", ctypes.c_double),
+        ("phase", ctypes.c_int32),
+        ("component", ctypes.c_int32),
+        ("where", ctypes.c_int32 * 3),
+        ("pad", ctypes.c_int32),
+    ]
+    PHASES = ("loading", "instantiating", "initializing", "stepping", "terminating", "done")
+
+    def at(self, phase: str, component: int = -1) -> None:
+        """Record the phase (and component) the run enters."""
+        self.phase = self.PHASES.index(phase)
+        self.component = component
+        self.where[2] += 1
 
 
 @dataclass
@@ -60,6 +86,14 @@ class RunOptions:
     #: relative tolerance of model-exchange FMUs: one value for all, or per component
     tolerance: float | None = None
     tolerances: Mapping[str, float] = field(default_factory=dict)
+    #: components hosted in worker processes of their own ("all" for every one); the SSD's
+    #: ``cosim:Component isolate="true"`` adds to it, ``no_isolate`` removes from it
+    isolate: Collection[str] | str = ()
+    no_isolate: Collection[str] = ()
+    #: seconds an isolated FMU's call may take before its worker is killed (None: no limit)
+    step_timeout: float | None = None
+    #: where the run is, for a supervising process (see :class:`Beacon`)
+    beacon: Beacon | None = None
 
 
 @dataclass
@@ -243,8 +277,34 @@ class Execution:
                     raise UsageError(f"--param {key}={self.options.params[key]}: not a number.") from None
         return None
 
+    def isolated(self, name: str) -> bool:
+        """Whether component ``name`` runs in a worker process of its own."""
+        o = self.options
+        if name in o.no_isolate or o.no_isolate == "all":
+            return False
+        return o.isolate == "all" or name in o.isolate or self.structure.components[name].isolate
+
     def _make_slave(self, name: str) -> Slave:
         c = self.structure.components[name]
+        if self.isolated(name):
+            from .fmi.remote import RemoteSlave
+
+            tol = None
+            if c.interface == "ModelExchange":
+                tol = (
+                    self._tolerance_param(name)
+                    or self.options.tolerances.get(name)
+                    or self.options.tolerance
+                    or c.tolerance
+                )
+            return RemoteSlave(
+                c.model,
+                name,
+                logging_on=self.options.debug_logging,
+                interface=c.interface,
+                tolerance=tol,
+                timeout=self.options.step_timeout,
+            )
         if c.interface == "ModelExchange":
             from .fmi.me import ModelExchangeSlave
 
@@ -258,8 +318,11 @@ class Execution:
         return Slave(c.model, name, logging_on=self.options.debug_logging)
 
     def __enter__(self) -> Execution:
+        beacon = self.options.beacon
         try:
-            for name in self.structure.components:
+            for i, name in enumerate(self.structure.components):
+                if beacon is not None:
+                    beacon.at("instantiating", i)
                 slave = self._make_slave(name)
                 self.slaves[name] = slave
                 slave.instantiate()
@@ -273,9 +336,15 @@ class Execution:
 
     def close(self) -> None:
         """Terminate and free every slave (errors are logged, never raised)."""
-        for s in reversed(list(self.slaves.values())):
+        beacon = self.options.beacon
+        names = list(self.structure.components)
+        for name, s in reversed(list(self.slaves.items())):
+            if beacon is not None:
+                beacon.at("terminating", names.index(name))
             s.close()
         self.slaves.clear()
+        if beacon is not None:
+            beacon.at("done")
 
     # -- initialization --------------------------------------------------------------------
 
@@ -327,7 +396,11 @@ class Execution:
         """Set up the experiment, apply parameters and propagate initial outputs."""
         if not self.slaves:
             raise UsageError("Execution.initialize() called outside the `with` block.")
-        for s in self.slaves.values():
+        beacon = self.options.beacon
+        names = list(self.structure.components)
+        for name, s in self.slaves.items():
+            if beacon is not None:
+                beacon.at("initializing", names.index(name))
             s.setup(self.start_time, self.stop_time)
         self._apply(self._assignments())
         self.algorithm = FixedStepAlgorithm(
@@ -336,11 +409,20 @@ class Execution:
         for port, value in self._system_values:
             self.algorithm.set_system_value(port, value)
         self._install_inputs()
-        for s in self.slaves.values():
+        for name, s in self.slaves.items():
+            if beacon is not None:
+                beacon.at("initializing", names.index(name))
             s.enter_initialization()
+        if beacon is not None:
+            beacon.at("initializing", -1)
         self.algorithm.propagate_initial_values()
-        for s in self.slaves.values():
+        for name, s in self.slaves.items():
+            if beacon is not None:
+                beacon.at("initializing", names.index(name))
             s.exit_initialization()
+        if beacon is not None:
+            beacon.at("initializing", -1)
+            self.algorithm.watch(beacon.where)
         self.algorithm.refresh_outputs()
         self._stop_slot = self._stop_signal()
         self.contract_violations = self._check_contract_rates()
@@ -615,6 +697,9 @@ class Execution:
             # the last, shorter step; before that the (native) loop runs undisturbed
             n_safe = max(0, n_end - alg.max_decimation + 1)
             end_time = self.start_time
+            beacon = self.options.beacon
+            if beacon is not None:
+                beacon.at("stepping")
             notes: list[str] = []
             stopped = False
             while tick < n_end:
@@ -627,6 +712,9 @@ class Execution:
                 tick += 1
                 t = grid.time(tick)
                 end_time = t
+                if beacon is not None:
+                    beacon.tick = tick
+                    beacon.time = t
                 if check:
                     alg.check_finite(t)
                 if ranges is not None:

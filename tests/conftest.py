@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -11,6 +12,10 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+# `cosim run` forks a supervisor; in-process CLI tests read its output through capsys, which a
+# forked child would write past. The supervision tests run `cosim` as a subprocess without it.
+os.environ.setdefault("COSIM_NO_SUPERVISE", "1")
 
 PY_MODELS = ["integrator", "counter", "thermal_source", "thermal_sink", "raiser", "ranged"]
 

@@ -60,8 +60,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     if not args.debug:
         logging.getLogger("cosim.fmu").setLevel(logging.ERROR)
+    return execute(lambda: args.func(args), args)
+
+
+def execute(fn: Any, args: argparse.Namespace) -> int:
+    """Run a subcommand, turning cosim's errors into one paragraph and an exit code."""
     try:
-        code: int = args.func(args)
+        code: int = fn()
         return code
     except CosimError as e:
         if args.debug:

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..contracts import validate
-from ..errors import InputError, UsageError
+from ..errors import CosimError, InputError, UsageError
 from ..execution import Execution, Observer, RunOptions
 from ..observers import CsvRecorder, McapRecorder
 from ..replace import parse_replacements
@@ -85,6 +85,34 @@ def register(sub: Any) -> None:
         action="store_true",
         help="time every component's steps; print a table, add it to the summary",
     )
+    p.add_argument(
+        "--isolate",
+        action="append",
+        default=[],
+        metavar="COMP[,COMP...]|all",
+        help="host these components' FMUs in worker processes of their own: a crash or hang there "
+        "ends the run cleanly, recording kept (replaced FMUs are isolated by default)",
+    )
+    p.add_argument(
+        "--no-isolate",
+        nargs="?",
+        action="append",
+        const=None,
+        metavar="COMP[,COMP...]",
+        help="run these components in-process even if replaced or annotated (no list: none isolated)",
+    )
+    p.add_argument(
+        "--step-timeout",
+        type=_positive,
+        metavar="S",
+        help="seconds any FMI call may take; an isolated FMU that exceeds it is killed, a hung run is "
+        "stopped (default: no limit)",
+    )
+    p.add_argument(
+        "--no-supervise",
+        action="store_true",
+        help="run in this process only (a crash of an FMU that is not isolated then ends cosim too)",
+    )
     p.set_defaults(func=run)
 
 
@@ -149,8 +177,43 @@ class _Progress:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the simulation and print a short summary."""
+    """Run the simulation (supervised, unless asked not to) and print a short summary."""
+    import os
+
+    if args.no_supervise or os.environ.get("COSIM_NO_SUPERVISE") == "1":
+        return run_here(args)
+    from .main import execute
+    from .supervise import supervised
+
+    return supervised(args, lambda a, reporter: execute(lambda: run_here(a, reporter), a))
+
+
+def _isolation(args: argparse.Namespace, replace: dict[str, Any]) -> tuple[Any, set[str]]:
+    """Return the components to isolate (``--isolate``; replaced ones too unless ``--no-isolate``)."""
+    iso: set[str] | str = set()
+    for item in args.isolate:
+        for name in item.split(","):
+            name = name.strip()
+            if name == "all":
+                iso = "all"
+            elif name and iso != "all":
+                assert isinstance(iso, set)
+                iso.add(name)
+    no: set[str] = set()
+    for item in args.no_isolate or []:
+        no |= {n.strip() for n in item.split(",") if n.strip()}
+    if args.no_isolate == []:  # the bare flag: nothing is isolated by default
+        no = {"*"}
+    if iso != "all" and "*" not in no:
+        assert isinstance(iso, set)
+        iso |= set(replace)  # a supplier's FMU is untrusted: isolated by default
+    return iso, no
+
+
+def run_here(args: argparse.Namespace, reporter: Any = None) -> int:
+    """Run the simulation in this process; ``reporter`` tells a supervisor what runs."""
     replace = parse_replacements(args.replace, args.map)
+    isolate, no_isolate = _isolation(args, replace)
     if replace:
         # the substitution is validated first: a replacement that breaks the slot's contract
         # is refused with every problem named, before anything runs
@@ -164,7 +227,17 @@ def run(args: argparse.Namespace) -> int:
         for n in report.notes:
             if n.component in replace:
                 print(f"note [{n.code}] {n.component}.{n.connector}: {n.message}", file=sys.stderr)
-    structure = load_system(args.system, replace)
+    out: Path = args.output or Path(f"{Path(args.system).stem}.mcap")
+    summary_path = out.with_name(out.stem + ".summary.json")
+    if reporter is not None:
+        reporter.send(event="files", recording=str(out), summary=str(summary_path))
+    try:
+        structure = load_system(args.system, replace)
+    except CosimError as e:
+        _failed_summary(summary_path, out, e)
+        raise
+    if "*" in no_isolate:
+        no_isolate = set(structure.components)
     single = structure.ssd is None
     prefix = f"{next(iter(structure.components))}." if single else ""
     params: dict[str, str] = {}
@@ -184,6 +257,12 @@ def run(args: argparse.Namespace) -> int:
     if stop_when and single and not stop_when.startswith(prefix):
         stop_when = prefix + stop_when
     progress = _Progress() if sys.stderr.isatty() and not args.quiet else None
+    unknown = sorted(set(isolate) - set(structure.components)) if isinstance(isolate, set) else []
+    if unknown:
+        raise UsageError(
+            f"--isolate names {', '.join(unknown)}, which '{args.system}' does not have; its components "
+            f"are: {', '.join(structure.components)}."
+        )
     options = RunOptions(
         start_time=args.start_time,
         stop_time=args.stop_time,
@@ -200,8 +279,11 @@ def run(args: argparse.Namespace) -> int:
         range_policy=args.range_policy,
         realtime=args.realtime,
         tolerance=args.tolerance,
+        isolate=isolate,
+        no_isolate=no_isolate,
+        step_timeout=args.step_timeout,
+        beacon=reporter.beacon if reporter is not None else None,
     )
-    out: Path = args.output or Path(f"{Path(args.system).stem}.mcap")
     recorder: Observer
     if out.suffix.lower() == ".csv":
         recorder = CsvRecorder(out, record, args.interval)
@@ -211,12 +293,29 @@ def run(args: argparse.Namespace) -> int:
         if master is not None and master.plot:
             meta["plot"] = master.plot
         recorder = McapRecorder(out, record, args.interval, meta)
-    summary_path = out.with_name(out.stem + ".summary.json")
     text = ""
-    ex = Execution(structure, options, [recorder])
+    try:
+        ex = Execution(
+            structure, options, [recorder] + ([_Announce(reporter)] if reporter is not None else [])
+        )
+    except CosimError as e:
+        _failed_summary(summary_path, out, e)
+        raise
+    if reporter is not None:
+        reporter.send(
+            event="start",
+            components=list(structure.components),
+            isolated=[n for n in structure.components if ex.isolated(n)],
+            fmi={n: c.model.major for n, c in structure.components.items()},
+            start_time=ex.start_time,
+        )
     try:
         with ex:
             ex.run()
+    except CosimError as e:
+        if getattr(ex, "result", None) is None:
+            _failed_summary(summary_path, out, e)
+        raise
     finally:
         if progress is not None:
             sys.stderr.write("\n")
@@ -232,6 +331,11 @@ def run(args: argparse.Namespace) -> int:
                 "recording": str(out),
                 "failure": res.failure,
             }
+            comp = getattr(res.error, "instance", None) or getattr(res.error, "component", None)
+            if comp:
+                summary["component"] = comp
+            if res.notes:
+                summary["notes"] = res.notes
             prof = getattr(ex, "profile", None)
             if prof:
                 summary["profile"] = _profile_table(prof, res.steps)
@@ -255,11 +359,50 @@ def run(args: argparse.Namespace) -> int:
     prof = getattr(ex, "profile", None)
     if prof:
         _print_profile(_profile_table(prof, res.steps), res.wall_time, res.end_time - res.start_time)
+    for note in res.notes:
+        print(f"note: {note}", file=sys.stderr)
     print(
         f"{structure.name}: {res.stop_reason} at t = {res.end_time:g} s after {res.steps} steps, "
         f"{res.wall_time:.3f} s wall ({res.real_time_factor:.3g}x real time). Recording: {out}"
     )
     return 0
+
+
+class _Announce:
+    """An observer that tells the supervisor the step order once the run has started."""
+
+    def __init__(self, reporter: Any) -> None:
+        self.reporter = reporter
+
+    def start(self, execution: Execution) -> None:
+        assert execution.algorithm is not None
+        self.reporter.send(event="order", order=[p.name for p in execution.algorithm.plans])
+
+    def sample(self, tick: int, time: float) -> None:
+        pass
+
+    def finish(self, result: Any) -> None:
+        pass
+
+
+def _failed_summary(path: Path, out: Path, error: CosimError) -> None:
+    """Write the summary of a run that failed before it could start stepping."""
+    data = {
+        "success": False,
+        "stop_reason": "error",
+        "sim_time_s": 0.0,
+        "steps": 0,
+        "recording": str(out) if out.exists() else None,
+        "failure": str(error),
+    }
+    comp = getattr(error, "instance", None) or getattr(error, "component", None)
+    if comp:
+        data["component"] = comp
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(data, indent=2) + "\n")
+    except OSError:
+        pass
 
 
 def _scenario_summary(hook: str, recording: Path, summary: dict[str, Any]) -> str:

@@ -1,9 +1,10 @@
-"""The native stepping kernel: compiled with the system C compiler on first use.
+"""The native part of cosim: the stepping kernel (and the isolation proxy), in C.
 
-The shared library is cached under ``$XDG_CACHE_HOME/cosim`` (default
-``~/.cache/cosim``), keyed by the hash of its source, so it is built once per machine.
-Set ``COSIM_NATIVE=0`` to use the pure-Python loop instead; it is also used,
-with a warning, when no compiler is available.
+It is compiled when cosim is installed (``setup.py``: ``cosim/native/_native*.so``), so a
+run never needs a compiler and writes nothing outside its outputs. A source checkout
+used without installing (or whose library is older than its sources) compiles it once
+into ``$XDG_CACHE_HOME/cosim`` instead. Set ``COSIM_NATIVE=0`` to use the pure-Python
+loop; it is also used, with a warning, when neither is possible.
 """
 
 from __future__ import annotations
@@ -85,6 +86,10 @@ class Result(Structure):
 
 _KERNEL: ctypes.CDLL | bool | None = None
 
+#: bumped whenever a structure shared with Python changes; the library must agree
+ABI = 4
+_SOURCES = ("kernel.c", "isolate.c")
+
 
 def _cache_dir() -> Path:
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
@@ -99,28 +104,59 @@ def load_kernel() -> ctypes.CDLL | None:
     if os.environ.get("COSIM_NATIVE", "1") == "0":
         _KERNEL = False
         return None
-    src = Path(__file__).with_name("kernel.c")
-    digest = hashlib.sha256(src.read_bytes()).hexdigest()[:16]
-    lib = _cache_dir() / f"kernel-{digest}.so"
+    k = _installed()
+    if k is None:
+        k = _compiled()
+    if k is None:
+        _KERNEL = False
+        return None
+    _declare(k)
+    _KERNEL = k
+    return k
+
+
+def _installed() -> ctypes.CDLL | None:
+    """Return the library built at install time, if it is there and of this ABI."""
+    for lib in sorted(Path(__file__).parent.glob("_native*.so")):
+        try:
+            k = ctypes.CDLL(str(lib))
+            if k.cosim_native_abi() == ABI:
+                return k
+        except (OSError, AttributeError):
+            continue
+        log.info("%s is of another ABI than this cosim; rebuilding (pip install -e . rebuilds it)", lib)
+    return None
+
+
+def _compiled() -> ctypes.CDLL | None:
+    """Compile the library once into the cache (a source checkout that was not installed)."""
+    here = Path(__file__).parent
+    srcs = [here / n for n in _SOURCES]
+    digest = hashlib.sha256(b"".join(p.read_bytes() for p in srcs)).hexdigest()[:16]
+    lib = _cache_dir() / f"native-{digest}.so"
     if not lib.exists():
         cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
         if cc is None:
             log.warning("no C compiler found: using the slower pure-Python stepping loop")
-            _KERNEL = False
             return None
         lib.parent.mkdir(parents=True, exist_ok=True)
+        log.warning("cosim's native library is not installed (pip install .); compiling it into %s", lib)
         with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
             out = Path(tmp) / lib.name
-            cmd = [cc, "-shared", "-fPIC", "-O2", "-ffp-contract=off", str(src), "-o", str(out), "-lm"]
+            cmd = [cc, "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-std=c99", *map(str, srcs), "-o",
+                   str(out), "-lm"]  # fmt: skip
             proc = subprocess.run(cmd, capture_output=True, text=True)
             if proc.returncode != 0:
                 log.warning(
                     "compiling the native kernel failed (%s): using the Python loop", proc.stderr.strip()
                 )
-                _KERNEL = False
                 return None
             os.replace(out, lib)  # atomic: concurrent builds are harmless
-    k = ctypes.CDLL(str(lib))
+    return ctypes.CDLL(str(lib))
+
+
+def _declare(k: ctypes.CDLL) -> None:
+    """Declare the signatures of the library's functions."""
     k.cosim_tick.restype = c_int32
     k.cosim_tick.argtypes = [
         POINTER(SlaveEntry),
@@ -133,9 +169,8 @@ def load_kernel() -> ctypes.CDLL | None:
         c_void_p,
         c_void_p,
         POINTER(Result),
+        c_void_p,
     ]
-    _KERNEL = k
-    return k
 
 
 _ = c_uint8

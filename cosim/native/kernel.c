@@ -14,6 +14,9 @@
 #include <stdint.h>
 #include <stdbool.h>
 
+/* must equal cosim.native.ABI: bumped whenever a structure shared with Python changes */
+int cosim_native_abi(void) { return 4; }
+
 enum { E_F64 = 0, E_I32 = 1, E_BOOL_I32 = 2, E_BOOL_U8 = 3, E_BOOL_I8 = 4, E_I64 = 5 };
 enum { S_REAL = 0, S_INT = 1, S_BOOL = 2 };
 enum { W_SET = 0, W_STEP = 1, W_GET = 2 };
@@ -140,26 +143,42 @@ static int do_step(const slave_t* sl, int32_t i, double t, double h, result_t* r
     return 1;
 }
 
+/* `where` (may be NULL): the slave and the call in progress, for a supervisor that
+ * must say which FMU hung or crashed the process: {order position, W_SET|W_STEP|W_GET,
+ * calls so far}, {-1, -1, ...} between steps. */
+#define AT(i, w) do { if (where) { where[0] = (i); where[1] = (w); where[2]++; } } while (0)
+
 /* One base step from tick: returns 1 on success, 0 on failure (see res). */
 int cosim_tick(const slave_t* s, int32_t ns, int64_t tick, double t0, double h0, int32_t jacobi,
-               double* R, int64_t* I, uint8_t* B, result_t* res) {
+               double* R, int64_t* I, uint8_t* B, result_t* res, volatile int32_t* where) {
     double t = t0 + (double)tick * h0;
     res->index = -1; res->terminated = 0; res->status = 0;
     if (!jacobi) {
         for (int32_t i = 0; i < ns; i++) {
             const slave_t* sl = &s[i];
             if (tick % sl->decimation) continue;
+            AT(i, W_SET);
             if (!set_inputs(sl, i, R, I, B, res)) return 0;
+            AT(i, W_STEP);
             if (!do_step(sl, i, t, sl->decimation * h0, res)) return 0;
+            AT(i, W_GET);
             if (!get_outputs(sl, i, R, I, B, res)) return 0;
         }
+        AT(-1, -1);
         return 1;
     }
-    for (int32_t i = 0; i < ns; i++)
+    for (int32_t i = 0; i < ns; i++) {
+        AT(i, W_SET);
         if (!(tick % s[i].decimation) && !set_inputs(&s[i], i, R, I, B, res)) return 0;
-    for (int32_t i = 0; i < ns; i++)
+    }
+    for (int32_t i = 0; i < ns; i++) {
+        AT(i, W_STEP);
         if (!(tick % s[i].decimation) && !do_step(&s[i], i, t, s[i].decimation * h0, res)) return 0;
-    for (int32_t i = 0; i < ns; i++)
+    }
+    for (int32_t i = 0; i < ns; i++) {
+        AT(i, W_GET);
         if (!(tick % s[i].decimation) && !get_outputs(&s[i], i, R, I, B, res)) return 0;
+    }
+    AT(-1, -1);
     return 1;
 }

@@ -115,6 +115,10 @@ class McapRecorder(RecorderBase):
         Extra file metadata (e.g. the seed and the scenario).
     buffer_steps
         Base steps buffered before a flush.
+    flush_seconds
+        Simulated seconds between flushes: each flush writes one chunk to the file, so a
+        run whose process dies loses at most this much of its recording (what has been
+        flushed is recovered; see :func:`cosim.observers.recover.recover_mcap`).
     """
 
     def __init__(
@@ -124,11 +128,14 @@ class McapRecorder(RecorderBase):
         interval: float | None = None,
         metadata: Mapping[str, str] | None = None,
         buffer_steps: int = 4096,
+        flush_seconds: float = 5.0,
     ) -> None:
         super().__init__(patterns, interval)
         self.path = Path(path)
         self.metadata = dict(metadata or {})
         self.capacity = buffer_steps
+        self.flush_seconds = flush_seconds
+        self._next_flush = 0.0
         self._stream: BinaryIO | None = None
         self._writer: BatchWriter | None = None
 
@@ -222,6 +229,11 @@ class McapRecorder(RecorderBase):
         self._ticks = np.empty(cap, dtype=np.int64)
         self._times = np.empty(cap, dtype=np.float64)
         self._k = 0
+        # a short run flushes more often: a twentieth of its duration, at most flush_seconds
+        span = max(execution.stop_time - execution.start_time, 0.0)
+        self._every = min(self.flush_seconds, span / 20) if span > 0 else self.flush_seconds
+        self._next_flush = execution.start_time + self._every
+        self._stream.flush()  # the header, schemas and channels reach the file before any step
 
     def sample(self, tick: int, time: float) -> None:
         """Buffer the state after this step."""
@@ -236,8 +248,9 @@ class McapRecorder(RecorderBase):
             if p.read_extra is not None and tick % p.period == 0:
                 p.extra_rows.append(p.read_extra().copy())
         self._k = k + 1
-        if self._k == self.capacity:
+        if self._k == self.capacity or time >= self._next_flush:
             self.flush()
+            self._next_flush = time + self._every
 
     def flush(self) -> None:
         """Turn the buffered samples into one chunk per channel."""
@@ -245,6 +258,7 @@ class McapRecorder(RecorderBase):
         if w is None or n == 0:
             return
         ticks, times = self._ticks[:n], self._times[:n]
+        parts = []
         for p in self._plans:
             rows = np.flatnonzero(ticks % p.period == 0)
             m = len(rows)
@@ -275,7 +289,8 @@ class McapRecorder(RecorderBase):
                     out[:, ecols] = extra[:, pos : pos + len(ecols)]
                     pos += len(ecols)
             p.extra_rows.clear()
-            w.add_chunk(p.cid, rec.tobytes(), log, p.dtype.itemsize)
+            parts.append((p.cid, rec.tobytes(), log, p.dtype.itemsize))
+        w.add_chunks(parts)
         self._k = 0
 
     def finish(self, result) -> None:  # type: ignore[no-untyped-def]

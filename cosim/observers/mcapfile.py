@@ -99,11 +99,20 @@ class BatchWriter:
         self, channel_id: int, records: bytes, log_times: NDArray[np.int64], record_size: int
     ) -> None:
         """Write ``len(log_times)`` Message records of one channel, each ``record_size`` bytes."""
-        n = len(log_times)
-        if n == 0:
+        self.add_chunks([(channel_id, records, log_times, record_size)])
+
+    def add_chunks(self, parts: list[tuple[int, bytes, NDArray[np.int64], int]]) -> None:
+        """Write the Message records of several channels as one chunk, with an index per channel.
+
+        ``parts`` holds (channel, serialized records, their log times, bytes per record).
+        """
+        parts = [p for p in parts if len(p[2])]
+        if not parts:
             return
+        records = b"".join(p[1] for p in parts)
         compressed = self.zstd.compress(records)
-        start, end = int(log_times.min()), int(log_times.max())
+        start = min(int(p[2].min()) for p in parts)
+        end = max(int(p[2].max()) for p in parts)
         chunk = Chunk(
             compression="zstd",
             data=compressed,
@@ -113,30 +122,38 @@ class BatchWriter:
             uncompressed_size=len(records),
         )
         chunk_offset, chunk_length = self._write(chunk)
-        index = np.empty(n, dtype=[("t", "<u8"), ("o", "<u8")])
-        index["t"] = log_times
-        index["o"] = np.arange(n, dtype=np.uint64) * np.uint64(record_size)
-        body = index.tobytes()
-        mi = struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 2 + 4 + len(body), channel_id, len(body)) + body
-        mi_offset = self.stream.tell()
-        self.stream.write(mi)
+        offsets: dict[int, int] = {}
+        first = self.stream.tell()
+        pos = 0
+        for cid, recs, log_times, record_size in parts:
+            n = len(log_times)
+            index = np.empty(n, dtype=[("t", "<u8"), ("o", "<u8")])
+            index["t"] = log_times
+            index["o"] = np.uint64(pos) + np.arange(n, dtype=np.uint64) * np.uint64(record_size)
+            body = index.tobytes()
+            offsets[cid] = self.stream.tell()
+            self.stream.write(
+                struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 2 + 4 + len(body), cid, len(body)) + body
+            )
+            pos += len(recs)
+            self.counts[cid] += n
+            self.message_count += n
         self.chunk_indexes.append(
             ChunkIndex(
                 message_start_time=start,
                 message_end_time=end,
                 chunk_start_offset=chunk_offset,
                 chunk_length=chunk_length,
-                message_index_offsets={channel_id: mi_offset},
-                message_index_length=len(mi),
+                message_index_offsets=offsets,
+                message_index_length=self.stream.tell() - first,
                 compression="zstd",
                 compressed_size=len(compressed),
                 uncompressed_size=len(records),
             )
         )
-        self.counts[channel_id] += n
-        self.message_count += n
         self.start_time = start if self.start_time is None else min(self.start_time, start)
         self.end_time = max(self.end_time, end)
+        self.stream.flush()
 
     def finish(self) -> None:
         """Write the data end, the summary section and the footer."""

@@ -60,3 +60,21 @@ def test_silence_is_stale_then_a_failure_naming_the_board():
         assert time.monotonic() - t0 < 1.0
     finally:
         c.close()
+
+
+def test_close_stops_the_board_and_the_board_fails_safe_on_silence(board):
+    port, proc = board
+    c = BoardClient(port=port, timeout=1.0)
+    sp = [80.0] * 8
+    for k in range(10):
+        c.exchange(0.1 * k, 0.1, sp, 1040.0, [0.0] * 6)
+    spinning = max(abs(x) for x in c.speed)
+    assert spinning > 0
+    c.close()  # the run ends: the board is told to stop
+    assert "stop requested: thrusters stopped" in proc.stdout.readline()
+    # a new client that then falls silent: the board's own watchdog stops the rotors
+    c2 = BoardClient(port=port, timeout=1.0)
+    c2.exchange(0.0, 0.1, sp, 1040.0, [0.0] * 6)
+    assert max(abs(x) for x in c2.speed) < spinning  # fresh rotors after the stop
+    c2.sock.close()  # gone without a stop: the master died
+    assert "thrusters stopped (watchdog)" in proc.stdout.readline()

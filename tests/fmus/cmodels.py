@@ -126,6 +126,26 @@ def spec(name: str) -> CModel:
             stop_time=1.0,
             step_size=0.1,
         )
+    if name == "faulty":
+        return CModel(
+            name,
+            [
+                CVar("u", causality="input", start=0.0),
+                CVar("y", causality="output", depends_on=("u",), description="u + 1"),
+                CVar("fault_time", causality="parameter", variability="fixed", start=1.0, unit="s"),
+                CVar(
+                    "mode",
+                    "Integer",
+                    causality="parameter",
+                    variability="fixed",
+                    start=0,
+                    description="0 none, 1 Error, 2 NaN, 3 segfault, 4 abort, 5 exit(0), 6 hang",
+                ),
+            ],
+            me=False,
+            stop_time=2.0,
+            step_size=0.1,
+        )
     if name == "gain3":
         return CModel(
             name,
@@ -152,6 +172,7 @@ def build(
     tag: str = "",
     variable_step: bool = True,
     edit: tuple[str, str] | None = None,
+    define: dict[str, str] | None = None,
 ) -> Path:
     """Compile test model ``name`` into ``out/<name><tag>.fmu``.
 
@@ -171,7 +192,7 @@ def build(
             [MODELS / f"{name}.c"],
             Path(tmp) / f"{name}{fmpy.sharedLibraryExtension}",
             include=[SKELETON, MODELS],
-            defines=defines(m, version),
+            defines={**defines(m, version), **(define or {})},
         )
         fmu = pack(out / f"{name}{tag}.fmu", md.encode(), lib, name, version)
     if name == "resource":

@@ -1,0 +1,17 @@
+"""Build the native part of cosim at install time (the metadata is in pyproject.toml).
+
+``cosim/native/_native*.so`` holds the stepping kernel and the isolation proxy: plain C
+loaded with ctypes, so installing needs a C compiler once and running never does.
+"""
+
+from setuptools import Extension, setup
+
+setup(
+    ext_modules=[
+        Extension(
+            "cosim.native._native",
+            sources=["cosim/native/kernel.c", "cosim/native/isolate.c"],
+            extra_compile_args=["-O2", "-ffp-contract=off", "-std=c99"],
+        )
+    ]
+)
