@@ -217,6 +217,7 @@ class FixedStepAlgorithm:
         grid: TimeGrid,
         decimations: dict[str, int],
         algorithm: str = "gauss-seidel",
+        spare: int = 0,
     ) -> None:
         if algorithm not in ("gauss-seidel", "jacobi"):
             raise SimulationError(f"Unknown algorithm '{algorithm}'; use gauss-seidel or jacobi.")
@@ -234,6 +235,10 @@ class FixedStepAlgorithm:
                 ", ".join(f"{a} -> {b}" for a, b in self.delayed),
             )
         self._allocate(structure.connections)
+        #: free slots at the end of each vector (for fault injection's spliced inputs)
+        self._spare = {st: list(range(n, n + spare)) for st, n in self.table.sizes.items()}
+        for st in self.table.sizes:
+            self.table.sizes[st] += spare
         self._base: dict[str, NDArray[Any]] = {
             st: np.zeros(max(n, 1), dtype=_DTYPE[st]) for st, n in self.table.sizes.items()
         }
@@ -247,6 +252,8 @@ class FixedStepAlgorithm:
         self._native: NativeStepper | bool | None = None
         #: called with the time before every base step (drives system inputs from tables)
         self.pre_tick: list[Callable[[float], None]] = []
+        #: called with the time a base step ends at, after it (before the observers sample)
+        self.post_tick: list[Callable[[float], None]] = []
         #: two int32 (the plan being stepped, and the call: 0 set, 1 step, 2 get) that a
         #: supervisor reads to name an FMU that hangs or crashes the process; None: not kept
         self.where: Any = None
@@ -378,6 +385,44 @@ class FixedStepAlgorithm:
             (plan.init_inputs if init_only else plan.inputs).append(group)
         return plan
 
+    def add_hook(self, component: str, where: str, fn: Callable[[float], None]) -> None:
+        """Call ``fn(t)`` right ``"after"`` or ``"before"`` a component steps, in the step order.
+
+        ``t`` is the time the component's step ends at.
+
+        Hooks are plans of their own, called by the native kernel like an FMU's step; this
+        is how faults act on a signal between its producer and its consumers.
+        """
+        if self._native is not None:
+            raise SimulationError("hooks must be added before the first step")
+        base = self._by_name[component]
+        hook = ComponentPlan(f"{component}#{where}", _HookSlave(fn, base.slave.model), base.decimation)  # type: ignore[arg-type]
+        i = self.plans.index(base)
+        self.plans.insert(i + 1 if where == "after" else i, hook)
+        self._by_name[hook.name] = hook
+        self._index = {p.name: k for k, p in enumerate(self.plans)}
+        self._schedule_cache.clear()
+
+    def splice_input(self, port: Port) -> tuple[str, int]:
+        """Feed input ``port`` from a slot of its own (which a fault then writes); return it."""
+        for p in self.plans:
+            if p.name != port.component:
+                continue
+            for g in p.inputs + p.init_inputs:
+                vrs = list(g.io.vrs)
+                if port.variable.value_reference not in vrs or g.io.fmi_type != port.variable.type:
+                    continue
+                k = vrs.index(port.variable.value_reference)
+                free = self._spare.get(g.sig)
+                if not free:
+                    raise SimulationError(f"no free signal slot to inject a fault into {port.name}")
+                slot = free.pop(0)
+                g.src[k] = slot
+                g.a[k], g.b[k] = 1.0, 0.0
+                g.identity = bool(np.all(g.a == 1.0) and np.all(g.b == 0.0))
+                return g.sig, slot
+        raise SimulationError(f"{port.name} is not a connected input of this system")
+
     def sync_done(self, tick: int) -> None:
         """After stepping every base step before ``tick``: where each component's last step ended."""
         for p in self.plans:
@@ -466,6 +511,10 @@ class FixedStepAlgorithm:
         done = native.step(tick) if isinstance(native, NativeStepper) else self.step_python(tick)
         if self._outputs_map:
             self.update_system_outputs()
+        if self.post_tick:
+            t = self.grid.time(tick + 1)
+            for f in self.post_tick:
+                f(t)
         return done
 
     @property
@@ -539,6 +588,10 @@ class FixedStepAlgorithm:
         done = self.step_python(tick, end)
         if self._outputs_map:
             self.update_system_outputs()
+        if self.post_tick:
+            t = self.grid.time(tick + 1)
+            for f in self.post_tick:
+                f(t)
         return done
 
     def step_final(self, end: int, stop: float) -> tuple[bool, list[str]]:
@@ -602,6 +655,47 @@ class FixedStepAlgorithm:
             slot = int(np.flatnonzero(~np.isfinite(r))[0])
             comp, var = self.table.owners["Real"][slot]
             raise SignalError(comp, var, float(r[slot]), time)
+
+
+_HOOK = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
+
+
+class _HookSlave:
+    """A step that is a Python function: what the kernel calls for :meth:`FixedStepAlgorithm.add_hook`."""
+
+    native_capable = True
+    major = 2
+
+    def __init__(self, fn: Callable[[float], None], model: Any) -> None:
+        self.fn = fn
+        self.model = model
+        self.name = "hook"
+        self._c = ctypes.c_void_p(0)
+
+        def call(_c: Any, t: float, h: float, _n: int) -> int:
+            try:
+                fn(t + h)
+            except Exception:  # a fault must not crash the kernel: report it, stop the run
+                log.exception("a fault hook failed at t = %g s", t)
+                return 3
+            return 0
+
+        self._cb = _HOOK(call)
+        self._do_step = self._cb
+
+    def do_step(self, t: float, h: float) -> StepOutcome:
+        """Run the hook (the Python stepping path) with the time the step ends at."""
+        self.fn(t + h)
+        return StepOutcome.COMPLETE
+
+    def _check(self, function: str, status: int) -> None:
+        raise SimulationError(f"a fault hook failed in {function} (status {status}); see the log above")
+
+    def _fname(self, what: str) -> str:
+        return "hook"
+
+    def _terminated(self) -> bool:
+        return False
 
 
 def component_edges(structure: SystemStructure) -> dict[str, set[str]]:

@@ -64,6 +64,9 @@ def simulate(
     output: str | Path | None = None,
     inputs: Mapping[str, Any] | None = None,
     observers: Sequence[Observer] = (),
+    faults: Sequence[str | Path] = (),
+    isolate: Sequence[str] | str = (),
+    step_timeout: float | None = None,
 ) -> SimulationResult:
     """Run ``system`` and return its recorded values.
 
@@ -91,6 +94,12 @@ def simulate(
         ``{"comp.var": (times, values)}`` driving inputs from a table.
     observers
         Further observers.
+    faults
+        Fault scenario files (OSP's format, and cosim's extensions: :mod:`cosim.faults`).
+    isolate
+        Components to host in worker processes of their own (``"all"`` for every one).
+    step_timeout
+        Seconds an isolated FMU's call may take before its worker is killed.
 
     Raises
     ------
@@ -107,6 +116,9 @@ def simulate(
         stop_when=stop_when,
         seed=seed,
         inputs=dict(inputs or {}),
+        faults=list(faults),
+        isolate=isolate,
+        step_timeout=step_timeout,
     )
     mem = MemoryRecorder(record, interval)
     obs: list[Observer] = [mem, *observers]

@@ -16,6 +16,7 @@ import time as _time
 import zlib
 from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
@@ -94,6 +95,8 @@ class RunOptions:
     step_timeout: float | None = None
     #: where the run is, for a supervising process (see :class:`Beacon`)
     beacon: Beacon | None = None
+    #: fault scenario files (OSP's format, and cosim's extensions: :mod:`cosim.faults`)
+    faults: Sequence[str | Path] = ()
 
 
 @dataclass
@@ -264,6 +267,14 @@ class Execution:
 
     # -- lifecycle -------------------------------------------------------------------------
 
+    @property
+    def fault_log(self) -> list[dict[str, Any]]:
+        """Every fault event applied (activations, resets, expiries), in time order."""
+        out: list[dict[str, Any]] = []
+        for m in getattr(self, "manipulators", []):
+            out += [dict(e, scenario=m.scenario.file) for e in m.log]
+        return sorted(out, key=lambda e: e["time"])
+
     def _tolerance_param(self, name: str) -> float | None:
         """``--param COMP.tolerance=X`` for a model-exchange component without such a variable."""
         c = self.structure.components[name]
@@ -403,12 +414,18 @@ class Execution:
                 beacon.at("initializing", names.index(name))
             s.setup(self.start_time, self.stop_time)
         self._apply(self._assignments())
+        from .faults import Manipulator, load_faults
+
+        self.manipulators = [Manipulator(load_faults(f), self.options.seed) for f in self.options.faults]
+        spare = sum(len(m.scenario.events) for m in self.manipulators)
         self.algorithm = FixedStepAlgorithm(
-            self.structure, self.slaves, self.grid, self.decimations, self.algorithm_name
+            self.structure, self.slaves, self.grid, self.decimations, self.algorithm_name, spare
         )
         for port, value in self._system_values:
             self.algorithm.set_system_value(port, value)
         self._install_inputs()
+        for m in self.manipulators:
+            m.install(self)
         for name, s in self.slaves.items():
             if beacon is not None:
                 beacon.at("initializing", names.index(name))

@@ -109,6 +109,14 @@ def register(sub: Any) -> None:
         "stopped (default: no limit)",
     )
     p.add_argument(
+        "--faults",
+        action="append",
+        default=[],
+        type=Path,
+        metavar="SCENARIO.json|yml",
+        help="inject faults: an OSP (libcosim) scenario file, with cosim's extensions (repeatable)",
+    )
+    p.add_argument(
         "--no-supervise",
         action="store_true",
         help="run in this process only (a crash of an FMU that is not isolated then ends cosim too)",
@@ -283,6 +291,7 @@ def run_here(args: argparse.Namespace, reporter: Any = None) -> int:
         no_isolate=no_isolate,
         step_timeout=args.step_timeout,
         beacon=reporter.beacon if reporter is not None else None,
+        faults=args.faults,
     )
     recorder: Observer
     if out.suffix.lower() == ".csv":
@@ -345,6 +354,8 @@ def run_here(args: argparse.Namespace, reporter: Any = None) -> int:
             }
             if res.realtime is not None:
                 summary["realtime"] = res.realtime
+            if args.faults:
+                summary["faults"] = ex.fault_log
             summary["contract_violations"] = getattr(ex, "contract_violations", [])
             summary_path.write_text(json.dumps(summary, indent=2) + "\n")  # kept if the hook fails
             hook = structure.ssd.master.summary if structure.ssd is not None else None

@@ -229,6 +229,27 @@ class McapRecorder(RecorderBase):
         self._ticks = np.empty(cap, dtype=np.int64)
         self._times = np.empty(cap, dtype=np.float64)
         self._k = 0
+        self._faults_cid: int | None = None
+        self._faults_done = 0
+        if getattr(execution, "manipulators", None):
+            fault_schema: dict[str, Any] = {
+                "type": "object",
+                "title": "cosim fault event",
+                "properties": {
+                    k: {"type": t}
+                    for k, t in (
+                        ("time", "number"),
+                        ("event", "integer"),
+                        ("model", "string"),
+                        ("variable", "string"),
+                        ("action", "string"),
+                        ("what", "string"),
+                        ("scenario", "string"),
+                    )
+                },
+            }
+            sid = w.add_schema("cosim.FaultEvent", "jsonschema", json.dumps(fault_schema).encode())
+            self._faults_cid = w.add_channel("/faults", "json", sid, {"kind": "fault events"})
         # a short run flushes more often: a twentieth of its duration, at most flush_seconds
         span = max(execution.stop_time - execution.start_time, 0.0)
         self._every = min(self.flush_seconds, span / 20) if span > 0 else self.flush_seconds
@@ -290,8 +311,27 @@ class McapRecorder(RecorderBase):
                     pos += len(ecols)
             p.extra_rows.clear()
             parts.append((p.cid, rec.tobytes(), log, p.dtype.itemsize))
-        w.add_chunks(parts)
+        w.add_chunks(parts + self._fault_parts())
         self._k = 0
+
+    def _fault_parts(self) -> list[tuple[int, bytes, NDArray[np.int64], int]]:
+        """Return the fault events applied since the last flush, as JSON messages on ``/faults``."""
+        if self._faults_cid is None:
+            return []
+        import struct
+
+        events = self.execution.fault_log[self._faults_done :]
+        out = []
+        for k, e in enumerate(events):
+            data = json.dumps(e).encode()
+            log = round(e["time"] * 1e9)
+            head = struct.pack("<BQHIQQ", 0x05, 2 + 4 + 8 + 8 + len(data), self._faults_cid,
+                               self._faults_done + k, log, log)  # fmt: skip
+            out.append(
+                (self._faults_cid, head + data, np.array([log], dtype=np.int64), len(head) + len(data))
+            )
+        self._faults_done += len(events)
+        return out
 
     def finish(self, result) -> None:  # type: ignore[no-untyped-def]
         """Write the rest and the outcome; close the file, valid also after a failure."""
@@ -299,6 +339,9 @@ class McapRecorder(RecorderBase):
             return
         try:
             self.flush()
+            if self._faults_cid is not None:
+                self._writer.add_chunks(self._fault_parts())
+                self._writer.add_metadata("faults", {"events": json.dumps(self.execution.fault_log)})
             self._writer.add_metadata(
                 "result",
                 {
@@ -361,6 +404,8 @@ def read_mcap(path: str | Path) -> Recording:
         _read_rows(f, rows)
         for cid, channel in summary.channels.items():
             schema = summary.schemas[channel.schema_id]
+            if channel.message_encoding != "cdr" or schema.encoding != "ros2msg":
+                continue  # not a component's channel (fault events, Foxglove's schemas)
             fields = _parse_schema(schema.data.decode())
             names = json.loads(channel.metadata.get("variables", "{}"))
             units = json.loads(channel.metadata.get("units", "{}"))

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import struct
 import zlib
-from typing import BinaryIO
+from typing import Any, BinaryIO
 
 import numpy as np
 import zstandard
@@ -122,22 +122,26 @@ class BatchWriter:
             uncompressed_size=len(records),
         )
         chunk_offset, chunk_length = self._write(chunk)
-        offsets: dict[int, int] = {}
-        first = self.stream.tell()
+        # one message index per channel (parts of one channel are merged)
+        by: dict[int, list[NDArray[Any]]] = {}
         pos = 0
         for cid, recs, log_times, record_size in parts:
             n = len(log_times)
             index = np.empty(n, dtype=[("t", "<u8"), ("o", "<u8")])
             index["t"] = log_times
             index["o"] = np.uint64(pos) + np.arange(n, dtype=np.uint64) * np.uint64(record_size)
-            body = index.tobytes()
+            by.setdefault(cid, []).append(index)
+            pos += len(recs)
+            self.counts[cid] += n
+            self.message_count += n
+        offsets: dict[int, int] = {}
+        first = self.stream.tell()
+        for cid, pieces in by.items():
+            body = np.concatenate(pieces).tobytes()
             offsets[cid] = self.stream.tell()
             self.stream.write(
                 struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 2 + 4 + len(body), cid, len(body)) + body
             )
-            pos += len(recs)
-            self.counts[cid] += n
-            self.message_count += n
         self.chunk_indexes.append(
             ChunkIndex(
                 message_start_time=start,
