@@ -5,9 +5,9 @@ import pytest
 from conftest import REPO
 
 import cosim
-from cosim.cli.build import pack_scenario
 from components.hydrodynamics import HydroParams
 from components.thrusters import Thrusters
+from cosim.cli.build import pack_scenario
 
 FAULTS = REPO / "scenarios" / "faults"
 

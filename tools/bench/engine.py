@@ -60,13 +60,15 @@ def chain_ssp(folder: Path, fmu: Path, n: int, stop: float) -> Path:
     return ssp
 
 
-def run_cosim(ssp: Path, steps: int, h: float, out: Path | None, native: bool = True) -> float:
+def run_cosim(
+    ssp: Path, steps: int, h: float, out: Path | None, native: bool = True, isolate: tuple[str, ...] = ()
+) -> float:
     import cosim.native
 
     cosim.native._KERNEL = None if native else False
     system = cosim.load(ssp)
     obs = [McapRecorder(out)] if out else []
-    with Execution(system, RunOptions(stop_time=steps * h, step_size=h), obs) as ex:
+    with Execution(system, RunOptions(stop_time=steps * h, step_size=h, isolate=isolate), obs) as ex:
         ex.initialize()
         t0 = time.perf_counter()
         ex.run()
@@ -110,6 +112,17 @@ def main() -> None:
                 f"{t_fmpy / t_rec:17.1f}x"
             )
         print("Target (issue 2): at most 2.5 µs per component-step on the 20-FMU chain, recording included.")
+        print()
+        print("Isolation: the middle FMU of a 3-FMU chain in a worker process of its own (set inputs, step,")
+        print("get outputs: one round trip over shared memory per step)")
+        ssp3 = chain_ssp(d, fmu, 3, args.steps * h)
+        t_in = best(lambda: run_cosim(ssp3, args.steps, h, None), args.repeat)
+        t_iso = best(lambda: run_cosim(ssp3, args.steps, h, None, isolate=("c1",)), args.repeat)
+        over = (t_iso - t_in) / args.steps * 1e6
+        print(
+            f"  in-process {t_in / args.steps * 1e6:6.2f} µs/step   isolated {t_iso / args.steps * 1e6:6.2f} µs/step"
+        )
+        print(f"  isolation costs {over:.2f} µs per step of the isolated FMU (target: at most 20 µs)")
 
 
 if __name__ == "__main__":
