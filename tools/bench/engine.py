@@ -119,9 +119,8 @@ def main() -> None:
         t_in = best(lambda: run_cosim(ssp3, args.steps, h, None), args.repeat)
         t_iso = best(lambda: run_cosim(ssp3, args.steps, h, None, isolate=("c1",)), args.repeat)
         over = (t_iso - t_in) / args.steps * 1e6
-        print(
-            f"  in-process {t_in / args.steps * 1e6:6.2f} µs/step   isolated {t_iso / args.steps * 1e6:6.2f} µs/step"
-        )
+        a, b = t_in / args.steps * 1e6, t_iso / args.steps * 1e6
+        print(f"  in-process {a:6.2f} µs/step   isolated {b:6.2f} µs/step")
         print(f"  isolation costs {over:.2f} µs per step of the isolated FMU (target: at most 20 µs)")
 
 
