@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -123,3 +124,83 @@ class VehicleController:
             pid.integral, pid.previous = 0.0, None
             return 0.0
         return pid.step(setpoint, measurement, dt)
+
+
+def casadi_wrap(a: Any) -> Any:
+    """:func:`wrap_angle` in CasADi symbols."""
+    import casadi as ca
+
+    w = ca.fmod(a + math.pi, 2 * math.pi)
+    w = ca.if_else(w <= 0, w + 2 * math.pi, w)
+    return w - math.pi
+
+
+def casadi_pid(
+    state: Any,
+    setpoint: Any,
+    measurement: Any,
+    dt: Any,
+    gains: dict[str, Any],
+    anti_windup: Any,
+    angular: bool,
+) -> tuple[Any, Any]:
+    """:meth:`Pid.step` in CasADi symbols (without an integral limit).
+
+    ``state`` is (integral, previous measurement, 1 if there is one); ``gains`` maps
+    kp, ki, kd, limit, deadband, integral_band to symbols or numbers. Returns the output
+    and the new state. The vehicle controller C FMU is built from these expressions.
+    """
+    import casadi as ca
+
+    integral, previous, has_previous = state[0], state[1], state[2]
+    e = setpoint - measurement
+    dm = measurement - previous
+    if angular:
+        e = casadi_wrap(e)
+        dm = casadi_wrap(dm)
+    rate = ca.if_else(has_previous, dm / dt, 0.0)
+    lim = gains["limit"]
+    held = ca.fmin(ca.fmax(gains["ki"] * integral, -lim), lim)
+    unclamped = gains["kp"] * e + gains["ki"] * integral - gains["kd"] * rate
+    out = ca.fmin(ca.fmax(unclamped, -lim), lim)
+    saturated = ca.logic_and(out != unclamped, (unclamped > 0) == (e > 0))
+    grow = ca.logic_and(
+        ca.logic_not(ca.logic_and(anti_windup, saturated)), ca.fabs(e) <= gains["integral_band"]
+    )
+    inside = ca.fabs(e) <= gains["deadband"]
+    new_integral = ca.if_else(inside, integral, ca.if_else(grow, integral + e * dt, integral))
+    return ca.if_else(inside, held, out), ca.vertcat(new_integral, measurement, 1.0)
+
+
+def casadi_controller(
+    state: Any,
+    waypoint: Any,
+    pose: Any,
+    dt: Any,
+    gains: dict[str, dict[str, Any]],
+    anti_windup: Any,
+    feed_forward_z: Any,
+    free_xy: Any,
+    free_z: Any,
+) -> tuple[Any, Any]:
+    """:meth:`VehicleController.step` in CasADi symbols: (wrench (6), new state (12)).
+
+    ``state`` holds the (integral, previous, has previous) of x, y, z and psi in turn.
+    """
+    import casadi as ca
+
+    outs, states = [], []
+    for k, (name, free) in enumerate((("x", free_xy), ("y", free_xy), ("z", free_z), ("psi", None))):
+        out, new = casadi_pid(
+            state[3 * k : 3 * k + 3], waypoint[k], pose[k], dt, gains[name], anti_windup, name == "psi"
+        )
+        if free is not None:  # a released axis: no force, the PID reset
+            out = ca.if_else(free, 0.0, out)
+            new = ca.if_else(free, ca.vertcat(0.0, 0.0, 0.0), new)
+        outs.append(out)
+        states.append(new)
+    fx, fy, fz, mz = outs
+    fz = fz + ca.if_else(free_z, 0.0, feed_forward_z)
+    c, s = ca.cos(pose[3]), ca.sin(pose[3])
+    wrench = ca.vertcat(c * fx + s * fy, -s * fx + c * fy, fz, 0.0, 0.0, mz)
+    return wrench, ca.vertcat(*states)

@@ -9,8 +9,8 @@ thruster wrench (from the thruster geometry) plus the arm's reaction wrench.
 
 State: eta = (x, y, z, phi, theta, psi) in NED with ZYX Euler angles; nu = (u, v, w,
 p, q, r) in the body frame FRD, about the body origin. The right-hand side is a CasADi
-SX function (evaluated by CasADi's virtual machine, so one RK4 step costs a few
-microseconds), integrated with classic RK4 at a fixed internal step.
+SX function, integrated with classic RK4 at a fixed internal step; the same expressions
+are compiled into the hydrodynamics C FMU (fmus_src/hydrodynamics/build.py).
 """
 
 from __future__ import annotations
@@ -22,7 +22,6 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from .codegen import CompiledFunction
 from .frames import rotation
 
 __all__ = ["HydroParams", "Hydrodynamics", "rotation", "kinetic_energy"]
@@ -57,80 +56,99 @@ def _rotation_sx(phi: ca.SX, theta: ca.SX, psi: ca.SX) -> ca.SX:
     )
 
 
-def _build(params: HydroParams, substeps: int) -> ca.Function:
-    x = ca.SX.sym("x", 12)  # eta (6), nu (6)
-    tau = ca.SX.sym("tau", 6)  # total external wrench in the body frame (thrusters + arm)
-    vc_ned = ca.SX.sym("vc", 3)
-    m = ca.SX.sym("m")
-    big_b = ca.SX.sym("B")
-    rg = ca.SX.sym("rg", 3)
-    rb = ca.SX.sym("rb", 3)
-    rho = ca.SX.sym("rho")
-    g = ca.SX.sym("g")
-    h = ca.SX.sym("h")
-    s = rho / params.rho_ref
-    ma = ca.diag(ca.DM(params.added_mass)) * s
-    dl = ca.DM(params.linear_damping)
-    dq = ca.DM(params.quadratic_damping) * s
-    ig = ca.diag(ca.DM(params.inertia_cg))
+#: the CasADi functions' parameters: inertia (3), added mass, linear and quadratic
+#: damping (6 each), rho_ref
+N_PARAMS = 22
+
+
+def param_vector(params: HydroParams) -> list[float]:
+    """Return the parameters in the order :func:`casadi_rhs` reads them."""
+    return [
+        *params.inertia_cg,
+        *params.added_mass,
+        *params.linear_damping,
+        *params.quadratic_damping,
+        params.rho_ref,
+    ]
+
+
+def casadi_rhs(x: ca.SX, u: ca.SX, prm: ca.SX) -> ca.SX:
+    """Return the state derivative in CasADi symbols.
+
+    ``x``: eta (6), nu (6); ``u``: tau (6, the total external wrench in the body frame),
+    the current in NED (3), m, B, r_G (3), r_B (3), rho, g; ``prm``: :func:`param_vector`.
+    The same expressions are the hydrodynamics C FMU and, evaluated by CasADi,
+    :meth:`Hydrodynamics.step`.
+    """
+    tau, vc_ned, m, big_b = u[0:6], u[6:9], u[9], u[10]
+    rg, rb, rho, g = u[11:14], u[14:17], u[17], u[18]
+    s = rho / prm[21]
+    ma = ca.diag(prm[3:9]) * s
+    dl = prm[9:15]
+    dq = prm[15:21] * s
+    ig = ca.diag(prm[0:3])
     srg = _skew(rg)
     io = ig - m * (srg @ srg)  # inertia about the body origin
     mrb = ca.vertcat(ca.horzcat(m * ca.DM.eye(3), -m * srg), ca.horzcat(m * srg, io))
     minv = ca.inv(mrb + ma)
+    phi, theta, psi = x[3], x[4], x[5]
+    nu = x[6:12]
+    v1, v2 = nu[0:3], nu[3:6]
+    r = _rotation_sx(phi, theta, psi)
+    vc = r.T @ vc_ned
+    nu_r = ca.vertcat(v1 - vc, v2)
+    vc_dot = -_skew(v2) @ vc  # a current fixed in NED, seen from a rotating body
+    crb = ca.vertcat(
+        ca.horzcat(m * _skew(v2), -m * _skew(v2) @ srg),
+        ca.horzcat(m * srg @ _skew(v2), -_skew(io @ v2)),
+    )
+    a1 = ma[0:3, 0:3] @ nu_r[0:3]
+    a2 = ma[3:6, 3:6] @ nu_r[3:6]
+    ca_m = ca.vertcat(
+        ca.horzcat(ca.SX.zeros(3, 3), -_skew(a1)),
+        ca.horzcat(-_skew(a1), -_skew(a2)),
+    )
+    damp = (dl + dq * ca.fabs(nu_r)) * nu_r
+    w = m * g
+    st, ct, sf, cf = ca.sin(theta), ca.cos(theta), ca.sin(phi), ca.cos(phi)
+    geta = ca.vertcat(
+        (w - big_b) * st,
+        -(w - big_b) * ct * sf,
+        -(w - big_b) * ct * cf,
+        -(rg[1] * w - rb[1] * big_b) * ct * cf + (rg[2] * w - rb[2] * big_b) * ct * sf,
+        (rg[2] * w - rb[2] * big_b) * st + (rg[0] * w - rb[0] * big_b) * ct * cf,
+        -(rg[0] * w - rb[0] * big_b) * ct * sf - (rg[1] * w - rb[1] * big_b) * st,
+    )
+    rhs = tau - crb @ nu - ca_m @ nu_r - damp - geta + ma @ ca.vertcat(vc_dot, ca.SX.zeros(3))
+    nu_dot = minv @ rhs
+    tmat = ca.vertcat(
+        ca.horzcat(1, sf * ca.tan(theta), cf * ca.tan(theta)),
+        ca.horzcat(0, cf, -sf),
+        ca.horzcat(0, sf / ct, cf / ct),
+    )
+    eta_dot = ca.vertcat(r @ v1, tmat @ v2)
+    return ca.vertcat(eta_dot, nu_dot)
 
-    def f(xx: ca.SX) -> ca.SX:
-        phi, theta, psi = xx[3], xx[4], xx[5]
-        nu = xx[6:12]
-        v1, v2 = nu[0:3], nu[3:6]
-        r = _rotation_sx(phi, theta, psi)
-        vc = r.T @ vc_ned
-        nu_r = ca.vertcat(v1 - vc, v2)
-        vc_dot = -_skew(v2) @ vc  # a current fixed in NED, seen from a rotating body
-        crb = ca.vertcat(
-            ca.horzcat(m * _skew(v2), -m * _skew(v2) @ srg),
-            ca.horzcat(m * srg @ _skew(v2), -_skew(io @ v2)),
-        )
-        a1 = ma[0:3, 0:3] @ nu_r[0:3]
-        a2 = ma[3:6, 3:6] @ nu_r[3:6]
-        ca_m = ca.vertcat(
-            ca.horzcat(ca.SX.zeros(3, 3), -_skew(a1)),
-            ca.horzcat(-_skew(a1), -_skew(a2)),
-        )
-        damp = (dl + dq * ca.fabs(nu_r)) * nu_r
-        w = m * g
-        st, ct, sf, cf = ca.sin(theta), ca.cos(theta), ca.sin(phi), ca.cos(phi)
-        geta = ca.vertcat(
-            (w - big_b) * st,
-            -(w - big_b) * ct * sf,
-            -(w - big_b) * ct * cf,
-            -(rg[1] * w - rb[1] * big_b) * ct * cf + (rg[2] * w - rb[2] * big_b) * ct * sf,
-            (rg[2] * w - rb[2] * big_b) * st + (rg[0] * w - rb[0] * big_b) * ct * cf,
-            -(rg[0] * w - rb[0] * big_b) * ct * sf - (rg[1] * w - rb[1] * big_b) * st,
-        )
-        rhs = tau - crb @ nu - ca_m @ nu_r - damp - geta + ma @ ca.vertcat(vc_dot, ca.SX.zeros(3))
-        nu_dot = minv @ rhs
-        tmat = ca.vertcat(
-            ca.horzcat(1, sf * ca.tan(theta), cf * ca.tan(theta)),
-            ca.horzcat(0, cf, -sf),
-            ca.horzcat(0, sf / ct, cf / ct),
-        )
-        eta_dot = ca.vertcat(r @ v1, tmat @ v2)
-        return ca.vertcat(eta_dot, nu_dot)
 
-    def rk4(xx: ca.SX, hh: ca.SX) -> ca.SX:
-        k1 = f(xx)
-        k2 = f(xx + hh / 2 * k1)
-        k3 = f(xx + hh / 2 * k2)
-        k4 = f(xx + hh * k3)
-        return xx + hh / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+def casadi_rk4(x: ca.SX, u: ca.SX, prm: ca.SX, h: ca.SX) -> ca.SX:
+    """One classic RK4 step of :func:`casadi_rhs` over ``h`` with the inputs held."""
+    k1 = casadi_rhs(x, u, prm)
+    k2 = casadi_rhs(x + h / 2 * k1, u, prm)
+    k3 = casadi_rhs(x + h / 2 * k2, u, prm)
+    k4 = casadi_rhs(x + h * k3, u, prm)
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
-    # one call advances `substeps` RK4 steps of h: the Python-to-CasADi call overhead,
-    # not the arithmetic, dominates a step of a model this small
-    xn = x
-    for _ in range(substeps):
-        xn = rk4(xn, h)
-    u = ca.vertcat(tau, vc_ned, m, big_b, rg, rb, rho, g, h)
-    return ca.Function("rk4", [x, u], [ca.vertcat(xn, f(xn)[6:12])], ["x", "u"], ["y"])
+
+_FUNCTIONS: dict[str, ca.Function] = {}
+
+
+def _functions() -> dict[str, ca.Function]:
+    """``rk4(x, u, p, h)`` and ``rhs(x, u, p)`` as CasADi functions (built once)."""
+    if not _FUNCTIONS:
+        x, u, prm, h = ca.SX.sym("x", 12), ca.SX.sym("u", 19), ca.SX.sym("p", N_PARAMS), ca.SX.sym("h")
+        _FUNCTIONS["rk4"] = ca.Function("hydro_rk4", [x, u, prm, h], [casadi_rk4(x, u, prm, h)])
+        _FUNCTIONS["rhs"] = ca.Function("hydro_rhs", [x, u, prm], [casadi_rhs(x, u, prm)])
+    return _FUNCTIONS
 
 
 def kinetic_energy(
@@ -156,16 +174,10 @@ class Hydrodynamics:
             raise ValueError("integration_step must be positive")
         if min(p.inertia_cg) <= 0 or min(p.added_mass) < 0:
             raise ValueError("inertia must be positive and added mass non-negative")
-        self._functions: dict[int, CompiledFunction] = {}
         self.x = np.zeros(12)
         self.nu_dot = np.zeros(6)
-        self._u = np.zeros(23)
-
-    def _function(self, substeps: int) -> CompiledFunction:
-        f = self._functions.get(substeps)
-        if f is None:
-            f = self._functions[substeps] = CompiledFunction(_build(self.params, substeps))
-        return f
+        self._u = np.zeros(19)
+        self._p = np.array(param_vector(p))
 
     def reset(self, eta: NDArray[np.float64], nu: NDArray[np.float64] | None = None) -> None:
         """Set the pose (and velocity) of the vehicle."""
@@ -195,10 +207,13 @@ class Hydrodynamics:
         u[14:17] = rb
         u[17] = rho
         u[18] = g
-        u[19] = dt / n
-        (y,) = self._function(n)(self.x, u[:20])
-        self.x = y[:12].copy()
-        self.nu_dot = y[12:].copy()
+        f = _functions()
+        h = dt / n
+        x = self.x
+        for _ in range(n):
+            x = f["rk4"](x, u, self._p, h)
+        self.x = np.asarray(x, dtype=float).ravel()
+        self.nu_dot = np.asarray(f["rhs"](x, u, self._p), dtype=float).ravel()[6:12]
 
     @property
     def eta(self) -> NDArray[np.float64]:

@@ -23,7 +23,6 @@ covariance grows accordingly, and horizontal error grows with distance travelled
 
 from __future__ import annotations
 
-import bisect
 import math
 from dataclasses import dataclass, field
 
@@ -32,6 +31,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .frames import euler_of, rotation
+from .ins_casadi import functions as _functions
+from .ins_casadi import param_vector
 from .ocean import Ocean, OceanParams
 from .sensors import DEG, MICRO_G
 
@@ -72,26 +73,35 @@ euler_to_r = rotation
 r_to_euler = euler_of
 
 
-class _ProfileDepth:
-    _tables: dict[float, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
-    _lists: dict[float, tuple[list[float], list[float]]] = {}
+#: the 'profile' conversion's table: sea pressure every 0.1 MPa (about 10 m) to 115 MPa,
+#: whole degrees of latitude
+PROFILE_P_STEP = 1e5
+PROFILE_P_MAX = 1.15e8
+_GRID: dict[str, tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]] = {}
 
-    @classmethod
-    def depth(cls, p_sea: float, latitude: float) -> float:
-        if latitude not in cls._tables:
-            o = Ocean(OceanParams(latitude_deg=latitude, seafloor_depth=10800.0))
-            cls._tables[latitude] = (o.p, o.z)
-            cls._lists[latitude] = (o.p.tolist(), o.z.tolist())
-        p, z = cls._tables[latitude]
-        if p_sea <= 0.0:  # above the surface (a negative sensor offset): extend the first segment
-            return float(p_sea * (z[1] - z[0]) / (p[1] - p[0]))
-        pl, zl = cls._lists[latitude]
-        i = bisect.bisect_right(pl, p_sea)
-        if i >= len(pl):
-            return zl[-1]
-        # np.interp's formula, in floats: z0 + (p - p0) * slope
-        slope = (zl[i] - zl[i - 1]) / (pl[i] - pl[i - 1])
-        return zl[i - 1] + (p_sea - pl[i - 1]) * slope
+
+def profile_depth_table(latitude: float) -> NDArray[np.float64]:
+    """Return the depth (m) at each pressure of the profile grid through the nominal ocean at ``latitude``."""
+    o = Ocean(OceanParams(latitude_deg=latitude, seafloor_depth=10800.0))
+    p = np.arange(0.0, PROFILE_P_MAX + PROFILE_P_STEP / 2, PROFILE_P_STEP)
+    return np.interp(p, o.p, o.z)
+
+
+def profile_grid() -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """(latitudes, sea pressures, depth table latitudes x pressures) of the 'profile' conversion.
+
+    The depth is the hydrostatic integration of the nominal T/S profile (components.ocean,
+    TEOS-10) at each whole degree; between grid points it is interpolated bilinearly:
+    within 4 mm of the integration at the latitude itself at the scenarios' sites (36 N,
+    11.35 N) and 3 cm at 11 km anywhere (where the salinity atlas changes fast between
+    degrees); the pressure grid adds 0.05 mm. The INS C FMU carries this table, computed
+    when it is built, so it needs no TEOS-10 library at run time.
+    """
+    if "grid" not in _GRID:
+        lat = np.arange(-90.0, 91.0)
+        p = np.arange(0.0, PROFILE_P_MAX + PROFILE_P_STEP / 2, PROFILE_P_STEP)
+        _GRID["grid"] = (lat, p, np.array([profile_depth_table(x) for x in lat]))
+    return _GRID["grid"]
 
 
 def depth_from_pressure(p_abs: float, method: str, latitude_deg: float) -> float:
@@ -107,7 +117,9 @@ def depth_from_pressure(p_abs: float, method: str, latitude_deg: float) -> float
     if method == "teos10":
         return float(-gsw.z_from_p(p / 1e4, latitude_deg))
     if method == "profile":
-        return _ProfileDepth.depth(p, latitude_deg)
+        from .ins_casadi import profile_interpolant
+
+        return float(profile_interpolant()([latitude_deg, p]))
     raise ValueError(f"unknown depth method '{method}'; use one of {DEPTH_METHODS}")
 
 
@@ -159,8 +171,10 @@ class Ins:
         self.xn[6:15] = np.eye(3).ravel()
         self.cov = np.eye(N)
         self.dvl_used = False
-        self._compiled = _compiled_functions(self.params) if self.compiled else None
+        self._casadi = _functions() if self.compiled else None
+        self._p = param_vector(p)
 
+    #: run the CasADi expressions of the C FMU (components.ins_casadi); False: the numpy reference
     compiled: bool = True
 
     # views on the nominal state
@@ -206,11 +220,9 @@ class Ins:
 
     def predict(self, omega: NDArray[np.float64], force: NDArray[np.float64], dt: float) -> None:
         """Propagate with one IMU sample (body rate rad/s, specific force m/s^2) over ``dt`` s."""
-        if self._compiled is not None:
-            u = np.concatenate([omega, force, [dt, self.gravity()]])
-            xn, cov = self._compiled["predict"](self.xn, self.cov.ravel(), u)
-            self.xn[:] = xn
-            self.cov = cov.reshape(N, N).copy()
+        if self._casadi is not None:
+            xn, cov = self._casadi["predict"](self.xn, self.cov.ravel(), omega, force, dt, self._p)
+            self._store(xn, cov)
             return
         p = self.params
         w = omega - self.bg
@@ -260,11 +272,10 @@ class Ins:
         if p.correct_sound_speed and sound_speed:
             y = y * sound_speed / p.dvl_sound_speed_assumed
         self.dvl_used = True
-        if self._compiled is not None:
-            xn, cov, nis = self._compiled["dvl"](self.xn, self.cov.ravel(), y)
-            self.xn[:] = xn
-            self.cov = cov.reshape(N, N).copy()
-            return float(nis[0])
+        if self._casadi is not None:
+            xn, cov, nis = self._casadi["dvl"](self.xn, self.cov.ravel(), y, self._p)
+            self._store(xn, cov)
+            return float(nis)
         vb = self.rot.T @ self.vel
         k = 1.0 + self.scale
         h = np.zeros((3, N))
@@ -283,12 +294,9 @@ class Ins:
         p = self.params
         z = depth_from_pressure(p_abs, p.depth_method, p.latitude_deg)
         sz = p.pressure_noise / (1030.0 * 9.8)
-        if self._compiled is not None:
-            xn, cov = self._compiled["depth"](
-                self.xn, self.cov.ravel(), np.array([z, sz**2 + p.depth_sigma_floor**2])
-            )
-            self.xn[:] = xn
-            self.cov = cov.reshape(N, N).copy()
+        if self._casadi is not None:
+            xn, cov = self._casadi["depth"](self.xn, self.cov.ravel(), z, self._p)
+            self._store(xn, cov)
             return z
         h = np.zeros((1, N))
         h[0, 2] = 1.0
@@ -313,48 +321,24 @@ class Ins:
         p = self.params
         z = depth_from_pressure(p_abs, p.depth_method, p.latitude_deg)
         self.dvl_used = v_body is not None
-        if self._compiled is None:
+        if self._casadi is None:
             self.predict(omega, force, dt)
             if v_body is not None:
                 self.update_dvl(v_body, sound_speed)
             self.update_depth(p_abs)
             return z
-        fn = self._compiled["step"]
-        if not fn.compiled:
-            y = np.zeros(3) if v_body is None else np.asarray(v_body, dtype=float)
-            if v_body is not None and p.correct_sound_speed and sound_speed:
-                y = y * sound_speed / p.dvl_sound_speed_assumed
-            u = np.concatenate([omega, force, [dt, self.gravity()]])
-            sz = p.pressure_noise / (1030.0 * 9.8)
-            zm = np.array([z, sz**2 + p.depth_sigma_floor**2])
-            xn, cov, _ = fn(self.xn, self.cov.ravel(), u, y, np.array([float(v_body is not None)]), zm)
-            self.xn[:] = xn
-            self.cov = cov.reshape(N, N).copy()
-            return z
-        # compiled: fill the C function's buffers in place (the same numbers as above)
-        b_xn, b_cov, b_u, b_y, b_flag, b_zm = fn.inputs
-        b_xn[:] = self.xn
-        b_cov[:] = self.cov.ravel()
-        b_u[0:3] = omega
-        b_u[3:6] = force
-        b_u[6] = dt
-        b_u[7] = self.gravity()
         if v_body is None:
-            b_y[:] = 0.0
-            b_flag[0] = 0.0
+            y, valid = np.zeros(3), 0.0
         else:
             scale = sound_speed / p.dvl_sound_speed_assumed if p.correct_sound_speed and sound_speed else 1.0
-            b_y[:] = v_body
-            if scale != 1.0:
-                b_y *= scale
-            b_flag[0] = 1.0
-        sz = p.pressure_noise / (1030.0 * 9.8)
-        b_zm[0] = z
-        b_zm[1] = sz**2 + p.depth_sigma_floor**2
-        xn, cov, _ = fn.run()
-        self.xn[:] = xn
-        self.cov = cov.reshape(N, N).copy()
+            y, valid = np.asarray(v_body, dtype=float) * scale, 1.0
+        xn, cov, _ = self._casadi["step"](self.xn, self.cov.ravel(), omega, force, dt, y, valid, z, self._p)
+        self._store(xn, cov)
         return z
+
+    def _store(self, xn: object, cov: object) -> None:
+        self.xn[:] = np.asarray(xn, dtype=float).ravel()
+        self.cov = np.asarray(cov, dtype=float).reshape(N, N)
 
     def update_level(self, roll: float, pitch: float, sigma: float) -> None:
         """Fuse roll and pitch from the gravity-referenced AHRS (rad), standard deviation ``sigma``.
@@ -363,18 +347,26 @@ class Ins:
         would grow position errors without bound; levelling against the AHRS keeps the
         tilt at the AHRS's accuracy, as Schuler tuning and level damping do in a real INS.
         """
-        e0 = r_to_euler(self.rot)
+        if self._casadi is not None:
+            self._store(*self._casadi["level"](self.xn, self.cov.ravel(), roll, pitch, sigma))
+            return
+        r = self.rot
+        e0 = r_to_euler(r)
         h = np.zeros((2, N))
-        eps = 1e-7
-        for j in range(3):  # Jacobian of (roll, pitch) with respect to the body rotation error
-            d = np.zeros(3)
-            d[j] = eps
-            h[:, 6 + j] = (r_to_euler(self.rot @ so3_exp(d))[:2] - e0[:2]) / eps
+        for j in range(3):  # d(roll, pitch) / d(rotation error j): R' = R (I + [e_j]x)
+            e = np.zeros(3)
+            e[j] = 1.0
+            d = r[2, :] @ skew(e)
+            h[0, 6 + j] = (r[2, 2] * d[1] - r[2, 1] * d[2]) / (r[2, 1] ** 2 + r[2, 2] ** 2)
+            h[1, 6 + j] = -d[0] / math.sqrt(1.0 - r[2, 0] ** 2)
         res = np.array([roll, pitch]) - e0[:2]
         self._update(res, h, np.eye(2) * sigma**2)
 
     def update_position(self, north: float, east: float, sigma: float) -> None:
         """Fuse a horizontal position fix (m) with standard deviation ``sigma``."""
+        if self._casadi is not None:
+            self._store(*self._casadi["position"](self.xn, self.cov.ravel(), north, east, sigma))
+            return
         h = np.zeros((2, N))
         h[0, 0] = h[1, 1] = 1.0
         self._update(np.array([north, east]) - self.pos[:2], h, np.eye(2) * sigma**2)
@@ -383,15 +375,3 @@ class Ins:
     def euler(self) -> NDArray[np.float64]:
         """Estimated attitude (phi, theta, psi)."""
         return r_to_euler(self.rot)
-
-
-_FUNCTIONS: dict[InsParams, dict[str, object]] = {}
-
-
-def _compiled_functions(params: InsParams) -> dict[str, object]:
-    """Return the filter's predict and update steps as compiled CasADi functions (cached)."""
-    if params not in _FUNCTIONS:
-        from .ins_casadi import build_functions
-
-        _FUNCTIONS[params] = build_functions(params)
-    return _FUNCTIONS[params]

@@ -73,6 +73,7 @@ class Thrusters:
             raise ValueError("thruster diameter, n_max, kt_* must be positive and tau >= 0")
         self.positions = np.asarray(self.positions, dtype=float).reshape(-1, 3)
         self.directions = np.asarray(self.directions, dtype=float).reshape(-1, 3)
+        self._raw_directions = self.directions.copy()
         norms = np.linalg.norm(self.directions, axis=1)
         if np.any(norms == 0):
             raise ValueError("a thruster direction is the zero vector")
@@ -80,8 +81,7 @@ class Thrusters:
         self.n = np.zeros(len(self.positions))
         # the configuration matrix B (6 x N): wrench = B @ thrust, inflow = B.T @ nu
         self.matrix = np.vstack([self.directions.T, np.cross(self.positions, self.directions).T])
-        self._compiled: Any = None
-        self._u = np.zeros(24)
+        self._params = np.array([getattr(p, k) for k in _PARAM_NAMES])
 
     def max_thrust(self, rho: float) -> tuple[float, float]:
         """Largest forward and reverse still-water thrust at density ``rho`` (N)."""
@@ -123,19 +123,20 @@ class Thrusters:
     ) -> dict[str, NDArray[np.float64]]:
         """Advance the rotors by ``dt`` s toward ``setpoint`` (N); return thrust, speed, power.
 
-        Runs the compiled CasADi version of :meth:`step_reference` (the same mathematics).
+        Evaluates :func:`casadi_step` (the expressions of the C FMU; the same mathematics as
+        :meth:`step_reference`).
         """
-        if self._compiled is None:
-            self._compiled = _compile(self)
-        u = self._u
-        u[0:8] = self.n
-        u[8:16] = setpoint
-        u[16] = rho
-        u[17:23] = nu
-        u[23] = dt
-        (y,) = self._compiled(u)
-        self.n = y[0:8].copy()
-        return {"thrust": y[8:16].copy(), "n": self.n.copy(), "power": y[16:24].copy()}
+        if len(self.positions) != 8:
+            raise ValueError("the CasADi thruster step is built for 8 thrusters; use step_reference")
+        n, f, pw = _step_function()(
+            self.n, setpoint, rho, nu, dt, self._params, self.positions, self._raw_directions
+        )
+        self.n = np.asarray(n, dtype=float).ravel()
+        return {
+            "thrust": np.asarray(f, dtype=float).ravel(),
+            "n": self.n.copy(),
+            "power": np.asarray(pw, dtype=float).ravel(),
+        }
 
     def step_reference(
         self, setpoint: NDArray[np.float64], rho: float, nu: NDArray[np.float64], dt: float
@@ -152,30 +153,70 @@ class Thrusters:
         return self.matrix @ thrust
 
 
-def _compile(th: Thrusters) -> Any:
-    """Compile the thruster step: a CasADi function of [n, setpoint, rho, nu, dt]."""
+_PARAM_NAMES = ("diameter", "kt_forward", "kt_reverse", "kq", "j0", "n_max", "deadband", "tau", "efficiency")
+
+
+def casadi_thrust(n: Any, rho: Any, u_a: Any, p: dict[str, Any]) -> Any:
+    """:meth:`Thrusters.thrust` in CasADi symbols (``p`` maps parameter names to symbols or numbers)."""
     import casadi as ca
 
-    from .codegen import CompiledFunction
+    an = ca.fabs(n)
+    kt = ca.if_else(n >= 0, p["kt_forward"], p["kt_reverse"])
+    j = u_a * ca.sign(n) / (ca.fmax(an, 1e-9) * p["diameter"])
+    factor = ca.fmin(ca.fmax(1.0 - j / p["j0"], 0.0), 1.5)
+    return rho * n * an * p["diameter"] ** 4 * kt * factor
 
-    p = th.params
-    if len(th.positions) != 8:
-        raise ValueError("the compiled thruster step is built for 8 thrusters")
-    u = ca.SX.sym("u", 24)
-    n, sp, rho, nu, dt = u[0:8], u[8:16], u[16], u[17:23], u[23]
-    d4 = rho * p.diameter**4
-    kt_sp = ca.if_else(sp >= 0, p.kt_forward, p.kt_reverse)
-    cmd = ca.sign(sp) * ca.sqrt(ca.fabs(sp) / (kt_sp * d4))
-    cmd = ca.if_else(ca.fabs(sp) < p.deadband, 0.0, cmd)
-    cmd = ca.fmin(ca.fmax(cmd, -p.n_max), p.n_max)
-    decay = ca.exp(-dt / p.tau) if p.tau > 0 else 0.0
+
+def casadi_step(
+    n: Any, setpoint: Any, rho: Any, nu: Any, dt: Any, p: dict[str, Any], pos: Any, dirs: Any
+) -> Any:
+    """:meth:`Thrusters.step_reference` in CasADi symbols: returns (speed, thrust, power, B, ok).
+
+    ``pos`` and ``dirs`` are N x 3 (the directions need not be unit vectors: they are
+    normalized here, as :class:`Thrusters` does); ``ok`` is 0 when a direction is the zero
+    vector. The same expressions are the thrusters C FMU (fmus_src/thrusters/build.py) and,
+    evaluated by CasADi, :meth:`Thrusters.step`.
+    """
+    import casadi as ca
+
+    norms = ca.sqrt(dirs[:, 0] ** 2 + dirs[:, 1] ** 2 + dirs[:, 2] ** 2)
+    ok = 1
+    for k in range(dirs.shape[0]):
+        ok = ca.logic_and(ok, norms[k] > 0)
+    d = ca.horzcat(dirs[:, 0] / norms, dirs[:, 1] / norms, dirs[:, 2] / norms)
+    moment = ca.horzcat(
+        pos[:, 1] * d[:, 2] - pos[:, 2] * d[:, 1],
+        pos[:, 2] * d[:, 0] - pos[:, 0] * d[:, 2],
+        pos[:, 0] * d[:, 1] - pos[:, 1] * d[:, 0],
+    )
+    matrix = ca.vertcat(d.T, moment.T)  # B (6 x N): wrench = B thrust, inflow = B^T nu
+    d4 = rho * p["diameter"] ** 4
+    kt_sp = ca.if_else(setpoint >= 0, p["kt_forward"], p["kt_reverse"])
+    cmd = ca.sign(setpoint) * ca.sqrt(ca.fabs(setpoint) / (kt_sp * d4))
+    cmd = ca.if_else(ca.fabs(setpoint) < p["deadband"], 0.0, cmd)
+    cmd = ca.fmin(ca.fmax(cmd, -p["n_max"]), p["n_max"])
+    decay = ca.if_else(p["tau"] > 0, ca.exp(-dt / p["tau"]), 0.0)
     n_new = cmd + (n - cmd) * decay
-    u_a = ca.DM(th.matrix.T) @ nu
-    an = ca.fabs(n_new)
-    kt = ca.if_else(n_new >= 0, p.kt_forward, p.kt_reverse)
-    j = u_a * ca.sign(n_new) / (ca.fmax(an, 1e-9) * p.diameter)
-    factor = ca.fmin(ca.fmax(1.0 - j / p.j0, 0.0), 1.5)
-    thrust = rho * n_new * an * p.diameter**4 * kt * factor
-    q = rho * n_new * n_new * p.diameter**5 * p.kq
-    power = 2 * math.pi * an * q / p.efficiency
-    return CompiledFunction(ca.Function("thruster_step", [u], [ca.vertcat(n_new, thrust, power)]))
+    thrust = casadi_thrust(n_new, rho, matrix.T @ nu, p)
+    q = rho * n_new * n_new * p["diameter"] ** 5 * p["kq"]
+    power = 2 * math.pi * ca.fabs(n_new) * q / p["efficiency"]
+    return n_new, thrust, power, matrix, ok
+
+
+_STEP: Any = None
+
+
+def _step_function() -> Any:
+    """Return :func:`casadi_step` as one CasADi function (built once, evaluated by CasADi)."""
+    global _STEP
+    if _STEP is None:
+        import casadi as ca
+
+        n, sp = ca.SX.sym("n", 8), ca.SX.sym("sp", 8)
+        rho, nu, dt = ca.SX.sym("rho"), ca.SX.sym("nu", 6), ca.SX.sym("dt")
+        prm = ca.SX.sym("p", len(_PARAM_NAMES))
+        pos, dirs = ca.SX.sym("pos", 8, 3), ca.SX.sym("dir", 8, 3)
+        p = {k: prm[i] for i, k in enumerate(_PARAM_NAMES)}
+        n_new, thrust, power, _, _ = casadi_step(n, sp, rho, nu, dt, p, pos, dirs)
+        _STEP = ca.Function("thruster_step", [n, sp, rho, nu, dt, prm, pos, dirs], [n_new, thrust, power])
+    return _STEP

@@ -41,18 +41,15 @@ def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     return paths
 
 
+#: the Python FMUs of the mission
 PRODUCT_FMUS = [
     "ocean",
     "compression",
-    "thrusters",
-    "hydrodynamics",
     "imu",
     "dvl",
     "pressure_sensor",
-    "ins",
     "usbl",
     "hil_thrusters",
-    "vehicle_controller",
     "allocation_pinv",
     "arm_controller",
     "arm",
@@ -61,21 +58,40 @@ PRODUCT_FMUS = [
 ]
 
 
+#: the mission's C FMUs generated from CasADi (fmus_src/common/casadi_fmu.py)
+C_FMUS = ["thrusters", "hydrodynamics", "ins", "vehicle_controller"]
+
+
+def build_module(name: str):  # type: ignore[no-untyped-def]
+    """Import ``fmus_src/<name>/build.py`` as a module."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(f"{name}_build", REPO / f"fmus_src/{name}/build.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="session")
+def python_twins(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """The Python FMUs the C FMUs were generated beside (fmus_src/<name>/<name>.py), for comparison."""
+    from fmus_src.common.python_fmu import build
+
+    out = tmp_path_factory.mktemp("python_twins")
+    return {n: build(REPO / "fmus_src" / n / f"{n}.py", out) for n in C_FMUS}
+
+
 @pytest.fixture(scope="session")
 def product_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """The mission's FMUs, built from fmus_src into a temp folder."""
-    import importlib.util
-
     from fmus_src.common.python_fmu import build
 
     out = tmp_path_factory.mktemp("product_fmus")
     fmus = {n: build(REPO / "fmus_src" / n / f"{n}.py", out) for n in PRODUCT_FMUS}
-    for name in ("allocation", "supplier_thrusters"):
-        spec = importlib.util.spec_from_file_location(f"{name}_build", REPO / f"fmus_src/{name}/build.py")
-        assert spec is not None and spec.loader is not None
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        fmus[name] = module.build(out)
+    for name in ("allocation", "supplier_thrusters", *C_FMUS):
+        module = build_module(name)
+        fmus[name] = module.core().build(out) if name in C_FMUS else module.build(out)
     from fmus_src.common.c_fmu import build_c_fmu
 
     g = REPO / "fmus_src/pressure_gauge"

@@ -33,6 +33,7 @@ def compile_shared(
     defines: dict[str, str] | None = None,
     link: list[str] | None = None,
     executable: bool = False,
+    flags: list[str] | None = None,
 ) -> Path:
     """Compile ``sources`` into the shared library (or, with ``executable``, program) ``output``."""
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
@@ -46,6 +47,7 @@ def compile_shared(
         "-O2",
         "-std=c99",
         "-Wall",
+        *(flags or []),
         *inc,
         *dfs,
         *map(str, sources),

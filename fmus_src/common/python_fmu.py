@@ -33,7 +33,7 @@ REPO = Path(__file__).resolve().parents[2]
 _EPOCH = (1980, 1, 1, 0, 0, 0)
 _SKIP_DIRS = {"__pycache__", ".pytest_cache", ".mypy_cache"}
 #: modules of fmus_src/common used at build time only (everything else is bundled)
-_BUILD_ONLY = {"python_fmu.py", "c_fmu.py"}
+_BUILD_ONLY = {"python_fmu.py", "c_fmu.py", "casadi_fmu.py"}
 
 
 def _find_class(script: Path) -> type[ComponentFmu]:
@@ -72,7 +72,38 @@ def _unit_xml(unit: Unit) -> str:
 
 def model_description(cls: type[ComponentFmu], model_identifier: str, guid: str) -> str:
     """Return the modelDescription.xml text of ``cls``."""
-    variables: tuple[Var, ...] = cls.VARIABLES
+    desc = cls.DESCRIPTION or (inspect.getdoc(cls) or "").split("\n")[0]
+    return describe(
+        cls.VARIABLES,
+        model_identifier,
+        guid,
+        desc,
+        cls.STEP_SIZE,
+        generation_tool=f"cosim export helper (pythonfmu {pythonfmu.__version__})",
+        co_simulation=(
+            f'  <CoSimulation modelIdentifier="{model_identifier}" needsExecutionTool="true"\n'
+            '    canHandleVariableCommunicationStepSize="true" canBeInstantiatedOnlyOncePerProcess="false"\n'
+            '    canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="false"\n'
+            '    canSerializeFMUstate="false"/>'
+        ),
+    )
+
+
+def describe(
+    variables: tuple[Var, ...],
+    model_identifier: str,
+    guid: str,
+    description: str,
+    step_size: float | None,
+    generation_tool: str,
+    co_simulation: str,
+    value_references: list[int] | None = None,
+) -> str:
+    """Return a modelDescription.xml for ``variables`` (shared with the C FMU generator).
+
+    ``value_references`` defaults to the variables' positions.
+    """
+    vrs = value_references if value_references is not None else list(range(len(variables)))
     names = [v.name for v in variables]
     if len(set(names)) != len(names):
         raise SystemExit(f"{model_identifier}: duplicate variable names")
@@ -82,27 +113,24 @@ def model_description(cls: type[ComponentFmu], model_identifier: str, guid: str)
     unknown = [u for u in units if u not in BUILTIN_UNITS]
     if unknown:
         raise SystemExit(f"{model_identifier}: units {unknown} are not in cosim.units.BUILTIN_UNITS")
-    desc = quoteattr(cls.DESCRIPTION or (inspect.getdoc(cls) or "").split("\n")[0])
+    desc = quoteattr(description)
     out = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         f'<fmiModelDescription fmiVersion="2.0" modelName="{model_identifier}" guid="{guid}"',
-        f'  description={desc} generationTool="cosim export helper (pythonfmu {pythonfmu.__version__})"',
+        f"  description={desc} generationTool={quoteattr(generation_tool)}",
         '  variableNamingConvention="structured">',
-        f'  <CoSimulation modelIdentifier="{model_identifier}" needsExecutionTool="true"',
-        '    canHandleVariableCommunicationStepSize="true" canBeInstantiatedOnlyOncePerProcess="false"',
-        '    canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="false"',
-        '    canSerializeFMUstate="false"/>',
+        co_simulation,
     ]
     if units:
         out.append("  <UnitDefinitions>")
         out.extend(_unit_xml(BUILTIN_UNITS[u]) for u in units)
         out.append("  </UnitDefinitions>")
     out.append('  <LogCategories><Category name="logStatusError"/><Category name="logAll"/></LogCategories>')
-    if cls.STEP_SIZE:
-        out.append(f'  <DefaultExperiment startTime="0" stepSize="{cls.STEP_SIZE:.17g}"/>')
+    if step_size:
+        out.append(f'  <DefaultExperiment startTime="0" stepSize="{step_size:.17g}"/>')
     out.append("  <ModelVariables>")
     for i, v in enumerate(variables):
-        a = f'name={quoteattr(v.name)} valueReference="{i}" causality="{v.causality}"'
+        a = f'name={quoteattr(v.name)} valueReference="{vrs[i]}" causality="{v.causality}"'
         a += f' variability="{v.resolved_variability}"'
         if v.initial:
             a += f' initial="{v.initial}"'

@@ -11,6 +11,14 @@ _P = InsParams()
 _EULER = ("phi", "theta", "psi")
 
 
+def level_due(t, dt, rate):
+    """True when the step ending at t + dt ends a whole period of 1/rate (to 0.5 us of rate-time)."""
+    if rate <= 0:
+        return False
+    s = (t + dt) * rate
+    return abs(s - math.floor(s + 0.5)) < 5e-7
+
+
 class InsFmu(ComponentFmu):
     """Navigation estimate (pose, velocity, covariance) at 10 Hz."""
 
@@ -157,9 +165,6 @@ class InsFmu(ComponentFmu):
         v["depth_meas"] = m.step(omega, force, dt, dvl, v["c"], v["p_meas"])
         if v["fix.valid"]:
             m.update_position(v["fix.n"], v["fix.e"], v["fix.sigma"])
-        rate = v["level_rate"]
-        if rate > 0:
-            k = round((t + dt) * rate * 1e6)
-            if k % 1_000_000 == 0:  # on whole periods of 1/level_rate
-                m.update_level(v["attitude.phi"], v["attitude.theta"], v["level_sigma"])
+        if level_due(t, dt, v["level_rate"]):
+            m.update_level(v["attitude.phi"], v["attitude.theta"], v["level_sigma"])
         self._publish()

@@ -5,8 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from components.codegen import CompiledFunction
-from components.hydrodynamics import Hydrodynamics, HydroParams, _build, kinetic_energy
+from components.hydrodynamics import Hydrodynamics, HydroParams, kinetic_energy
 
 M, G, RHO = 250.0, 9.81, 1025.0
 RG = np.array([0.0, 0.0, 0.05])
@@ -107,24 +106,3 @@ def test_integration_step_convergence_over_a_ten_minute_manoeuvre():
         ends.append(h.x.copy())
     assert np.max(np.abs(ends[0][:3] - ends[1][:3])) < 1e-6  # m, after hundreds of metres
     assert np.max(np.abs(ends[0][3:6] - ends[1][3:6])) < 1e-8  # rad
-
-
-def test_compiled_function_equals_casadi_virtual_machine():
-    f = _build(HydroParams(), 2)
-    cf = CompiledFunction(f)
-    assert cf.compiled
-    rng = np.random.default_rng(0)
-    for _ in range(20):
-        x = rng.normal(size=12) * 0.3
-        u = np.concatenate(
-            [
-                rng.normal(size=6) * 50,
-                rng.normal(size=3) * 0.1,
-                [250.0, 2460.0],
-                [0, 0, 0.05],
-                [0, 0, 0.0],
-                [1040.0, 9.8, 0.05],
-            ]
-        )
-        (y,) = cf(x, u)
-        np.testing.assert_allclose(y, np.asarray(f(x, u)).ravel(), rtol=1e-13, atol=1e-13)

@@ -176,10 +176,14 @@ def test_the_float_imu_path_is_bit_identical_to_the_array_formulas():
         assert np.array_equal(force, specific_force(nu, nd, eu, 9.81) + ba + na * n[9:12])
 
 
-def test_the_depth_profile_bisection_equals_np_interp_bit_for_bit():
-    from components.ins import _ProfileDepth
+def test_the_profile_table_is_the_integration_at_the_latitude_to_5_mm():
+    from components.ins import depth_from_pressure
+    from components.ocean import Ocean, OceanParams
 
-    ps = np.linspace(1.0, 70e6, 3001)
-    got = [_ProfileDepth.depth(float(p), 36.0) for p in ps]
-    table_p, table_z = _ProfileDepth._tables[36.0]
-    assert got == [float(np.interp(p, table_p, table_z)) for p in ps]
+    # between whole degrees the table is interpolated (4 mm at the scenarios' sites; within
+    # 3 cm at 11 km anywhere, where the salinity atlas changes fast between degrees)
+    for lat in (36.0, 11.35, 11.0):
+        o = Ocean(OceanParams(latitude_deg=lat, seafloor_depth=10800.0))
+        for z in (500.0, 3000.0, 6000.0, 10900.0):
+            p = float(np.interp(z, o.z, o.p)) + 101325.0
+            assert abs(depth_from_pressure(p, "profile", lat) - z) < 5e-3

@@ -31,6 +31,11 @@
  * An FMI 3.0 array variable is a run of slots under one value reference: the model
  * defines ARRAYS as a brace list of {vr, length} pairs (Float64 only).
  *
+ * A model may keep its own per-instance memory: define MODEL_DATA as a struct type before
+ * including this header and it becomes the member ``data`` of Model. ``initialized`` is 0
+ * until the master leaves initialization mode (and again after a reset).
+ * model_log reports a warning, model_error an error, through the master's logger.
+ *
  * The skeleton enforces the FMI state machine strictly (a call in the wrong state is an
  * error, as the Modelica Association's Reference FMUs do), so a master that gets the
  * order wrong is caught by cosim's own tests.
@@ -59,8 +64,13 @@ typedef struct Model {
     bool b[N_BOOL > 0 ? N_BOOL : 1];
     const char *resources;  /* the FMU's resources folder, with a trailing '/' */
     void *instance;         /* the skeleton's instance, for model_log */
+    int initialized;        /* set by the skeleton on leaving initialization mode */
+#ifdef MODEL_DATA
+    MODEL_DATA data;        /* the model's own per-instance memory (a type the model defines) */
+#endif
 } Model;
 
 static void model_log(Model *m, const char *message);
+static void model_error(Model *m, const char *message);
 
 #endif

@@ -99,6 +99,10 @@ static void model_log(Model *m, const char *message) {
     say((Instance *)m->instance, WARNING, "logStatusWarning", "%s", message);
 }
 
+static void model_error(Model *m, const char *message) {
+    say((Instance *)m->instance, ERROR, "logStatusError", "%s", message);
+}
+
 static int allowed(Instance *inst, const char *f, int mask) {
     if (!inst) return 0;
     if (inst->state & mask) return 1;
@@ -409,6 +413,7 @@ static Instance *new_instance(const char *name, const char *token, const char *r
 
 static Status exit_init(Instance *inst) {
     if (calculate(inst) != OK) return ERROR;
+    inst->m.initialized = 1;
     if (inst->me) {
         inst->state = S_EVENT;
         return OK;
@@ -481,6 +486,7 @@ fmi2Status fmi2Terminate(fmi2Component c) {
 
 fmi2Status fmi2Reset(fmi2Component c) {
     if (!allowed(I, "fmi2Reset", S_ANY)) return fmi2Error;
+    I->m.initialized = 0;
     model_start(&I->m);
     I->dirty = 1;
     I->state = S_INSTANTIATED;
@@ -777,6 +783,7 @@ fmi3Status fmi3Terminate(fmi3Instance instance) {
 
 fmi3Status fmi3Reset(fmi3Instance instance) {
     if (!allowed(I, "fmi3Reset", S_ANY)) return fmi3Error;
+    I->m.initialized = 0;
     model_start(&I->m);
     I->dirty = 1;
     I->state = S_INSTANTIATED;
@@ -1052,6 +1059,7 @@ fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference 
 static void cfmu_uses(void) __attribute__((unused));
 static void cfmu_uses(void) {
     (void)model_log;
+    (void)model_error;
     (void)model_indicators;
     (void)model_derivatives;
 }

@@ -1,0 +1,180 @@
+/* The model half of a C FMU whose numbers come from CasADi (fmus_src/common/casadi_fmu.py).
+ *
+ * The generator writes, before including this file: the CasADi-generated C of two
+ * functions,
+ *
+ *     CORE_INIT(u, p)          -> (x0, y, err)    the state and outputs at initialization
+ *     CORE_STEP(x, u, p, t, h) -> (x1, y, err)    one step of h seconds from time t
+ *
+ * (u: every input, p: every parameter, y: every output, each in the order of the
+ * modelDescription, Integer and Boolean values as doubles; x: the model's internal
+ * state; err: 0, or k for the k-th message of ERRORS), and the tables that place those
+ * vectors in the skeleton's value slots (U_TYPE/U_SLOT, P_..., Y_...), the start values,
+ * the ranges to check and the names of the Real inputs. This file turns them into the
+ * model.h functions and includes the FMI layer (skeleton.c): no Python, no compiler, no
+ * file access at run time.
+ *
+ * The semantics are those of cosim's Python FMUs (fmus_src/common/runtime.py), so the
+ * two are interchangeable: in initialization mode the outputs follow the latest
+ * parameters and inputs (CORE_INIT runs again on the next get after a set); on leaving
+ * it the parameters are checked against their ranges; a step checks the inputs for NaN,
+ * then runs CORE_STEP, SUBSTEPS times when SUBSTEP_SLOT names the parameter bounding
+ * the internal step (n = ceil(h / bound), the same rule as the Python models).
+ */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "casadi_model.h"
+
+typedef struct {
+    double x[CX_SIZE];
+    double x1[CX_SIZE];
+    double u[CU_SIZE];
+    double p[CP_SIZE];
+    double y[CY_SIZE];
+    double t, h, err;
+    double w[SZ_W > 0 ? SZ_W : 1];
+    casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
+    const casadi_real *arg[SZ_ARG > 0 ? SZ_ARG : 1];
+    casadi_real *res[SZ_RES > 0 ? SZ_RES : 1];
+} CoreData;
+
+#define MODEL_DATA CoreData
+#include "model.h"
+
+static double slot_value(const Model *m, int type, int slot) {
+    if (type == T_REAL) return m->r[slot];
+    if (type == T_INT) return (double)m->i[slot];
+    return m->b[slot] ? 1.0 : 0.0;
+}
+
+static void pack(const Model *m, const signed char *type, const short *slot, int n, double *out) {
+    for (int k = 0; k < n; k++) out[k] = slot_value(m, type[k], slot[k]);
+}
+
+static void publish(Model *m) {
+    for (int k = 0; k < CY_N; k++) {
+        double v = m->data.y[k];
+        int s = Y_SLOT[k];
+        if (Y_TYPE[k] == T_REAL) m->r[s] = v;
+        else if (Y_TYPE[k] == T_INT) m->i[s] = (int32_t)v;
+        else m->b[s] = v != 0.0;
+    }
+}
+
+static void model_start(Model *m) {
+    memset(&m->data, 0, sizeof m->data);
+#if N_REAL > 0
+    memcpy(m->r, R_START, sizeof R_START);
+#endif
+#if N_INT > 0
+    memcpy(m->i, I_START, sizeof I_START);
+#endif
+#if N_BOOL > 0
+    for (int k = 0; k < N_BOOL; k++) m->b[k] = B_START[k] != 0;
+#endif
+}
+
+/* parameters and inputs finite and within their declared ranges (the Python FMUs' check) */
+static int check_values(Model *m) {
+    char msg[512];
+    for (size_t k = 0; k < sizeof RANGES / sizeof RANGES[0]; k++) {
+        const Range *r = &RANGES[k];
+        if (r->slot < 0) continue;
+        double v = slot_value(m, r->type, r->slot);
+        if (!isfinite(v)) {
+            snprintf(msg, sizeof msg, "%s '%s' is %g; it must be finite", r->causality, r->name, v);
+            model_error(m, msg);
+            return 1;
+        }
+        if (v < r->lo || v > r->hi) {
+            snprintf(msg, sizeof msg, "%s '%s' = %.17g is outside its range [%.17g, %.17g]", r->causality,
+                     r->name, v, r->lo, r->hi);
+            model_error(m, msg);
+            return 1;
+        }
+    }
+    return 0;
+}
+
+static int failed(Model *m, double err, double t) {
+    char msg[512];
+    int k = (int)err;
+    const char *what = (k >= 1 && k <= N_ERRORS) ? ERRORS[k - 1] : "the model failed";
+    snprintf(msg, sizeof msg, "%s at t = %g s", what, t);
+    model_error(m, msg);
+    return 1;
+}
+
+static int model_calculate(Model *m) {
+    CoreData *d = &m->data;
+    if (m->initialized) return 0; /* stepping: the outputs change only in a step */
+    if (check_values(m)) return 1;
+    pack(m, U_TYPE, U_SLOT, CU_N, d->u);
+    pack(m, P_TYPE, P_SLOT, CP_N, d->p);
+    d->arg[0] = d->u;
+    d->arg[1] = d->p;
+    d->res[0] = d->x;
+    d->res[1] = d->y;
+    d->res[2] = &d->err;
+    d->err = 0.0;
+    if (CORE_INIT(d->arg, d->res, d->iw, d->w, 0)) return failed(m, 0.0, m->time);
+    if (d->err != 0.0) return failed(m, d->err, m->time);
+    publish(m);
+    return 0;
+}
+
+static int model_step(Model *m, double t, double h, int *terminate) {
+    CoreData *d = &m->data;
+    char msg[512];
+    (void)terminate;
+    for (int k = 0; k < N_REAL_INPUTS; k++) {
+        double v = m->r[REAL_INPUT_SLOTS[k]];
+        if (!isfinite(v)) {
+            snprintf(msg, sizeof msg, "input '%s' is %g at t = %g s", REAL_INPUT_NAMES[k], v, t);
+            model_error(m, msg);
+            return 3; /* Error */
+        }
+    }
+    pack(m, U_TYPE, U_SLOT, CU_N, d->u);
+    pack(m, P_TYPE, P_SLOT, CP_N, d->p);
+    int n = 1;
+#ifdef SUBSTEP_SLOT
+    {
+        double bound = m->r[SUBSTEP_SLOT];
+        double q = ceil(h / bound - 1e-9);
+        n = q > 1.0 ? (int)q : 1;
+    }
+#endif
+    d->h = h / n;
+    for (int k = 0; k < n; k++) {
+        d->t = t + k * d->h;
+        d->arg[0] = d->x;
+        d->arg[1] = d->u;
+        d->arg[2] = d->p;
+        d->arg[3] = &d->t;
+        d->arg[4] = &d->h;
+        d->res[0] = d->x1;
+        d->res[1] = d->y;
+        d->res[2] = &d->err;
+        d->err = 0.0;
+        if (CORE_STEP(d->arg, d->res, d->iw, d->w, 0) || d->err != 0.0) {
+            failed(m, d->err, t + h);
+            return 3;
+        }
+        memcpy(d->x, d->x1, sizeof d->x);
+    }
+    publish(m);
+    return 0;
+}
+
+static int model_derivatives(Model *m) { (void)m; return 0; }
+static void model_indicators(Model *m, double *z) { (void)m; (void)z; }
+static int model_event(Model *m, int *changed, int *terminate, int *next_defined, double *next_time) {
+    (void)m; (void)changed; (void)terminate; (void)next_time;
+    *next_defined = 0;
+    return 0;
+}
+
+#include "skeleton.c"

@@ -1,0 +1,295 @@
+"""The C FMUs generated from CasADi equal their Python twins and carry no Python.
+
+thrusters, hydrodynamics, ins and vehicle_controller are built in C by
+fmus_src/common/casadi_fmu.py; their Python FMUs (fmus_src/<name>/<name>.py) are the
+reference. Both are run through fmpy on the same input sequences, and every output is
+compared at every step.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import zipfile
+from ctypes import byref
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    calloc,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    free,
+)
+from fmpy.logging import addLoggerProxy
+from fmpy.validation import validate_fmu
+
+C_FMUS = ["thrusters", "hydrodynamics", "ins", "vehicle_controller"]
+
+
+class Slave:
+    """A co-simulation FMU through fmpy, addressed by variable name."""
+
+    def __init__(self, path, params=None, name="a"):
+        self.md = read_model_description(str(path))
+        self.log: list[str] = []
+
+        def logger(_env, _name, _status, _category, message):
+            self.log.append(message.decode())
+
+        self.s = FMU2Slave(
+            guid=self.md.guid,
+            unzipDirectory=extract(str(path)),
+            modelIdentifier=self.md.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(cb))  # the FMU's printf-style message, formatted
+        self._cb = cb
+        self.s.instantiate(loggingOn=True, callbacks=cb)
+        self.s.fmi2SetDebugLogging(self.s.component, True, 0, None)
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
+        self.s.setupExperiment(startTime=0.0)
+        for k, v in (params or {}).items():
+            self.set(k, v)
+
+    def set(self, name, value):
+        v = self.vars[name]
+        {"Real": self.s.setReal, "Integer": self.s.setInteger, "Boolean": self.s.setBoolean}[v.type](
+            [v.valueReference], [value]
+        )
+
+    def get_all(self):
+        out = []
+        for n in self.outputs:
+            v = self.vars[n]
+            get = {"Real": self.s.getReal, "Integer": self.s.getInteger, "Boolean": self.s.getBoolean}[v.type]
+            out.append(float(get([v.valueReference])[0]))
+        return out
+
+    def run(self, inputs, dt=0.1):
+        self.s.enterInitializationMode()
+        self.s.exitInitializationMode()
+        rows, t = [self.get_all()], 0.0
+        for u in inputs:
+            for k, v in u.items():
+                self.set(k, v)
+            self.s.doStep(t, dt)
+            t += dt
+            rows.append(self.get_all())
+        self.s.terminate()
+        self.s.freeInstance()
+        return np.array(rows)
+
+
+def _compare(c_fmu, py_fmu, inputs, params=None, rtol=1e-12):
+    a_slave, b_slave = Slave(c_fmu, params), Slave(py_fmu, params)
+    assert a_slave.outputs == b_slave.outputs
+    a, b = a_slave.run(inputs), b_slave.run(inputs)
+    scale = np.maximum(np.abs(b).max(axis=0), 1e-300)
+    worst = (np.abs(a - b) / scale).max(axis=0)
+    bad = {n: float(w) for n, w in zip(a_slave.outputs, worst, strict=True) if w > rtol}
+    assert not bad, f"outputs differ beyond {rtol} of their range: {bad}"
+    return a
+
+
+def _thruster_inputs(rng, n):
+    nus = ("nu.u", "nu.v", "nu.w", "nu.p", "nu.q", "nu.r")
+    return [
+        {
+            **{f"thrust_sp[{i}]": float(rng.normal(0, 80)) for i in range(1, 9)},
+            "rho": float(1020 + 40 * rng.random()),
+            **{n: float(rng.normal(0, 0.3)) for n in nus},
+        }
+        for _ in range(n)
+    ]
+
+
+def test_thrusters_equal_the_python_fmu(product_fmus, python_twins):
+    rng = np.random.default_rng(1)
+    inputs = _thruster_inputs(rng, 300)
+    inputs[5]["thrust_sp[1]"] = 0.5  # inside the deadband
+    a = _compare(product_fmus["thrusters"], python_twins["thrusters"], inputs)
+    assert np.abs(a).max() > 50.0  # the rotors did spin up
+
+
+def test_hydrodynamics_equal_the_python_fmu(product_fmus, python_twins):
+    rng = np.random.default_rng(2)
+    inputs = []
+    for k in range(600):
+        u = {f"thrust[{i}]": float(40 * math.sin(0.01 * k * i) + rng.normal(0, 5)) for i in range(1, 9)}
+        u.update({"current.n": 0.1, "current.e": -0.05, "current.d": 0.01, "rho": 1030 + 0.001 * k})
+        u.update({"B": 2452.5 + 10 * math.sin(0.02 * k), "tau_arm.K": float(rng.normal(0, 2)), "tau_arm.Z": 3.0})
+        inputs.append(u)
+    # 0.1 s steps in two RK4 substeps of 0.05 s, as the Python model
+    params = {"eta0.z": 5.0, "eta0.psi": 0.3}
+    _compare(product_fmus["hydrodynamics"], python_twins["hydrodynamics"], inputs, params)
+    params["integration_step"] = 0.03  # four substeps of 0.025 s
+    a = _compare(product_fmus["hydrodynamics"], python_twins["hydrodynamics"], inputs[:100], params)
+    assert abs(a[-1, 0]) > 0.1  # the vehicle moved
+
+
+def test_vehicle_controller_equals_the_python_fmu_bit_for_bit(product_fmus, python_twins):
+    rng = np.random.default_rng(3)
+    inputs = []
+    for k in range(800):
+        inputs.append(
+            {
+                "wp.x": 10.0 if k > 50 else 0.0,
+                "wp.y": 0.01 * k,
+                "wp.z": 100.0 if k > 300 else 3.0,
+                "wp.psi": 3.1 if k > 100 else -3.1,  # across the +-pi cut
+                "eta_hat.x": 10 * (1 - math.exp(-0.01 * k)) + float(rng.normal(0, 0.01)),
+                "eta_hat.y": 0.009 * k,
+                "eta_hat.z": 3 + 0.2 * k * (k > 300) + float(rng.normal(0, 0.005)),
+                "eta_hat.psi": float(np.clip(-3.1 + 0.05 * k, -3.14, 3.14)),
+                "ff.Z": 15.0,
+                "free_xy": bool(k < 20 or 400 < k < 450),
+                "free_z": bool(k < 30),
+            }
+        )
+    a = _compare(product_fmus["vehicle_controller"], python_twins["vehicle_controller"], inputs, rtol=0.0)
+    assert np.abs(a).max() == pytest.approx(415.0)  # the heave limit plus the feed-forward
+
+
+def _ins_inputs(n):
+    rng = np.random.default_rng(4)
+    out = []
+    for k in range(n):
+        out.append(
+            {
+                "omega.x": float(rng.normal(0, 1e-3)),
+                "omega.y": float(rng.normal(0, 1e-3)),
+                "omega.z": 0.01 * math.sin(0.01 * k),
+                "f.x": 0.02 + float(rng.normal(0, 1e-3)),
+                "f.y": float(rng.normal(0, 1e-3)),
+                "f.z": -9.80 + float(rng.normal(0, 1e-3)),
+                "attitude.phi": 0.001,
+                "attitude.theta": -0.002,
+                "attitude.psi": 0.3,
+                "dvl.x": 0.5 + float(rng.normal(0, 0.003)),
+                "dvl.y": float(rng.normal(0, 0.003)),
+                "dvl.z": 0.01,
+                "dvl.valid": bool(k % 7),
+                "p_meas": 101325.0 + 6.0e7 + 1e3 * math.sin(0.01 * k),
+                "c": 1490.0,
+                "fix.n": 1.0,
+                "fix.e": 2.0,
+                "fix.valid": k % 50 == 0,
+                "fix.sigma": 2.0,
+            }
+        )
+    return out
+
+
+@pytest.mark.parametrize(
+    ("method", "latitude"), [(3, 36.0), (3, 11.35), (2, 36.0), (1, -47.3), (0, 36.0)]
+)
+def test_ins_equals_the_python_fmu(product_fmus, python_twins, method, latitude):
+    # predict, DVL (locked 6 steps in 7), depth, the surface fix every 5 s, levelling at 1 Hz;
+    # every depth conversion; TEOS-10 is gsw's C in the Python FMU and CasADi's in the C one
+    params = {"depth_method": method, "latitude": latitude, "attitude.psi": 0.3, "init.d": 5990.0}
+    # TEOS-10: gsw's compiled z_from_p and the same formula in CasADi differ by up to 2 ulp of
+    # the depth (8e-12 m at 6 km), which the vertical channel carries into the vertical
+    # velocity (7e-13 m/s, 3.5e-11 of its range); the other conversions are bit-identical
+    rtol = 1e-10 if method == 2 else 1e-12
+    a = _compare(product_fmus["ins"], python_twins["ins"], _ins_inputs(600), params, rtol)
+    assert a[-1, 0] > 10.0  # it navigated (north, on the DVL)
+
+
+@pytest.mark.parametrize("name", C_FMUS)
+def test_the_contract_is_the_python_fmus(product_fmus, python_twins, name):
+    a = read_model_description(str(product_fmus[name]))
+    b = read_model_description(str(python_twins[name]))
+    assert validate_fmu(str(product_fmus[name])) == []
+
+    def contract(md):
+        out = {}
+        for v in md.modelVariables:
+            out[v.name] = (
+                v.type,
+                v.causality,
+                v.variability,
+                v.initial,
+                v.unit,
+                v.min,
+                v.max,
+                v.start,
+                v.description,
+            )
+        return out
+
+    assert contract(a) == contract(b)
+    deps = {u.variable.name: sorted(d.name for d in u.dependencies) for u in a.outputs}
+    assert deps == {u.variable.name: sorted(d.name for d in u.dependencies) for u in b.outputs}
+    def units(md):
+        keys = ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
+        return [(u.name, tuple(getattr(u.baseUnit, k, None) for k in keys)) for u in md.unitDefinitions]
+
+    assert units(a) == units(b)
+    assert a.defaultExperiment.stepSize == b.defaultExperiment.stepSize
+
+
+@pytest.mark.parametrize("name", [*C_FMUS, "allocation"])
+def test_the_c_fmus_carry_no_python(product_fmus, name):
+    with zipfile.ZipFile(product_fmus[name]) as z:
+        names = z.namelist()
+        binary = next(n for n in names if n.startswith("binaries/"))
+        data = z.read(binary)
+    assert not [n for n in names if n.endswith(".py")]
+    assert not [n for n in names if n.startswith("resources/")]
+    assert b"libpython" not in data and b"Py_Initialize" not in data
+    unpacked = extract(str(product_fmus[name]))
+    so = f"{unpacked}/{binary}"
+    needed = subprocess.run(["readelf", "-d", so], capture_output=True, text=True, check=True).stdout
+    libs = sorted(line.split("[")[1].rstrip("]") for line in needed.splitlines() if "(NEEDED)" in line)
+    assert set(libs) <= {"libc.so.6", "libm.so.6"}, libs
+
+
+def test_a_parameter_out_of_range_is_refused_with_its_name(product_fmus):
+    s = Slave(product_fmus["thrusters"], {"diameter": 0.0})
+    s.s.enterInitializationMode()
+    with pytest.raises(FMICallException):
+        s.s.exitInitializationMode()
+    assert any("parameter 'diameter' = 0 is outside its range [0.001, inf]" in m for m in s.log), s.log
+
+
+def test_a_zero_thruster_axis_is_refused(product_fmus):
+    s = Slave(product_fmus["hydrodynamics"], {"dir[3].x": 0.0, "dir[3].y": 0.0, "dir[3].z": 0.0})
+    s.s.enterInitializationMode()
+    with pytest.raises(FMICallException):
+        s.s.exitInitializationMode()
+    assert any("a thruster direction is the zero vector" in m for m in s.log), s.log
+
+
+def test_a_nan_input_fails_the_step_naming_the_input(product_fmus):
+    s = Slave(product_fmus["ins"])
+    s.s.enterInitializationMode()
+    s.s.exitInitializationMode()
+    s.set("p_meas", float("nan"))
+    with pytest.raises(FMICallException):
+        s.s.doStep(0.0, 0.1)
+    assert any("input 'p_meas' is nan at t = 0 s" in m for m in s.log), s.log
+
+
+def test_outputs_follow_parameters_in_initialization_mode(product_fmus):
+    # the FMI 2.0 initialization contract of the Python FMUs: a get after a set recomputes
+    s = Slave(product_fmus["hydrodynamics"])
+    s.s.enterInitializationMode()
+    s.set("eta0.z", 12.5)
+    assert s.get_all()[s.outputs.index("eta.z")] == 12.5
+    s.set("eta0.z", 7.0)
+    s.s.exitInitializationMode()
+    assert s.get_all()[s.outputs.index("eta.z")] == 7.0
+    s.s.terminate()
+    s.s.freeInstance()
