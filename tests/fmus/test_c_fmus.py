@@ -13,7 +13,6 @@ import subprocess
 import zipfile
 from ctypes import byref
 
-import fmpy
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description
@@ -129,7 +128,9 @@ def test_hydrodynamics_equal_the_python_fmu(product_fmus, python_twins):
     for k in range(600):
         u = {f"thrust[{i}]": float(40 * math.sin(0.01 * k * i) + rng.normal(0, 5)) for i in range(1, 9)}
         u.update({"current.n": 0.1, "current.e": -0.05, "current.d": 0.01, "rho": 1030 + 0.001 * k})
-        u.update({"B": 2452.5 + 10 * math.sin(0.02 * k), "tau_arm.K": float(rng.normal(0, 2)), "tau_arm.Z": 3.0})
+        u.update(
+            {"B": 2452.5 + 10 * math.sin(0.02 * k), "tau_arm.K": float(rng.normal(0, 2)), "tau_arm.Z": 3.0}
+        )
         inputs.append(u)
     # 0.1 s steps in two RK4 substeps of 0.05 s, as the Python model
     params = {"eta0.z": 5.0, "eta0.psi": 0.3}
@@ -192,9 +193,7 @@ def _ins_inputs(n):
     return out
 
 
-@pytest.mark.parametrize(
-    ("method", "latitude"), [(3, 36.0), (3, 11.35), (2, 36.0), (1, -47.3), (0, 36.0)]
-)
+@pytest.mark.parametrize(("method", "latitude"), [(3, 36.0), (3, 11.35), (2, 36.0), (1, -47.3), (0, 36.0)])
 def test_ins_equals_the_python_fmu(product_fmus, python_twins, method, latitude):
     # predict, DVL (locked 6 steps in 7), depth, the surface fix every 5 s, levelling at 1 Hz;
     # every depth conversion; TEOS-10 is gsw's C in the Python FMU and CasADi's in the C one
@@ -232,6 +231,7 @@ def test_the_contract_is_the_python_fmus(product_fmus, python_twins, name):
     assert contract(a) == contract(b)
     deps = {u.variable.name: sorted(d.name for d in u.dependencies) for u in a.outputs}
     assert deps == {u.variable.name: sorted(d.name for d in u.dependencies) for u in b.outputs}
+
     def units(md):
         keys = ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
         return [(u.name, tuple(getattr(u.baseUnit, k, None) for k in keys)) for u in md.unitDefinitions]
