@@ -22,11 +22,11 @@ fmus: $(STAMP)
 	$(COSIM) build
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check cosim components fmus_src tests tools
+	$(VENV)/bin/ruff check cosim components fmus_src tests tools scenarios
 	$(VENV)/bin/mypy
 
 test: fmus
-	$(VENV)/bin/ruff check cosim components fmus_src tests tools
+	$(VENV)/bin/ruff check cosim components fmus_src tests tools scenarios
 	$(VENV)/bin/mypy
 	for s in scenarios/*.ssp; do $(COSIM) validate --strict "$$s" || exit 1; done
 	$(PY) -m pytest -q

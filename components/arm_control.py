@@ -105,6 +105,11 @@ class ArmController:
     #: anti-windup of eq. 4: the setpoint leads the measured joint by at most this (rad),
     #: so a blocked arm (in contact, at a stop) does not integrate an ever larger push
     max_lead: float = 0.2
+    #: what eq. 4's PD acts on: "setpoint" (the joint state it integrates; the arm's own
+    #: servo closes the loop on the measurement, so the result is the same whatever order a
+    #: master steps the controller and the arm in) or "measured" (the measured joint state:
+    #: the loop then runs through the master and gains one step of delay under Jacobi)
+    feedback: str = "setpoint"
     #: the brake: once the trajectory is over and the joints are within ``brake_tolerance``
     #: (rad, and rad/s) of the goal at rest, the setpoint is the goal itself and stops
     #: moving, so a parked or stowed arm comes to rest (and the physics can sleep) instead
@@ -112,6 +117,8 @@ class ArmController:
     brake_tolerance: float = 1e-4
 
     def __post_init__(self) -> None:
+        if self.feedback not in ("setpoint", "measured"):
+            raise ValueError(f"feedback = {self.feedback!r}; use 'setpoint' or 'measured'")
         self.q_des = np.zeros(3)
         self.qd_des = np.zeros(3)
         self.trajectory: Quintic | None = None
@@ -166,7 +173,8 @@ class ArmController:
             qt, qdt, qddt = self.trajectory.at(self.t_traj)  # the reference at the start of the step
             self.t_traj += dt
         ff = qddt if self.feed_forward else 0.0
-        qdd = ff + np.array(self.kv) * (qdt - qd) + np.array(self.kp) * (qt - q)  # eq. 4
+        qf, qdf = (q, qd) if self.feedback == "measured" else (self.q_des, self.qd_des)
+        qdd = ff + np.array(self.kv) * (qdt - qdf) + np.array(self.kp) * (qt - qf)  # eq. 4
         self.qd_des = self.qd_des + qdd * dt
         q_des = self.q_des + self.qd_des * dt
         g = self.geometry

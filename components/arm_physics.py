@@ -28,9 +28,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import pybullet as pb
 from numpy.typing import NDArray
 
+from ._pybullet import pb
 from .arm_control import STOW, ArmGeometry
 from .frames import rotation
 
@@ -550,8 +550,13 @@ class ArmPhysics:
         pose: NDArray[np.float64],
         rho: float,
         g: float,
+        setpoint_age: float = 0.0,
     ) -> None:
-        """Advance ``dt`` seconds: move with the vehicle, track the setpoints, apply the fluid."""
+        """Advance ``dt`` seconds: move with the vehicle, track the setpoints, apply the fluid.
+
+        ``setpoint_age`` is how long before the start of the step the setpoint (``q_des``,
+        ``qd_des``) held; the servo tracks ``q_des + qd_des (t - t_setpoint)``.
+        """
         p, c = self.params, self.cid
         self._sync()
         self.rho, self.g = rho, g
@@ -587,10 +592,10 @@ class ArmPhysics:
         acc = np.zeros((4, 3))
         pos_new = v_new = None
         for k in range(n):
-            # the setpoint is the controller's at the start of the step; it moves on at
-            # qd_des through the substeps, so the joint travels smoothly (and its measured
-            # rate is the real one) instead of jumping to each new setpoint and stopping
-            target = np.clip(q_des + qd_des * ((k + 1) * h), p.q_min, p.q_max)
+            # the setpoint moves on at qd_des from the time it held through the substeps, so
+            # the joint travels smoothly (and its measured rate is the real one) instead of
+            # jumping to each new setpoint and stopping
+            target = np.clip(q_des + qd_des * (setpoint_age + (k + 1) * h), p.q_min, p.q_max)
             pb.setJointMotorControlArray(
                 self.arm,
                 [0, 1, 2],

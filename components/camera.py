@@ -36,10 +36,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pybullet as pb
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from ._pybullet import pb
 from .frames import rotation
 
 __all__ = ["CameraParams", "Camera", "Detection"]

@@ -1,11 +1,9 @@
-"""Hardware in the loop for the thrusters slot: the UDP protocol, bridge and board emulator.
-
-The bridge's client side and the emulated thruster controller board live here.
+"""Hardware in the loop for the thrusters slot: the UDP protocol and the bridge's client side.
 
 The co-simulation's ``hil_thrusters`` FMU sends each step's setpoints to a board over UDP
-and takes the board's measured thrust back; the board here is an emulator process
-(``python -m components.hil --port N``) running the same rotor model as the ``thrusters``
-FMU, so a run with one slot on the "hardware" behaves as the all-software one.
+and takes the board's measured thrust back. Without the board, its emulator
+(``python tools/hil_board.py --port N``, running the same rotor model as the ``thrusters``
+FMU) stands in, so a run with one slot on the "hardware" behaves as the all-software one.
 
 Protocol (little endian, one datagram each way per step):
 
@@ -25,16 +23,12 @@ flag; none for ``fail_after`` seconds of wall time is a failure naming the board
 
 from __future__ import annotations
 
-import argparse
 import socket
 import struct
-import sys
 import time
 from dataclasses import dataclass, field
 
-import numpy as np
-
-__all__ = ["REQUEST", "REPLY", "BoardClient", "BoardTimeout", "serve"]
+__all__ = ["REQUEST", "REPLY", "STOP", "BoardClient", "BoardTimeout"]
 
 REQUEST = struct.Struct("<4sIdd8dd6d")
 REPLY = struct.Struct("<4sId8d8dd")
@@ -120,79 +114,5 @@ class BoardClient:
                 f"the thruster board at {self.host}:{self.port} stopped answering: no reply for "
                 f"{silent:.2f} s (fail_after = {self.fail_after:g} s) at t = {t + dt:g} s, after "
                 f"{self.misses} missed steps. Check that the board (or its emulator, "
-                "`python -m components.hil`) is running and reachable."
+                "`python tools/hil_board.py`) is running and reachable."
             )
-
-
-def serve(
-    port: int, host: str = "127.0.0.1", delay: float = 0.0, ready: bool = True, watchdog: float = 0.5
-) -> None:
-    """Run the emulated thruster controller board until killed.
-
-    Each request advances the rotor model of :class:`components.thrusters.Thrusters` by
-    the request's ``dt`` with its setpoints, density and velocity, and answers with the
-    thrust, rotor speeds and power (after ``delay`` seconds, to emulate processing time).
-    A stop request, or no request for ``watchdog`` seconds, stops every thruster.
-    """
-    from components.thrusters import Thrusters
-
-    model = Thrusters()
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.bind((host, port))
-    sock.settimeout(watchdog)
-    if ready:
-        print(f"thruster board emulator listening on {host}:{sock.getsockname()[1]}", flush=True)
-    last_t = None
-    running = False
-    while True:
-        try:
-            data, addr = sock.recvfrom(REQUEST.size + 16)
-        except TimeoutError:
-            if running:  # the master went silent: fail safe
-                model = Thrusters()
-                running = False
-                print(f"no setpoints for {watchdog:g} s: thrusters stopped (watchdog)", flush=True)
-            continue
-        if len(data) == STOP.size:
-            magic, seq = STOP.unpack(data)
-            if magic == b"CSS1":
-                model = Thrusters()
-                running = False
-                last_t = None
-                sock.sendto(STOP.pack(b"CSA1", seq), addr)
-                print("stop requested: thrusters stopped", flush=True)
-            continue
-        if len(data) != REQUEST.size:
-            continue
-        running = True
-        magic, seq, t, dt, *rest = REQUEST.unpack(data)
-        if magic != b"CSM1":
-            continue
-        sp, rho, nu = np.array(rest[:N]), rest[N], np.array(rest[N + 1 :])
-        if last_t is not None and t < last_t:  # a new run from its start: fresh rotors
-            model = Thrusters()
-        last_t = t
-        out = model.step(sp, rho, nu, dt)
-        if delay > 0:
-            time.sleep(delay)
-        reply = REPLY.pack(
-            b"CSR1", seq, t, *out["thrust"].tolist(), *out["n"].tolist(), float(out["power"].sum())
-        )
-        sock.sendto(reply, addr)
-
-
-def main(argv: list[str] | None = None) -> None:
-    """``python -m components.hil --port N``: the emulated board."""
-    ap = argparse.ArgumentParser(description="Emulated thruster controller board (UDP).")
-    ap.add_argument("--port", type=int, default=47110)
-    ap.add_argument("--host", default="127.0.0.1")
-    ap.add_argument("--delay", type=float, default=0.0, help="processing time per request (s)")
-    a = ap.parse_args(argv)
-    try:
-        serve(a.port, a.host, a.delay)
-    except KeyboardInterrupt:
-        sys.exit(0)
-
-
-if __name__ == "__main__":
-    main()

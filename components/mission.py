@@ -54,7 +54,13 @@ class Phase:
 
 
 #: failure codes: 0 none, otherwise the phase code that timed out, plus these
-FAILURES = {0: "none", 100: "target lost", 101: "target unreachable", 102: "attachment lost"}
+FAILURES = {
+    0: "none",
+    100: "target lost",
+    101: "target unreachable",
+    102: "attachment lost",
+    103: "the sample is not in the basket",
+}
 
 
 @dataclass(frozen=True)
@@ -85,6 +91,8 @@ class MissionParams:
     arm_tolerance: float = 0.02
     #: the target unseen this long while going down over it: climb back to look again (s)
     lost_time: float = 15.0
+    #: after letting go, how long the starfish may take to settle in the basket (s)
+    basket_settle_time: float = 1.5
     #: vertical speed of the waypoint when going down to the grasp altitude (m/s)
     descent_rate: float = 0.15
     #: how often the target may be lost over it (and looked for again) before the mission fails
@@ -123,6 +131,8 @@ class MissionInputs:
     arm_reachable: bool = True
     ee: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))  # end effector, vehicle frame
     grasped: bool = False
+    #: the starfish lies in the basket (the arm's report); None: not connected (not checked)
+    in_basket: bool | None = None
 
 
 @dataclass
@@ -386,14 +396,18 @@ class Mission:
             # pump off; once it has let go, the cup rises straight out of the basket before
             # the arm folds away (a stow sweeping sideways would drag the starfish along)
             o.suction = False
-            if not i.grasped and i.t - self.phase_start >= 1.0:
+            if i.in_basket is False and not i.grasped and i.t - self.phase_start >= p.basket_settle_time:
+                self._fail(103, i.t)  # let go, but it is not in the basket (it fell out)
+            elif not i.grasped and i.t - self.phase_start >= 1.0:
                 o.arm_target = np.array(p.basket) - np.array([0.0, 0.0, max(p.basket_clearance, 0.1)])
                 if self._arm_arrived(i, p.arm_tolerance * 2) and i.t - self.phase_start >= 2.0:
                     o.arm_mode = 2
                     self._go(Phase.STOW, i.t)
         elif ph == Phase.STOW:
             o.arm_mode = 2
-            if i.arm_done and i.t - self.phase_start > 0.5:
+            if i.in_basket is False:
+                self._fail(103, i.t)  # the stowing arm dragged it out
+            elif i.arm_done and i.t - self.phase_start > 0.5:
                 o.done = True
                 self._go(Phase.DONE, i.t)
         return o

@@ -94,6 +94,7 @@ BUILTIN_UNITS: dict[str, Unit] = {
     for u in [
         _u("1"),
         _u("-"),
+        _u("px"),
         _u("%", 0.01),
         _u("m", m=1),
         _u("km", 1e3, m=1),

@@ -1,6 +1,6 @@
 """`make hil`: the grasp scenario with the thrusters slot on the (emulated) hardware, in real time.
 
-Starts the emulated thruster controller board (``python -m components.hil``) on a free
+Starts the emulated thruster controller board (``python tools/hil_board.py``) on a free
 UDP port, runs ``cosim run scenarios/grasp.ssp --realtime 1 --replace
 thrusters=build/fmus/hil_thrusters.fmu`` against it (about three minutes of wall time),
 stops the board and prints the pacing: steps, overruns, worst lateness.
@@ -22,7 +22,7 @@ def main() -> int:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     board = subprocess.Popen(
-        [sys.executable, "-m", "components.hil", "--port", str(port)],
+        [sys.executable, str(REPO / "tools/hil_board.py"), "--port", str(port)],
         cwd=REPO,
         stdout=subprocess.PIPE,
         text=True,

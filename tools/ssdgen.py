@@ -31,7 +31,6 @@ class Scenario:
     connections: list[tuple[str, str, str, str]] = field(default_factory=list)
     stop_time: float = 600.0
     base_step: float = 0.1
-    parameter_file: str | None = None
     #: a Boolean output that ends the run when true (the master annotation's stopWhen)
     stop_when: str | None = None
     #: the summary and plot functions ("module:function") of the master annotation
@@ -78,15 +77,10 @@ def write(s: Scenario, fmus: Path, folder: Path) -> Path:
         f"<!-- {s.description} -->",
         '<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"',
         '    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"',
+        '    xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations"',
         f'    xmlns:cosim="urn:cosim:ssp:1" name="{s.name}" version="1.0">',
         f'  <ssd:System name="{s.name}">',
     ]
-    if s.parameter_file:
-        out += [
-            "    <ssd:ParameterBindings>",
-            f'      <ssd:ParameterBinding source="{s.parameter_file}"/>',
-            "    </ssd:ParameterBindings>",
-        ]
     out.append("    <ssd:Elements>")
     units: set[str] = set()
     for n, (f, step) in s.components.items():
@@ -107,9 +101,17 @@ def write(s: Scenario, fmus: Path, folder: Path) -> Path:
                 "</ssd:Connector>"
             )
         out.append("        </ssd:Connectors>")
+        # parameters on the component, names the FMU's own: the form every SSP master reads
+        # (OSP's libcosim reads no system-level bindings)
+        if (folder / "resources" / f"{n}.ssv").is_file():
+            out += [
+                "        <ssd:ParameterBindings>",
+                f'          <ssd:ParameterBinding source="resources/{n}.ssv"/>',
+                "        </ssd:ParameterBindings>",
+            ]
         out.append(
-            '        <ssd:Annotations><ssc:Annotation type="org.cosim">'
-            f'<cosim:Component stepSize="{step}"/></ssc:Annotation></ssd:Annotations>'
+            '        <ssd:Annotations><ssc:Annotation type="com.opensimulationplatform">'
+            f'<osp:StepSizeHint value="{step}"/></ssc:Annotation></ssd:Annotations>'
         )
         out.append("      </ssd:Component>")
     out.append("    </ssd:Elements>")
@@ -132,9 +134,12 @@ def write(s: Scenario, fmus: Path, folder: Path) -> Path:
     out += [
         "  </ssd:Units>",
         f'  <ssd:DefaultExperiment startTime="0" stopTime="{s.stop_time}">',
-        '    <ssd:Annotations><ssc:Annotation type="org.cosim">'
-        f'<cosim:Master baseStepSize="{s.base_step}" algorithm="gauss-seidel"{stop}/>'
-        "</ssc:Annotation></ssd:Annotations>",
+        "    <ssd:Annotations>",
+        '      <ssc:Annotation type="com.opensimulationplatform"><osp:Algorithm>'
+        f'<osp:FixedStepAlgorithm baseStepSize="{s.base_step}"/></osp:Algorithm></ssc:Annotation>',
+        '      <ssc:Annotation type="org.cosim">'
+        f'<cosim:Master algorithm="gauss-seidel"{stop}/></ssc:Annotation>',
+        "    </ssd:Annotations>",
         "  </ssd:DefaultExperiment>",
         "</ssd:SystemStructureDescription>",
     ]
@@ -217,13 +222,12 @@ def descent() -> Scenario:
     s = Scenario(
         "descent",
         "The vehicle sinks under its descent weight from the surface, drifting with the current, and "
-        "navigates (IMU, DVL, pressure, INS) without bottom lock. Parameters: resources/descent.ssv.",
+        "navigates (IMU, DVL, pressure, INS) without bottom lock.",
         {
             **VEHICLE_FMUS,
             **NAVIGATION_FMUS,
         },
         stop_time=600.0,
-        parameter_file="resources/descent.ssv",
     )
     vehicle(s)
     navigation(s)
@@ -258,7 +262,7 @@ def station_keeping(allocation: str = "allocation") -> Scenario:
         name,
         "The vehicle holds a point 1.4 m above the seabed at 6000 m against the current: INS on IMU, DVL "
         f"and pressure; world-frame PID; thrust allocation by {allocation}. "
-        "Parameters: resources/station.ssv.",
+        "Parameters: resources/<component>.ssv.",
         {
             **VEHICLE_FMUS,
             **NAVIGATION_FMUS,
@@ -266,7 +270,6 @@ def station_keeping(allocation: str = "allocation") -> Scenario:
             allocation: (allocation, 0.1),
         },
         stop_time=120.0,
-        parameter_file="resources/station.ssv",
     )
     vehicle(s)
     navigation(s)
@@ -337,7 +340,11 @@ def manipulation(s: Scenario) -> None:
         },
     )
     s.connect(
-        "arm_controller", "arm", *(f"q_des[{j}]" for j in (1, 2, 3)), *(f"qd_des[{j}]" for j in (1, 2, 3))
+        "arm_controller",
+        "arm",
+        *(f"q_des[{j}]" for j in (1, 2, 3)),
+        *(f"qd_des[{j}]" for j in (1, 2, 3)),
+        "t_des",
     )
     s.connect("arm", "arm_controller", *(f"q[{j}]" for j in (1, 2, 3)), *(f"qd[{j}]" for j in (1, 2, 3)))
     s.connect(
@@ -354,6 +361,7 @@ def manipulation(s: Scenario) -> None:
         "ee_body.y",
         "ee_body.z",
         "grasped",
+        "in_basket",
         rename={"ee_body.x": "ee.x", "ee_body.y": "ee.y", "ee_body.z": "ee.z"},
     )
     s.connect("mission", "arm", "suction")
@@ -382,10 +390,9 @@ def mission(name: str, description: str, stop_time: float, stop_when: str = "mis
         description,
         dict(MISSION_FMUS),
         stop_time=stop_time,
-        parameter_file=f"resources/{name}.ssv",
         stop_when=stop_when,
-        summary="components.report:summarize",
-        plot="components.report:plot",
+        summary="scenarios.report:summarize",
+        plot="scenarios.report:plot",
     )
     vehicle(s)
     navigation(s)
@@ -399,7 +406,7 @@ def grasp() -> Scenario:
         "grasp",
         "The manipulation half of the mission at 6000 m: the vehicle starts 3 m above the starfish, the "
         "camera finds it at once, the vehicle goes down and hovers over it, the arm reaches, grasps it by "
-        "suction, lifts it and puts it in the sample basket. Parameters: resources/grasp.ssv.",
+        "suction, lifts it and puts it in the sample basket.",
         300.0,
     )
 
@@ -408,7 +415,7 @@ def survey() -> Scenario:
     return mission(
         "survey",
         "One survey leg at 6000 m: 3 m above the seabed the vehicle runs a lane until the camera finds the "
-        "starfish 8 m ahead; the run ends at the detection. Parameters: resources/survey.ssv.",
+        "starfish 8 m ahead; the run ends at the detection.",
         120.0,
         stop_when="camera.detected",
     )
@@ -420,7 +427,7 @@ def recovery() -> Scenario:
         "The study's mission: from the surface with a position fix the vehicle sinks to the seabed at "
         "6000 m, drops its descent weight, surveys a lawnmower at constant altitude, finds the starfish "
         "with the camera, hovers, grasps it by suction and carries it to the sample basket. "
-        "Parameters: resources/recovery.ssv.",
+        "Parameters: resources/<component>.ssv.",
         14400.0,
     )
 

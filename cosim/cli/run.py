@@ -171,6 +171,8 @@ def read_input_csv(path: Path, prefix: str = "") -> dict[str, tuple[Any, Any]]:
 
 
 class _Progress:
+    """A one-line progress bar on stderr, redrawn in place (each redraw the same width)."""
+
     def __init__(self) -> None:
         self.last = -1
 
@@ -180,7 +182,8 @@ class _Progress:
             return
         self.last = pct
         bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
-        sys.stderr.write(f"\r[{bar}] {pct:3d}%  t = {t:.6g} s")
+        # fixed width: a shorter number must not leave the end of the previous one behind
+        sys.stderr.write(f"\r[{bar}] {pct:3d}%  t = {t:10.1f} s")
         sys.stderr.flush()
 
 

@@ -25,6 +25,14 @@ class ArmFmu(ComponentFmu):
     VARIABLES = (
         *(Var(f"q_des[{j}]", "input", start=STOW[j - 1], unit="rad") for j in _J),
         *(Var(f"qd_des[{j}]", "input", start=0.0, unit="rad/s") for j in _J),
+        Var(
+            "t_des",
+            "input",
+            start=-1.0,
+            unit="s",
+            description="the time q_des and qd_des hold for (the controller's timestamp); negative: the "
+            "start of this step",
+        ),
         Var("suction", "input", type="Boolean", start=False, description="pump on"),
         *(Var(f"eta.{n}", "input", start=0.0, unit=u, description="vehicle pose, NED") for n, u in _ETA),
         Var("rho", "input", start=1025.0, unit="kg/m3"),
@@ -180,6 +188,10 @@ class ArmFmu(ComponentFmu):
                 v["tau_arm.N"],
             ) = wrench
             return
+        # the setpoint's age at the start of this step: the servo tracks it at its own time,
+        # q_des + qd_des (t - t_des): -dt when the controller has just stepped over the same
+        # interval (Gauss-Seidel), 0 when it stepped the interval before (Jacobi)
+        age = min(max(t - v["t_des"], -dt), 2 * dt) if v["t_des"] >= 0.0 else 0.0
         self.arm.step(
             dt,
             np.array([v[f"q_des[{j}]"] for j in _J]),
@@ -188,6 +200,7 @@ class ArmFmu(ComponentFmu):
             self._pose(),
             v["rho"],
             v["g"],
+            setpoint_age=age,
         )
         self._publish()
 

@@ -38,6 +38,14 @@ class ArmControllerFmu(ComponentFmu):
             description="the target is inside the workspace",
         ),
         Var("done", "output", type="Boolean", start=True, description="the trajectory has ended"),
+        Var(
+            "t_des",
+            "output",
+            start=0.0,
+            unit="s",
+            description="the time q_des and qd_des hold for (the end of the last step): a timestamp, so "
+            "the arm tracks them at the right time whatever order the master steps the two in",
+        ),
         Var("l1", "parameter", start=_G.l1, unit="m", min=0.01),
         Var("l2", "parameter", start=_G.l2, unit="m", min=0.01),
         Var("tool", "parameter", start=_G.tool, unit="m", min=0.0, description="cup face from the wrist"),
@@ -53,6 +61,14 @@ class ArmControllerFmu(ComponentFmu):
         Var("max_speed", "parameter", start=0.5, unit="rad/s", min=1e-3),
         Var("min_duration", "parameter", start=1.0, unit="s", min=0.0),
         Var("feed_forward", "parameter", type="Boolean", start=True),
+        Var(
+            "measured_feedback",
+            "parameter",
+            type="Boolean",
+            start=False,
+            description="eq. 4's PD on the measured joints (the loop then runs through the master's "
+            "stepping order); false: on the setpoint it integrates, the arm's servo closing the loop",
+        ),
         Var("substeps", "parameter", type="Integer", start=10, min=1, description="eq. 4 steps per step"),
     )
 
@@ -74,6 +90,7 @@ class ArmControllerFmu(ComponentFmu):
             v["max_speed"],
             v["min_duration"],
             bool(v["feed_forward"]),
+            feedback="measured" if v["measured_feedback"] else "setpoint",
         )
         self.model.reset(np.array([v[f"q[{j}]"] for j in _J]))
         self.mode = None
@@ -92,6 +109,7 @@ class ArmControllerFmu(ComponentFmu):
 
     def step(self, t, dt):
         v, m = self.v, self.model
+        v["t_des"] = t + dt
         # at rest: the trajectory is over, the last step changed no setpoint, and the inputs
         # are those of that step; the step is then a fixed point and is skipped (exact)
         inputs = tuple(v[n] for n in self._input_names)

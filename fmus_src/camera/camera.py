@@ -43,11 +43,11 @@ class CameraFmu(ComponentFmu):
             )
             for a in "xyz"
         ),
-        Var("pixel.u", "output", start=0.0, description="centroid column (right)"),
-        Var("pixel.v", "output", start=0.0, description="centroid row (down)"),
-        Var("confidence", "output", start=0.0, min=0.0, max=1.0),
+        Var("pixel.u", "output", start=0.0, unit="px", description="centroid column (right)"),
+        Var("pixel.v", "output", start=0.0, unit="px", description="centroid row (down)"),
+        Var("confidence", "output", start=0.0, unit="1", min=0.0, max=1.0),
         Var("area_px", "output", type="Integer", start=0),
-        Var("gain", "output", start=1.0, description="auto exposure gain"),
+        Var("gain", "output", start=1.0, unit="1", description="auto exposure gain"),
         Var("width", "parameter", type="Integer", start=_P.width, min=8),
         Var("height", "parameter", type="Integer", start=_P.height, min=8),
         Var("hfov", "parameter", start=_P.hfov_deg, unit="deg", min=1.0, max=170.0),

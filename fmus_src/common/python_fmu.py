@@ -70,9 +70,9 @@ def _unit_xml(unit: Unit) -> str:
     return f"    <Unit name={quoteattr(unit.name)}><BaseUnit {attrs.strip()}/></Unit>"
 
 
-def model_description(cls: type[ComponentFmu], model_identifier: str, guid: str) -> str:
-    """Return the modelDescription.xml text of ``cls``."""
-    desc = cls.DESCRIPTION or (inspect.getdoc(cls) or "").split("\n")[0]
+def model_description(cls: type[ComponentFmu], model_identifier: str, guid: str, note: str = "") -> str:
+    """Return the modelDescription.xml text of ``cls`` (``note`` is appended to its description)."""
+    desc = (cls.DESCRIPTION or (inspect.getdoc(cls) or "").split("\n")[0]) + note
     return describe(
         cls.VARIABLES,
         model_identifier,
@@ -177,6 +177,52 @@ def describe(
     return "\n".join(out) + "\n"
 
 
+_PROBE = """
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import pythonfmu
+before = set(sys.modules)
+import importlib
+importlib.import_module(sys.argv[2])
+print(json.dumps(sorted({m.split(".")[0] for m in set(sys.modules) - before})))
+"""
+
+
+def requirements(module: str) -> list[tuple[str, str]]:
+    """The third-party packages ``module`` imports: (import name, requirement), the range from pyproject.toml.
+
+    Found by importing the module in a fresh interpreter (so nothing the build itself
+    imports counts) and mapping the new top-level modules to their distributions.
+    """
+    import importlib.metadata
+    import json
+    import re
+    import subprocess
+    import tomllib
+
+    out = subprocess.run(
+        [sys.executable, "-c", _PROBE, str(REPO), module], capture_output=True, text=True, check=True
+    ).stdout
+    modules = json.loads(out.strip().splitlines()[-1])
+    dists = importlib.metadata.packages_distributions()
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    specs = {}
+    groups = [project["dependencies"], *project.get("optional-dependencies", {}).values()]
+    for spec in (s for group in groups for s in group):
+        name = re.split(r"[<>=!~ \[;]", spec, maxsplit=1)[0]
+        specs[re.sub(r"[-_.]+", "-", name).lower()] = spec
+    found: dict[str, str] = {}
+    for m in modules:
+        if m in sys.stdlib_module_names or m.startswith("_") or m in ("components", "fmus_src", "pythonfmu"):
+            continue
+        for dist in dists.get(m, []):
+            key = re.sub(r"[-_.]+", "-", dist).lower()
+            if key == "pythonfmu":
+                continue
+            found.setdefault(m, specs.get(key, f"{dist}=={importlib.metadata.version(dist)}"))
+    return sorted(found.items(), key=lambda kv: kv[1].lower())
+
+
 def _files(root: Path, arc_prefix: str) -> list[tuple[str, Path]]:
     out = []
     for p in sorted(root.rglob("*")):
@@ -214,10 +260,24 @@ def build(
     # slave module's members (the adapter class). Its loader also needs a class defined
     # in the slave module itself ("class X(Fmi2Slave):"): without one, the second
     # instance of the FMU in a process fails to instantiate (found by test, 0.7.0).
+    needs = requirements(module)
+    # the shim checks the requirements first, so that a missing package is one clear message
+    # (PythonFMU logs the exception of a failed instantiation as a Fatal status)
     shim = (
         f'"""PythonFMU entry point of {mid}: the model is {module}.{cls.__name__}."""\n\n'
+        "import importlib.util\n"
+        "import sys\n\n"
         "from pythonfmu import Fmi2Slave\n\n"
-        f"from {module} import {cls.__name__}  # noqa: F401\n\n\n"
+        f"_REQUIRES = {tuple(needs)!r}\n"
+        "_MISSING = [req for mod, req in _REQUIRES if importlib.util.find_spec(mod) is None]\n"
+        "if _MISSING:\n"
+        "    raise ImportError(\n"
+        f'        "FMU \'{mid}\' needs the Python packages " + ", ".join(_MISSING)\n'
+        '        + f", which the Python running it ({sys.executable}, "\n'
+        '        f"{sys.version.split()[0]}) does not have: "\n'
+        '        "install them with pip install -r <the FMU\'s resources folder>/requirements.txt"\n'
+        "    )\n\n"
+        f"from {module} import {cls.__name__}  # noqa: E402, F401\n\n\n"
         f"class {mid}(Fmi2Slave):\n"
         '    """Marker for PythonFMU\'s loader; the adapter class above is the model."""\n\n'
         "    def do_step(self, current_time, step_size):\n"
@@ -226,6 +286,16 @@ def build(
     entries: list[tuple[str, bytes]] = []
     slave_module = f"cosim_slave_{mid}"  # unique, so it never collides with an adapter module
     entries.append((f"resources/{slave_module}.py", shim.encode()))
+    reqs = "".join(f"{req}\n" for _, req in needs)
+    entries.append(
+        (
+            "resources/requirements.txt",
+            (
+                f"# Python packages FMU '{mid}' needs in the interpreter that runs it (PythonFMU embeds the\n"
+                "# host's Python 3): pip install -r requirements.txt\n" + reqs
+            ).encode(),
+        )
+    )
     entries.append(("resources/slavemodule.txt", slave_module.encode()))
     # fmus_src is a namespace package (no __init__.py) so that several FMUs' resources
     # folders on sys.path each contribute their own adapter module.
@@ -243,12 +313,14 @@ def build(
         if f.suffix in (".so", ".dll", ".dylib"):
             rel = f.relative_to(pyfmu / "resources" / "binaries")
             entries.append((f"binaries/{rel.parent.as_posix()}/{mid}{f.suffix}", f.read_bytes()))
+    requires = "; ".join(req for _, req in needs) or "nothing beyond the standard library"
+    md_note = f" [a Python FMU (PythonFMU): needs Python 3 with {requires}; resources/requirements.txt]"
     h = hashlib.sha256()
-    h.update(model_description(cls, mid, "").encode())
+    h.update(model_description(cls, mid, "", md_note).encode())
     for arc, data in entries:
         h.update(arc.encode() + b"\0" + hashlib.sha256(data).digest())
     guid = "{" + h.hexdigest()[:32] + "}"
-    entries.insert(0, ("modelDescription.xml", model_description(cls, mid, guid).encode()))
+    entries.insert(0, ("modelDescription.xml", model_description(cls, mid, guid, md_note).encode()))
     out_dir.mkdir(parents=True, exist_ok=True)
     target = out_dir / f"{mid}.fmu"
     buf = io.BytesIO()

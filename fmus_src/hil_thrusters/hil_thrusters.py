@@ -3,7 +3,7 @@ thruster controller board over UDP each step, the board's thrust comes back.
 
 Drop-in for ``thrusters`` (the same connector names and units):
 ``cosim run scenarios/grasp.ssp --realtime --replace thrusters=build/fmus/hil_thrusters.fmu``
-with the board (or ``python -m components.hil``, the emulator) listening on ``host:port``.
+with the board (or ``python tools/hil_board.py``, the emulator) listening on ``host:port``.
 No reply within ``timeout`` keeps the last values and raises ``stale``; none for
 ``fail_after`` seconds of wall time fails the step with a message naming the board, so the
 run stops there with its recording kept. Protocol: components/hil.py.

@@ -23,6 +23,7 @@ _SCALARS = (
     ("init_time", "s"),
     ("basket_clearance", "m"),
     ("lost_time", "s"),
+    ("basket_settle_time", "s"),
     ("descent_rate", "m/s"),
 )
 
@@ -49,7 +50,14 @@ class MissionFmu(ComponentFmu):
             Var(f"ee.{a}", "input", start=0.0, unit="m", description="end effector, vehicle frame")
             for a in "xyz"
         ),
-        Var("grasped", "input", type="Boolean", start=False),
+        Var("grasped", "input", type="Boolean", start=False, description="the cup holds the starfish"),
+        Var(
+            "in_basket",
+            "input",
+            type="Boolean",
+            start=True,
+            description="the starfish lies in the basket (checked from the release on)",
+        ),
         *(
             Var(f"wp.{a}", "output", unit=u, description="waypoint, NED")
             for a, u in (("x", "m"), ("y", "m"), ("z", "m"), ("psi", "rad"))
@@ -138,6 +146,7 @@ class MissionFmu(ComponentFmu):
             bool(v["arm_reachable"]),
             np.array([v[f"ee.{a}"] for a in "xyz"]),
             bool(v["grasped"]),
+            bool(v["in_basket"]),
         )
         self.model.step(i)
         self._publish()

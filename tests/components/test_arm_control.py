@@ -36,7 +36,7 @@ def test_elbow_down_branch_as_in_the_paper():
 
 def _track(feed_forward, dt=0.01, seconds=8.0):
     q0, goal = np.zeros(3), np.array([1.0, -0.5, -1.2])
-    c = ArmController(feed_forward=feed_forward, min_duration=4.0)
+    c = ArmController(feed_forward=feed_forward, min_duration=4.0, feedback="measured")
     c.reset(q0)
     c.plan(goal)
     q, qd = q0.copy(), np.zeros(3)
@@ -60,7 +60,7 @@ def test_feed_forward_removes_most_of_the_lag():
 
 def test_tracking_error_decays_as_the_gains_predict():
     # from an initial offset with a resting target: e'' + kv e' + kp e = 0 (critically damped for 8/16)
-    c = ArmController()
+    c = ArmController(feedback="measured")
     c.reset(np.zeros(3))
     dt = 0.001
     q, qd = np.array([0.1, 0.0, 0.0]), np.zeros(3)
@@ -115,7 +115,7 @@ def test_a_blocked_arm_does_not_wind_up_the_setpoint():
 
 
 def test_the_brake_parks_the_setpoint_on_the_goal_and_stops_integrating():
-    c = ArmController()
+    c = ArmController(feedback="measured")
     c.reset(np.zeros(3))
     c.plan(np.array([0.2, -0.1, -0.3]))
     c.t_traj = c.trajectory.duration + 1.0  # the trajectory is over
@@ -126,3 +126,41 @@ def test_the_brake_parks_the_setpoint_on_the_goal_and_stops_integrating():
     np.testing.assert_array_equal(c.qd_des, 0.0)
     # outside it, eq. 4 acts again
     assert np.any(c.step(near + 0.01, np.zeros(3), 0.1))
+
+
+def test_on_the_setpoint_eq4_is_the_same_whatever_the_measurement_delay():
+    # feedback="setpoint": eq. 4's PD acts on the state it integrates, so a measurement one
+    # step late (a Jacobi master) changes nothing as long as the arm keeps up (max_lead)
+    def run(delay):
+        c = ArmController()
+        c.reset(np.zeros(3))
+        c.plan(np.array([0.4, -0.3, -0.6]))
+        q_hist = [np.zeros(3)] * (delay + 1)
+        out = []
+        for _ in range(60):
+            q = q_hist[-1 - delay]
+            c.step(q, np.zeros(3), 0.1)
+            out.append(c.q_des.copy())
+            q_hist.append(c.q_des.copy())  # a stiff servo: the joint reaches the setpoint
+        return np.array(out)
+
+    a, b = run(0), run(1)
+    moving = int(np.argmax(np.all(a == a[-1], axis=1)))  # until the brake parks it on the goal
+    assert moving > 20
+    np.testing.assert_array_equal(a[:moving], b[:moving])
+    np.testing.assert_array_equal(a[-1], b[-1])  # the brake (on the measurement) a step later
+
+
+def test_on_the_setpoint_an_offset_decays_as_the_gains_predict():
+    # e = q_des - reference: e'' + kv e' + kp e = 0 on the integrated state itself
+    c = ArmController()
+    c.reset(np.zeros(3))
+    c.q_des = np.array([0.1, 0.0, 0.0])  # displaced from the resting reference q_goal = 0
+    dt = 0.001
+    es = []
+    for _ in range(3000):
+        c.step(c.q_des.copy(), c.qd_des.copy(), dt)
+        es.append(c.q_des[0])
+    t = np.arange(1, 3001) * dt
+    analytic = 0.1 * (1 + 4 * t) * np.exp(-4 * t)
+    assert np.max(np.abs(np.array(es) - analytic)) < 2e-4

@@ -18,7 +18,7 @@ from components.thrusters import Thrusters
 def board():
     port = free_port()
     proc = subprocess.Popen(
-        [sys.executable, "-m", "components.hil", "--port", str(port)],
+        [sys.executable, str(REPO / "tools/hil_board.py"), "--port", str(port)],
         cwd=REPO,
         stdout=subprocess.PIPE,
         text=True,

@@ -18,9 +18,12 @@ class World:
     """An ideal vehicle that is where it is told to be, a camera that sees the target
     below it, and an arm that reaches instantly and grasps when the cup is on."""
 
-    def __init__(self, mission, grasp=True, reachable=True):
+    def __init__(self, mission, grasp=True, reachable=True, drop_at=None, basket=None):
         self.m, self.pose, self.t = mission, np.array([0.0, 0.0, 0.0, 0.0]), 0.0
         self.grasp, self.reachable, self.grasped = grasp, reachable, False
+        #: drop_at: the phase in which the starfish comes off the cup (None: it does not);
+        #: basket: None (not reported), or whether a released starfish lands in the basket
+        self.drop_at, self.basket, self.in_basket = drop_at, basket, False
 
     def inputs(self):
         alt = SEABED - self.pose[2]
@@ -40,6 +43,7 @@ class World:
             self.reachable,
             o.arm_target.copy(),
             self.grasped,
+            None if self.basket is None else self.in_basket,
         )
 
     def step(self, dt=0.1, follow=True):
@@ -53,6 +57,10 @@ class World:
             and out.suction
             and out.phase in (Phase.REACH, Phase.SUCTION, Phase.LIFT, Phase.TRANSPORT)
         ) or (self.grasped and out.suction)
+        if self.drop_at is not None and out.phase == self.drop_at:
+            self.grasped = False  # torn off the cup
+        if self.basket is not None and out.phase == Phase.RELEASE and not self.grasped:
+            self.in_basket = self.basket
         self.t += dt
         return out
 
@@ -172,3 +180,21 @@ def test_a_target_lost_on_the_way_down_is_looked_for_again_a_few_times_then_the_
     assert m.retries == 3
     # it never went on to the grasp with the target out of sight
     assert Phase.DEPLOY not in phases
+
+
+@pytest.mark.parametrize("phase", [Phase.LIFT, Phase.TRANSPORT])
+def test_a_starfish_torn_off_on_the_way_is_attachment_lost_never_done(phase):
+    m = Mission()
+    phases = run(World(m, drop_at=phase, basket=True))
+    assert m.out.failed and not m.out.done and m.out.failure == 102
+    assert phases[-2] == phase and Phase.DONE not in phases
+
+
+def test_a_starfish_that_misses_the_basket_is_a_failure_not_done():
+    m = Mission()
+    phases = run(World(m, basket=False))
+    assert m.out.failed and not m.out.done and m.out.failure == 103
+    assert phases[-2] == Phase.RELEASE and Phase.DONE not in phases
+    # and in the basket it is done
+    m = Mission()
+    assert run(World(m, basket=True))[-1] == Phase.DONE and m.out.done

@@ -70,3 +70,18 @@ def test_build_packs_scenario_with_its_fmus(tmp_path, fmus):
     again = pack_scenario(folder, built, tmp_path / "again.ssp")
     assert target.read_bytes() == again.read_bytes()  # reproducible
     assert main(["run", str(target), "-o", str(tmp_path / "o.mcap")]) == 0
+
+
+def test_the_progress_line_is_redrawn_at_one_width(monkeypatch):
+    import io
+
+    from cosim.cli.run import _Progress
+
+    err = io.StringIO()
+    monkeypatch.setattr("sys.stderr", err)
+    p = _Progress()
+    for t in (0.0, 99.5, 625.0, 640.0, 1000.0, 1234.5):
+        p(t, 1300.0)
+    frames = err.getvalue().split("\r")[1:]
+    assert len(frames) == 6 and len({len(f) for f in frames}) == 1
+    assert frames[3].endswith("t =      640.0 s")

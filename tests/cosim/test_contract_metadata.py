@@ -52,7 +52,11 @@ def test_a_broken_contract_fails_validation_naming_each_problem(tmp_path, produc
     )
     i = bad.index('<ssd:Component name="imu"')
     j = bad.index("</ssd:Component>", i)
-    bad = bad[:i] + bad[i:j].replace('stepSize="0.1"', 'stepSize="0.2"') + bad[j:]
+    bad = (
+        bad[:i]
+        + bad[i:j].replace('<osp:StepSizeHint value="0.1"/>', '<osp:StepSizeHint value="0.2"/>')
+        + bad[j:]
+    )
     assert bad != ssd
     (folder / "SystemStructure.ssd").write_text(bad)
     assert main(["validate", str(folder), "--format", "json"]) == 1

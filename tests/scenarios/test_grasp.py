@@ -119,3 +119,19 @@ def test_same_seed_same_bits_another_seed_other_noise(tmp_path, product_fmus):
     assert not np.array_equal(
         runs["a"].channels["ins"].values["eta_hat.x"], runs["c"].channels["ins"].values["eta_hat.x"]
     )
+
+
+def test_the_mission_is_the_same_under_jacobi(tmp_path, product_fmus, grasp_run):
+    # every FMU from the previous step's outputs (as OSP's libcosim steps them): the arm
+    # tracks its setpoints at their timestamps and eq. 4 acts on the setpoint, so the
+    # extra step of delay in every loop leaves the mission and its accuracy as they are
+    _, gs = grasp_run
+    fmu_dir = next(iter(product_fmus.values())).parent
+    ssp = pack_scenario(REPO / "scenarios" / "grasp", fmu_dir, tmp_path / "grasp.ssp")
+    out = tmp_path / "jacobi.mcap"
+    assert main(["--quiet", "run", str(ssp), "--seed", "1", "--algorithm", "jacobi", "-o", str(out)]) == 0
+    s = json.loads((tmp_path / "jacobi.summary.json").read_text())
+    assert s["success"], s["failure"]
+    assert s["object_in_basket"] and s["object_final_position_error_m"] < 0.05
+    assert s["ins_error_end_m"] < 2 * gs["ins_error_end_m"] + 0.02
+    assert s["station_keeping_rms_m"] < 0.05 and s["ee_error_pregrasp_m"] < 0.02

@@ -25,7 +25,7 @@ def grasp_ssp(tmp_path_factory, product_fmus):
 
 def start_board(port):
     proc = subprocess.Popen(
-        [sys.executable, "-m", "components.hil", "--port", str(port)],
+        [sys.executable, str(REPO / "tools/hil_board.py"), "--port", str(port)],
         cwd=REPO,
         stdout=subprocess.PIPE,
         text=True,
