@@ -42,7 +42,7 @@ from scipy import ndimage
 from ._pybullet import pb
 from .frames import rotation
 
-__all__ = ["CameraParams", "Camera", "Detection"]
+__all__ = ["CameraParams", "Camera", "Detection", "FramePart"]
 
 
 @dataclass(frozen=True)
@@ -79,6 +79,19 @@ class CameraParams:
     def focal_px(self) -> float:
         """Focal length in pixels."""
         return (self.width / 2) / math.tan(math.radians(self.hfov_deg) / 2)
+
+
+@dataclass
+class FramePart:
+    """The part of a frame the detector needs: the starfish's tile and the exposure meter's pixels.
+
+    ``tile`` is at full resolution with its top-left pixel at ``origin`` (row, column) of
+    the frame; ``meter`` holds every fourth row and column of the frame (8-bit RGB both).
+    """
+
+    tile: NDArray[np.uint8]
+    origin: tuple[int, int]
+    meter: NDArray[np.uint8]
 
 
 @dataclass
@@ -131,6 +144,7 @@ class Camera:
         n = (h // 4 + (h % 4 > 0)) * (w // 4 + (w % 4 > 0))
         self._p90 = max(1, round(0.1 * n))
         self.gain = 1.0
+        self.in_view = False
         self.image = np.zeros((h, w, 3), dtype=np.uint8)
         self._rays_body = np.stack([-vv, uu, np.ones_like(uu)], axis=-1).astype(np.float32)
         # TinyRenderer's colour of the seabed: the 8-bit value of its rgba
@@ -185,8 +199,12 @@ class Camera:
         nothing but backscatter and noise, and the detector cannot fire: the camera FMU
         then skips rendering (its quiescent mode, as during the descent).
         """
-        cam, _ = self.camera_pose(pose)
-        return bool(self.params.seafloor_depth - cam[2] <= self.params.far)
+        # the camera's depth: the vehicle's plus the mount's down component, R[2, :] @ mount
+        phi, theta = float(pose[3]), float(pose[4])
+        mx, my, mz = self.params.mount
+        ct = math.cos(theta)
+        z = float(pose[2]) - math.sin(theta) * mx + ct * math.sin(phi) * my + ct * math.cos(phi) * mz
+        return bool(self.params.seafloor_depth - z <= self.params.far)
 
     def camera_pose(self, pose: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """World position of the camera and the body-to-world rotation, from the vehicle pose."""
@@ -232,8 +250,10 @@ class Camera:
 
         The rest of the view is the flat, uniform seabed, whose albedo and distance are
         exact in closed form (the ray meets the plane z = seafloor_depth); the tile comes
-        from TinyRenderer through an off-axis frustum of the same camera.
+        from TinyRenderer through an off-axis frustum of the same camera. ``in_view`` tells
+        afterwards whether the starfish's tile was in the frame.
         """
+        self.in_view = True
         p = self.params
         view, eye, r = self._view(pose)
         down = self._rays_body @ r[2, :].astype(np.float32)  # world-down component of each ray
@@ -247,8 +267,12 @@ class Camera:
         rel = r.T @ (centre - eye)  # body frame: x forward, y starboard, z along the axis
         depth_c = rel[2]
         radius = 1.1 * p.target_radius + p.target_thickness
+        self._tile = (0, p.height, 0, p.width)
         if depth_c - radius <= p.near:
-            return self.render_albedo(pose) if depth_c + radius > p.near else (albedo, z)
+            if depth_c + radius <= p.near:  # behind the camera
+                self.in_view = False
+                return albedo, z
+            return self.render_albedo(pose)
         f = p.focal_px
         u = f * rel[1] / depth_c + p.width / 2
         v = -f * rel[0] / depth_c + p.height / 2
@@ -256,7 +280,9 @@ class Camera:
         u0, u1 = max(0, int(u - rad)), min(p.width, int(u + rad) + 1)
         v0, v1 = max(0, int(v - rad)), min(p.height, int(v + rad) + 1)
         if u0 >= u1 or v0 >= v1:
+            self.in_view = False
             return albedo, z
+        self._tile = (v0, v1, u0, u1)
         n, fa = p.near, p.far
         left, right = (u0 - p.width / 2) / f * n, (u1 - p.width / 2) / f * n
         top, bottom = (p.height / 2 - v0) / f * n, (p.height / 2 - v1) / f * n
@@ -283,38 +309,88 @@ class Camera:
         z[v0:v1, u0:u1] = tile_z
         return albedo, z
 
-    def render(self, pose: NDArray[np.float64]) -> NDArray[np.uint8]:
-        """Render the noisy 8-bit RGB image seen from the vehicle pose (x, y, z, phi, theta, psi)."""
-        p = self.params
-        albedo, z = self.render_albedo(pose) if not p.tile_rendering else self._render_tiled(pose)
-        f32 = np.float32
-        rng = (z * self._ray_len)[..., None]
+    def _sensor(
+        self, albedo: NDArray[np.float32], z: NDArray[np.float32], sl: tuple[slice, slice]
+    ) -> NDArray[np.float32]:
+        """Return the noisy, white-balanced sensor signal of the pixels ``sl`` of the frame."""
+        p, f32 = self.params, np.float32
+        rng = (z * self._ray_len[sl])[..., None]
         ext = np.exp(self._minus_2c * rng)
         # sensor units: the white-balanced signal and backscatter, noise added there
-        sensor = albedo * (self._incidence / (rng * rng)) * ext + self._beta_cone * (1 - ext)
+        sensor = albedo * (self._incidence[sl] / (rng * rng)) * ext + self._beta_cone[sl] * (1 - ext)
         sensor *= self._wb
         sigma = np.sqrt(f32(p.read_noise**2) + f32(p.shot_noise**2) * sensor)
         sensor += sigma * self.rng.standard_normal(sensor.shape, dtype=f32)
-        # auto exposure: the 90th percentile of the frame towards mid-scale, within the gain range
-        level = float(np.partition(sensor[::4, ::4].ravel(), -self._p90)[-self._p90])
+        return sensor
+
+    def _expose(self, metered: NDArray[np.float32]) -> None:
+        """Auto exposure: bring the metered pixels' 90th percentile to mid-scale, within the gain range."""
+        p = self.params
+        level = float(np.partition(metered.ravel(), -self._p90)[-self._p90])
         self.gain = min(p.max_gain, max(p.min_gain, p.exposure_target / max(level, 1e-6)))
-        sensor *= f32(self.gain * 255)
-        np.clip(sensor, 0, 255, out=sensor)
-        self.image = (sensor + f32(0.5)).astype(np.uint8)
+
+    def render(self, pose: NDArray[np.float64], need_image: bool = True) -> NDArray[np.uint8] | None:
+        """Render the noisy 8-bit RGB image seen from the vehicle pose (x, y, z, phi, theta, psi).
+
+        With ``need_image`` false and the starfish out of the frame (the frame is then the
+        bare seabed, in which the detector finds nothing), only the pixels the exposure
+        meter reads (every fourth row and column) are formed: the gain follows as for the
+        full frame, the image is not made and None is returned.
+        """
+        p = self.params
+        albedo, z = self.render_albedo(pose) if not p.tile_rendering else self._render_tiled(pose)
+        if not need_image and p.tile_rendering:
+            meter = (slice(None, None, 4), slice(None, None, 4))
+            metered = self._sensor(albedo[meter], z[meter], meter)
+            self._expose(metered)
+            if not self.in_view:
+                return None
+            # the starfish's tile (2 px more each side, the detector's filter support) at
+            # full resolution; the rest of the frame is the bare seabed of the meter's pixels
+            v0, v1, u0, u1 = self._tile
+            v0, v1, u0, u1 = max(0, v0 - 2), min(p.height, v1 + 2), max(0, u0 - 2), min(p.width, u1 + 2)
+            tile = (slice(v0, v1), slice(u0, u1))
+            return FramePart(self._quantize(self._sensor(albedo[tile], z[tile], tile)), (v0, u0),
+                             self._quantize(metered))  # fmt: skip
+        full = (slice(None), slice(None))
+        sensor = self._sensor(albedo, z, full)
+        self._expose(sensor[::4, ::4])
+        self.image = self._quantize(sensor)
         return self.image
 
-    def detect(self, image: NDArray[np.uint8], altitude: float, roll: float, pitch: float) -> Detection:
+    def _quantize(self, sensor: NDArray[np.float32]) -> NDArray[np.uint8]:
+        """Apply the gain and quantize to 8 bits."""
+        f32 = np.float32
+        sensor = sensor * f32(self.gain * 255)
+        np.clip(sensor, 0, 255, out=sensor)
+        return (sensor + f32(0.5)).astype(np.uint8)
+
+    def detect(
+        self, image: NDArray[np.uint8] | FramePart | None, altitude: float, roll: float, pitch: float
+    ) -> Detection:
         """Find the starfish in ``image``; place it with the altitude and the attitude.
 
         ``altitude`` is the vehicle origin's height above the seabed (the DVL's), ``roll``
-        and ``pitch`` the vehicle's (estimated) attitude.
+        and ``pitch`` the vehicle's (estimated) attitude. No image (a bare-seabed frame
+        :meth:`render` did not form) is no detection; a :class:`FramePart` is searched in
+        its tile, against the background of its meter pixels.
         """
         p = self.params
+        if image is None:
+            return Detection()
+        v_off = u_off = 0
+        part = isinstance(image, FramePart)
+        if isinstance(image, FramePart):
+            v_off, u_off = image.origin
+            meter = image.meter.astype(np.float32) * np.float32(1 / 255)
+            background = float(np.median(meter[..., 0] / np.maximum(meter.sum(axis=2), 1e-6)))
+            image = image.tile
         img = image.astype(np.float32) * np.float32(1 / 255)
         total = img.sum(axis=2)
         # red chromaticity, averaged over 3 x 3 pixels against single-pixel noise
         chroma = ndimage.uniform_filter(img[..., 0] / np.maximum(total, 1e-6), 3, mode="nearest")
-        background = float(np.median(chroma[::4, ::4]))
+        if not part:
+            background = float(np.median(chroma[::4, ::4]))
         mask = (chroma > background + p.chroma_margin) & (total > 3 * p.min_signal)
         labels, n = ndimage.label(mask)
         if n == 0:
@@ -325,6 +401,7 @@ class Camera:
         if area < p.min_area_px:
             return Detection()
         vs, us = np.nonzero(labels == best)
+        vs, us = vs + v_off, us + u_off
         if vs.min() == 0 or us.min() == 0 or vs.max() == p.height - 1 or us.max() == p.width - 1:
             return Detection()  # cut by the frame's edge: its centroid would be biased
         u, v = float(us.mean()) + 0.5, float(vs.mean()) + 0.5

@@ -20,6 +20,7 @@ Currents: a depth profile (surface-intensified, decaying to a deep mean), the M2
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 
@@ -112,6 +113,14 @@ class OceanState:
 
     turbulence: NDArray[np.float64]
     rng: np.random.Generator
+    #: the generator's normals, drawn 1024 steps at a time (the same sequence as one step at a time)
+    _normals: list[list[float]] = field(default_factory=list)
+
+    def normals(self) -> list[float]:
+        """Return the next three standard normals."""
+        if not self._normals:
+            self._normals = self.rng.standard_normal((1024, 3)).tolist()[::-1]
+        return self._normals.pop()
 
 
 @dataclass
@@ -151,22 +160,36 @@ class Ocean:
         self.c = gsw.sound_speed_t_exact(self.sa, self.t, dbar)
         self.g = gsw.grav(p.latitude_deg, dbar)
         self.p = press
+        # the tables as lists (one bisection, then plain floats per call: a few us, not the
+        # six np.interp calls of ~2 us each), and the run's constant current terms
+        self._zl = self.z.tolist()
+        self._cols = [a.tolist() for a in (self.p, self.rho, self.t, self.sp, self.c, self.g)]
+        a, b = math.radians(p.current_direction_deg), math.radians(p.tide_direction_deg)
+        self._dir = (math.cos(a), math.sin(a), math.cos(b), math.sin(b))
 
     def properties(self, depth: float) -> dict[str, float]:
         """Seawater at ``depth`` m (clamped at the surface): p (Pa), rho, T, S, c, g."""
         if not math.isfinite(depth):
             raise ValueError(f"depth is {depth!r}")
-        d = min(max(depth, 0.0), self.z[-1])
+        zl = self._zl
+        d = min(max(depth, 0.0), zl[-1])
         if depth > MAX_DEPTH:
             raise ValueError(f"depth {depth:.1f} m is beyond the model's validity ({MAX_DEPTH:g} m)")
-        p = float(np.interp(d, self.z, self.p))
+        i = bisect.bisect_right(zl, d)
+        if i >= len(zl):
+            vals = [col[-1] for col in self._cols]
+        else:  # np.interp's formula: slope * (x - x0) + y0
+            z0, dz = zl[i - 1], d - zl[i - 1]
+            span = zl[i] - z0
+            vals = [(col[i] - col[i - 1]) / span * dz + col[i - 1] for col in self._cols]
+        p, rho, t, s, c, g = vals
         return {
             "p": p,
-            "rho": float(np.interp(d, self.z, self.rho)),
-            "T": float(np.interp(d, self.z, self.t)),
-            "S": float(np.interp(d, self.z, self.sp)),
-            "c": float(np.interp(d, self.z, self.c)),
-            "g": float(np.interp(d, self.z, self.g)),
+            "rho": rho,
+            "T": t,
+            "S": s,
+            "c": c,
+            "g": g,
             "extrapolated": p / 1e4 > GIBBS_FIT_LIMIT_DBAR,
         }
 
@@ -177,15 +200,15 @@ class Ocean:
 
     def mean_current(self, depth: float, t: float) -> NDArray[np.float64]:
         """Profile plus tide, NED, m/s (no turbulence)."""
+        return np.array([*self._mean_current(depth, t), 0.0])
+
+    def _mean_current(self, depth: float, t: float) -> tuple[float, float]:
         p = self.params
         d = max(depth, 0.0)
         speed = p.current_deep + (p.current_surface - p.current_deep) * math.exp(-d / p.current_decay_depth)
-        a = math.radians(p.current_direction_deg)
+        ca, sa, cb, sb = self._dir
         tide = p.tide_amplitude * math.cos(2 * math.pi * t / M2_PERIOD + math.radians(p.tide_phase_deg))
-        b = math.radians(p.tide_direction_deg)
-        return np.array(
-            [speed * math.cos(a) + tide * math.cos(b), speed * math.sin(a) + tide * math.sin(b), 0.0]
-        )
+        return speed * ca + tide * cb, speed * sa + tide * sb
 
     def step_turbulence(self, state: OceanState, dt: float) -> None:
         """Advance the Gauss–Markov turbulence by ``dt`` s (exact discretisation)."""
@@ -195,12 +218,15 @@ class Ocean:
             return
         phi = math.exp(-dt / p.turbulence_tau)
         q = p.turbulence_sigma * math.sqrt(1 - phi * phi)
-        state.turbulence *= phi
-        state.turbulence += q * state.rng.standard_normal(3) * np.array([1, 1, 0.3])
+        n = state.normals()
+        w = state.turbulence
+        w[0] = w[0] * phi + q * n[0]
+        w[1] = w[1] * phi + q * n[1]
+        w[2] = w[2] * phi + q * n[2] * 0.3
 
     def current(self, depth: float, t: float, state: OceanState) -> NDArray[np.float64]:
         """Return the current at ``depth`` and time ``t`` with turbulence, NED, m/s."""
         near_bottom = min(max(self.params.seafloor_depth - depth, 0.0), 1.0)  # no flow into the seabed
-        c = self.mean_current(depth, t) + state.turbulence
-        c[2] *= near_bottom
-        return c
+        n, e = self._mean_current(depth, t)
+        w = state.turbulence.tolist()
+        return np.array([n + w[0], e + w[1], (0.0 + w[2]) * near_bottom])

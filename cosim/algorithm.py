@@ -750,6 +750,8 @@ class NativeStepper:
             outs = (Group * max(len(p.outputs), 1))()
             for j, g in enumerate(p.inputs):
                 self._fill(ins[j], g.io, g.io._set, g.sig, g.src, g.a, g.b, g.identity)
+                # the group's buffer is the FMU's last-set values (the Python path writes it too)
+                ins[j].cache, ins[j].primed = 1, 0
             for j, o in enumerate(p.outputs):
                 idx = np.arange(o.start, o.stop, dtype=np.int64)
                 self._fill(outs[j], o.io, o.io._get, o.sig, idx, None, None, True)

@@ -53,6 +53,8 @@ class Group(Structure):
         ("b", c_void_p),
         ("identity", c_int32),
         ("nvr", c_int32),
+        ("cache", c_int32),
+        ("primed", c_int32),
     ]
 
 
@@ -87,7 +89,7 @@ class Result(Structure):
 _KERNEL: ctypes.CDLL | bool | None = None
 
 #: bumped whenever a structure shared with Python changes; the library must agree
-ABI = 4
+ABI = 5
 _SOURCES = ("kernel.c", "isolate.c")
 
 

@@ -10,12 +10,13 @@
  * the FMU's messages.
  */
 #include <math.h>
+#include <string.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <stdbool.h>
 
 /* must equal cosim.native.ABI: bumped whenever a structure shared with Python changes */
-int cosim_native_abi(void) { return 4; }
+int cosim_native_abi(void) { return 5; }
 
 enum { E_F64 = 0, E_I32 = 1, E_BOOL_I32 = 2, E_BOOL_U8 = 3, E_BOOL_I8 = 4, E_I64 = 5 };
 enum { S_REAL = 0, S_INT = 1, S_BOOL = 2 };
@@ -38,6 +39,8 @@ typedef struct {
     const double* b;
     int32_t identity;
     int32_t nvr;        /* number of value references (FMI 3.0 arrays: fewer than n values) */
+    int32_t cache;      /* inputs: skip the set when every value equals the one set last */
+    int32_t primed;     /* buf holds what the FMU was last given (0: set next time regardless) */
 } group_t;
 
 typedef struct {
@@ -67,19 +70,26 @@ static double sig_get(const group_t* g, int64_t k, const double* R, const int64_
     return (double)B[s];
 }
 
-static void load(const group_t* g, const double* R, const int64_t* I, const uint8_t* B) {
+/* Write the group's inputs into buf; return whether any value differs from buf's
+ * previous content (bit for bit, so a NaN or a -0.0 counts as a change). */
+static int load(const group_t* g, const double* R, const int64_t* I, const uint8_t* B) {
+    int changed = 0;
+#define PUT(T, v) do { T nv_ = (T)(v); T* p_ = &((T*)g->buf)[k]; \
+        if (memcmp(p_, &nv_, sizeof nv_)) { *p_ = nv_; changed = 1; } } while (0)
     for (int64_t k = 0; k < g->n; k++) {
         double x = sig_get(g, k, R, I, B);
         if (!g->identity) x = g->a[k] * x + g->b[k];
         switch (g->elem) {
-        case E_F64: ((double*)g->buf)[k] = x; break;
-        case E_I32: ((int32_t*)g->buf)[k] = (int32_t)llrint(x); break;
-        case E_I64: ((int64_t*)g->buf)[k] = (int64_t)llrint(x); break;
-        case E_BOOL_I32: ((int32_t*)g->buf)[k] = x != 0.0; break;
-        case E_BOOL_U8: ((uint8_t*)g->buf)[k] = x != 0.0; break;
-        case E_BOOL_I8: ((int8_t*)g->buf)[k] = x != 0.0; break;
+        case E_F64: PUT(double, x); break;
+        case E_I32: PUT(int32_t, llrint(x)); break;
+        case E_I64: PUT(int64_t, llrint(x)); break;
+        case E_BOOL_I32: PUT(int32_t, x != 0.0); break;
+        case E_BOOL_U8: PUT(uint8_t, x != 0.0); break;
+        case E_BOOL_I8: PUT(int8_t, x != 0.0); break;
         }
     }
+#undef PUT
+    return changed;
 }
 
 static void store(const group_t* g, double* R, int64_t* I, uint8_t* B) {
@@ -113,8 +123,12 @@ static int fail(result_t* res, int32_t i, int32_t what, int32_t grp, int st) {
 
 static int set_inputs(const slave_t* sl, int32_t i, const double* R, const int64_t* I, const uint8_t* B, result_t* res) {
     for (int64_t j = 0; j < sl->n_in; j++) {
-        load(&sl->in[j], R, I, B);
-        int st = call_io(sl, &sl->in[j]);
+        group_t* g = &sl->in[j];
+        int changed = load(g, R, I, B);
+        /* an FMU keeps an input's value until it is set again: an unchanged group needs no call */
+        if (g->cache && g->primed && !changed) continue;
+        g->primed = 1;
+        int st = call_io(sl, g);
         if (st > 1) return fail(res, i, W_SET, (int32_t)j, st);
     }
     return 1;

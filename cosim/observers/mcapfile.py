@@ -44,7 +44,7 @@ MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8
 class BatchWriter:
     """Writes an MCAP file; messages arrive as whole chunks of serialized records."""
 
-    def __init__(self, stream: BinaryIO, compression_level: int = 3) -> None:
+    def __init__(self, stream: BinaryIO, compression_level: int = 1) -> None:
         self.stream = stream
         self.zstd = zstandard.ZstdCompressor(level=compression_level)
         self.schemas: list[Schema] = []

@@ -12,6 +12,9 @@ _P = CameraParams()
 _ETA = (("x", "m"), ("y", "m"), ("z", "m"), ("phi", "rad"), ("theta", "rad"), ("psi", "rad"))
 
 
+_ETA_NAMES = tuple(f"eta.{n}" for n, _ in _ETA)
+
+
 class CameraFmu(ComponentFmu):
     """True vehicle pose, starfish position, altitude and attitude in; the detection out.
 
@@ -88,14 +91,16 @@ class CameraFmu(ComponentFmu):
 
     def step(self, t, dt):
         v, cam = self.v, self.camera
-        pose = np.array([v[f"eta.{n}"] for n, _ in _ETA])
+        pose = [v[n] for n in _ETA_NAMES]
         if not cam.sees_seabed(pose):  # nothing within the far plane: no frame, no detection
             if v["detected"]:
                 v["detected"], v["confidence"], v["area_px"] = False, 0.0, 0
             self.frame += 1
             return
+        pose = np.array(pose)
         cam.set_target(np.array([v["target.x"], v["target.y"], v["target.z"]]), v["target_yaw"])
-        image = cam.render(pose)
+        save = bool(v["save_frames"]) and self.frame % int(v["save_every"]) == 0
+        image = cam.render(pose, need_image=save)
         d = cam.detect(image, v["altitude"], v["phi_hat"], v["theta_hat"])
         v["detected"] = d.detected
         for i, a in enumerate("xyz"):
@@ -104,7 +109,7 @@ class CameraFmu(ComponentFmu):
         v["confidence"] = d.confidence
         v["area_px"] = d.area_px
         v["gain"] = cam.gain
-        if v["save_frames"] and self.frame % int(v["save_every"]) == 0:
+        if save:
             out = Path(v["frame_dir"])
             out.mkdir(parents=True, exist_ok=True)
             cam.save_png(out / f"{self.instance_name}_{self.frame:06d}.png")

@@ -153,3 +153,48 @@ def test_tiled_rendering_equals_the_full_tinyrenderer_frame():
     finally:
         full.close()
         tiled.close()
+
+
+def test_the_tile_and_meter_path_detects_as_the_full_frame():
+    # the FMU forms only the starfish's tile and the exposure meter's pixels when no frame is
+    # saved: over a descent onto the starfish, it detects in the same frames, places the
+    # starfish as well (against the truth) and exposes the same (statistically: other draws)
+    results = {}
+    for full in (True, False):
+        cam = Camera(seed=3)
+        cam.set_target(np.array([0.4, 0.1, 6000.0 - 0.01]))
+        rows = []
+        try:
+            for k in range(120):
+                alt = 3.0 - 0.015 * k
+                pose = np.array([0.0, 0.0, 6000.0 - alt, 0.01, -0.02, 0.3])
+                d = cam.detect(cam.render(pose, need_image=full), alt, 0.01, -0.02)
+                truth = rotation(0.01, -0.02, 0.3).T @ np.array([0.4, 0.1, alt])
+                rows.append((d.detected, d.position.copy(), cam.gain, truth))
+        finally:
+            cam.close()
+        results[full] = rows
+    a, b = results[True], results[False]
+    assert [r[0] for r in a] == [r[0] for r in b] and sum(r[0] for r in a) > 100
+    for rows in (a, b):
+        err = [np.hypot(*(r[1][:2] - r[3][:2])) for r in rows if r[0]]
+        assert np.mean(err) < 0.02, np.mean(err)
+    diff = [np.hypot(*(ra[1][:2] - rb[1][:2])) for ra, rb in zip(a, b, strict=True) if ra[0]]
+    assert np.mean(diff) < 0.01
+    gains = np.array([[ra[2], rb[2]] for ra, rb in zip(a, b, strict=True)])
+    np.testing.assert_allclose(gains[:, 0], gains[:, 1], rtol=0.03)
+
+
+def test_the_bare_seabed_never_yields_a_detection():
+    # the reason the FMU skips forming frames without the starfish: the full-frame detector
+    # finds nothing in bare seabed over a range of altitudes and attitudes
+    cam = Camera(seed=5)
+    cam.set_target(np.array([500.0, 500.0, 6000.0 - 0.01]))  # far out of view
+    try:
+        rng = np.random.default_rng(0)
+        for k in range(200):
+            alt = 0.8 + 0.1 * (k % 40)
+            pose = np.array([0.0, 0.0, 6000.0 - alt, *rng.normal(0, 0.03, 2), rng.uniform(-3, 3)])
+            assert not cam.detect(cam.render(pose, need_image=True), alt, pose[3], pose[4]).detected
+    finally:
+        cam.close()

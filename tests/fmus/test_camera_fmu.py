@@ -31,7 +31,9 @@ def test_detection_through_fmi_equals_the_component(product_fmus):
     try:
         cam.set_target(np.array([0.5, -0.1, 6000.0 - 0.01]))
         for _ in range(5):
-            d = cam.detect(cam.render(np.array([0.3, 0, 6000.0 - 2.35, 0, 0, 0])), 2.35, 0, 0)
+            # the FMU forms the frame's tile and meter pixels only (no frame is being saved)
+            image = cam.render(np.array([0.3, 0, 6000.0 - 2.35, 0, 0, 0]), need_image=False)
+            d = cam.detect(image, 2.35, 0, 0)
     finally:
         cam.close()
     assert res["detected"][-1] and d.detected

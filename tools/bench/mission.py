@@ -1,15 +1,24 @@
-"""The full recovery mission, surface to basket: wall time against the 60 s target, and
-where it goes (``cosim run --profile``: every FMU's do_step timed).
+"""The full recovery mission, surface to basket: wall time against the 20 s target and against
+the same mission at the commit before the C-FMU work (issue 15), and where the time goes.
 
-Two runs of scenarios/recovery.ssp with seed 1, as the user runs it: one plain (the
-headline figure: the compiled transfer kernel steps the system), one profiled (each
-component's share; the profiler uses the Python stepping path, so that run is slower).
-Target (issue 7): under 60 s of wall time on this 2-core machine.
+Runs of scenarios/recovery.ssp with seed 1, as the user runs it (``cosim run``):
+
+- this checkout, plain (the headline figure) and profiled (each FMU's share; the profiler
+  uses the Python stepping path, so that run is slower);
+- the pre-work commit (``--baseline``, default f97ebb3): checked out into a temporary
+  worktree, its FMUs built there with its own build (fresh), then its mission run twice
+  back to back: the first run includes what that commit did on the host at run time (it
+  compiled its CasADi steps into a cache), the second runs from that cache.
+
+Targets: at most 20 s, and at most 0.45x the pre-work commit's wall time.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
+import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -17,56 +26,98 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
-COSIM = [sys.executable, "-m", "cosim.cli.main"]
-TARGET_S = 60.0
+TARGET_S = 20.0
+TARGET_RATIO = 0.45
+BASELINE = "f97ebb3"
 
 
-def run(out: Path, *extra: str) -> tuple[float, dict]:
+def run(
+    cosim: list[str], ssp: Path, out: Path, cwd: Path, env: dict[str, str], *extra: str
+) -> tuple[float, dict]:
     t0 = time.perf_counter()
     subprocess.run(
-        [
-            *COSIM,
-            "--quiet",
-            "run",
-            str(REPO / "scenarios" / "recovery.ssp"),
-            "--seed",
-            "1",
-            "-o",
-            str(out),
-            *extra,
-        ],
+        [*cosim, "--quiet", "run", str(ssp), "--seed", "1", "-o", str(out), *extra],
         check=True,
         stdout=subprocess.DEVNULL,
-        cwd=REPO,
+        cwd=cwd,
+        env=env,
     )
     wall = time.perf_counter() - t0
     return wall, json.loads(out.with_name(out.stem + ".summary.json").read_text())
 
 
+def baseline(commit: str, tmp: Path) -> tuple[float, float, dict] | None:
+    """Build the pre-work commit in a worktree and run its mission twice; None if not possible."""
+    tree = tmp / "baseline"
+    try:
+        subprocess.run(["git", "worktree", "add", "--detach", str(tree), commit], cwd=REPO, check=True,
+                       capture_output=True)  # fmt: skip
+    except (subprocess.CalledProcessError, FileNotFoundError) as e:
+        print(f"  (no baseline: cannot check out {commit}: {e})")
+        return None
+    try:
+        # its own sources on the path, this environment's packages; its run-time compile cache
+        # in the temporary folder, not the user's home
+        env = dict(
+            os.environ, PYTHONPATH=str(tree), XDG_CACHE_HOME=str(tmp / "cache"), COSIM_NO_SUPERVISE="1"
+        )
+        cosim = [sys.executable, "-m", "cosim.cli.main"]
+        t0 = time.perf_counter()
+        subprocess.run([*cosim, "build"], cwd=tree, env=env, check=True, capture_output=True)
+        print(f"  built {commit} fresh in {time.perf_counter() - t0:.0f} s")
+        ssp = tree / "scenarios" / "recovery.ssp"
+        first, s1 = run(cosim, ssp, tmp / "base1.mcap", tree, env)
+        second, s2 = run(cosim, ssp, tmp / "base2.mcap", tree, env)
+        if not (s1["success"] and s2["success"]):
+            print(f"  (the baseline mission failed: {s1.get('failure')} / {s2.get('failure')})")
+        return first, second, s2
+    finally:
+        subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=REPO, capture_output=True)
+
+
 def main() -> None:
-    with tempfile.TemporaryDirectory() as tmp:
-        wall, s = run(Path(tmp) / "plain.mcap")
-        pwall, ps = run(Path(tmp) / "profiled.mcap", "--profile")
-    print("recovery mission (scenarios/recovery.ssp, seed 1), surface to basket")
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--baseline", default=BASELINE, help="the commit to compare with ('' to skip)")
+    ap.add_argument("--no-profile", action="store_true")
+    args = ap.parse_args()
+    cosim = [sys.executable, "-m", "cosim.cli.main"]
+    env = dict(os.environ)
+    ssp = REPO / "scenarios" / "recovery.ssp"
+    with tempfile.TemporaryDirectory() as t:
+        tmp = Path(t)
+        print("recovery mission (scenarios/recovery.ssp, seed 1), surface to basket")
+        base = baseline(args.baseline, tmp) if args.baseline and shutil.which("git") else None
+        wall, s = run(cosim, ssp, tmp / "plain.mcap", REPO, env)
+        ps = None
+        if not args.no_profile:
+            _, ps = run(cosim, ssp, tmp / "profiled.mcap", REPO, env, "--profile")
     print(f"  success                  {s['success']}")
     print(f"  simulated                {s['sim_time_s']:10.1f} s")
-    print(
-        f"  stepping (engine)        {s['wall_time_s']:10.2f} s wall  "
-        f"({s['real_time_factor']:.0f}x real time)"
-    )
+    rtf = s["real_time_factor"]
+    print(f"  stepping (engine)        {s['wall_time_s']:10.2f} s wall  ({rtf:.0f}x real time)")
     print(f"  whole command            {wall:10.2f} s wall  (start-up, FMU loading, summary included)")
-    print(f"  against the 60 s target  {wall / TARGET_S:10.2f}x  ({'met' if wall < TARGET_S else 'MISSED'})")
-    print(f"profiled run: {pwall:.1f} s wall; per FMU (do_step only), most expensive first")
-    print(f"  {'component':<20}{'wall s':>8}{'us/step':>10}{'ms/sim-s':>10}")
-    sim = ps["sim_time_s"]
-    total = 0.0
-    for name, r in ps["profile"].items():
-        total += r["seconds"]
-        print(f"  {name:<20}{r['seconds']:>8.2f}{r['us_per_call']:>10.1f}{1e3 * r['seconds'] / sim:>10.3f}")
-    print(
-        f"  {'(all FMUs)':<20}{total:>8.2f}   of {ps['wall_time_s']:.2f} s stepping "
-        "(the rest: master, transfer, MCAP)"
-    )
+    met = "met" if wall <= TARGET_S else "MISSED"
+    print(f"  against the {TARGET_S:.0f} s target  {wall / TARGET_S:10.2f}x  ({met})")
+    if base is not None:
+        first, second, bs = base
+        print(f"  {args.baseline} first run   {first:10.2f} s wall  (compiles its CasADi steps on the host)")
+        print(f"  {args.baseline} second run  {second:10.2f} s wall  (stepping {bs['wall_time_s']:.2f} s)")
+        for what, b in (("first", first), ("second", second)):
+            r = wall / b
+            ok = "met" if r <= TARGET_RATIO else "MISSED"
+            print(f"  ratio to its {what:<6} run   {r:10.2f}x  (target {TARGET_RATIO}x: {ok})")
+    if ps is not None:
+        print("profiled run: per FMU (do_step only), most expensive first")
+        print(f"  {'component':<20}{'wall s':>8}{'us/step':>10}{'ms/sim-s':>10}")
+        sim = ps["sim_time_s"]
+        total = 0.0
+        for name, r in ps["profile"].items():
+            total += r["seconds"]
+            print(
+                f"  {name:<20}{r['seconds']:>8.2f}{r['us_per_call']:>10.1f}{1e3 * r['seconds'] / sim:>10.3f}"
+            )
+        rest = "(the rest: master, transfer, MCAP)"
+        print(f"  {'(all FMUs)':<20}{total:>8.2f}   of {ps['wall_time_s']:.2f} s stepping {rest}")
 
 
 if __name__ == "__main__":
