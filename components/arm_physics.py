@@ -63,6 +63,9 @@ class ArmPhysicsParams:
     target_radius: float = 0.10
     target_thickness: float = 0.02
     target_mass: float = 0.3
+    #: the starfish's density at the surface (1025 kg/m^3 water); its tissue, mostly water,
+    #: compresses like the sea, so at depth its density scales with the water's and it keeps
+    #: its small weight in water
     target_density: float = 1100.0
     target: tuple[float, float] = (30.0, 8.0)  # north, east on the seabed
     seafloor_depth: float = 6000.0
@@ -336,7 +339,7 @@ class ArmPhysics:
 
     def _object_forces(self) -> NDArray[np.float64]:
         p = self.params
-        vol = p.target_mass / p.target_density
+        vol = p.target_mass / (p.target_density * self.rho / 1025.0)
         v = np.array(pb.getBaseVelocity(self.target, physicsClientId=self.cid)[0])
         area = math.pi * p.target_radius**2
         return (

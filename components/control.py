@@ -80,8 +80,10 @@ class Pid:
 
 #: default gains for the 250 kg vehicle (mass + added mass ~ 310-410 kg, PHYSICS.md)
 DEFAULT_AXES = {
-    "x": PidAxis(kp=120.0, ki=4.0, kd=400.0, limit=300.0, deadband=0.02),
-    "y": PidAxis(kp=120.0, ki=4.0, kd=400.0, limit=300.0, deadband=0.02),
+    # the horizontal integrators run within 0.5 m only: a moving carrot waypoint (survey,
+    # transit) keeps the error at its lead, which an integrator would wind up into speed
+    "x": PidAxis(kp=120.0, ki=4.0, kd=400.0, limit=300.0, deadband=0.02, integral_band=0.5),
+    "y": PidAxis(kp=120.0, ki=4.0, kd=400.0, limit=300.0, deadband=0.02, integral_band=0.5),
     "z": PidAxis(kp=200.0, ki=8.0, kd=500.0, limit=400.0, deadband=0.02, integral_band=0.25),
     "psi": PidAxis(kp=80.0, ki=2.0, kd=120.0, limit=120.0, deadband=math.radians(0.2)),
 }

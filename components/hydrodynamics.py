@@ -37,6 +37,15 @@ class HydroParams:
     quadratic_damping: tuple[float, ...] = (120.0, 250.0, 300.0, 60.0, 80.0, 60.0)
     rho_ref: float = 1025.0
     integration_step: float = 0.05
+    #: the seabed (soft deep-sea sediment, Kelvin-Voigt in compression only): stiffness N/m,
+    #: damping N.s/m (damping ratio ~0.5 for the vehicle's heave inertia), Coulomb friction
+    #: (regularized below ``seabed_slip`` m/s), and the hull's lowest point below the body
+    #: origin (m, body z), where the sediment pushes
+    seabed_stiffness: float = 2.0e4
+    seabed_damping: float = 2.9e3
+    seabed_friction: float = 0.5
+    seabed_slip: float = 0.01
+    keel: float = 0.45
 
 
 def _skew(v: ca.SX) -> ca.SX:
@@ -57,8 +66,8 @@ def _rotation_sx(phi: ca.SX, theta: ca.SX, psi: ca.SX) -> ca.SX:
 
 
 #: the CasADi functions' parameters: inertia (3), added mass, linear and quadratic
-#: damping (6 each), rho_ref
-N_PARAMS = 22
+#: damping (6 each), rho_ref, and the seabed's stiffness, damping, friction, slip speed and keel
+N_PARAMS = 27
 
 
 def param_vector(params: HydroParams) -> list[float]:
@@ -69,14 +78,41 @@ def param_vector(params: HydroParams) -> list[float]:
         *params.linear_damping,
         *params.quadratic_damping,
         params.rho_ref,
+        params.seabed_stiffness,
+        params.seabed_damping,
+        params.seabed_friction,
+        params.seabed_slip,
+        params.keel,
     ]
+
+
+def casadi_seabed(x: ca.SX, seafloor: ca.SX, prm: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """Return the seabed's wrench on the vehicle (body frame, origin), its normal force and penetration.
+
+    The sediment pushes at the keel (the hull's lowest point, ``keel`` below the origin):
+    with penetration d = z_keel - seafloor > 0 the normal force is max(0, k d + c d'),
+    upwards (Kelvin-Voigt, compression only: the sediment does not hold the hull down), and
+    friction mu N opposes the keel's horizontal velocity (regularized Coulomb).
+    """
+    k, c, mu, slip, keel = prm[22], prm[23], prm[24], prm[25], prm[26]
+    r = _rotation_sx(x[3], x[4], x[5])
+    v1, v2 = x[6:9], x[9:12]
+    r_keel = ca.vertcat(0, 0, keel)
+    depth = x[2] + r[2, 2] * keel - seafloor
+    v_keel = r @ (v1 + ca.cross(v2, r_keel))  # NED
+    normal = ca.if_else(depth > 0, ca.fmax(0.0, k * depth + c * v_keel[2]), 0.0)
+    speed = ca.sqrt(v_keel[0] ** 2 + v_keel[1] ** 2 + slip**2)
+    f_ned = ca.vertcat(-mu * normal * v_keel[0] / speed, -mu * normal * v_keel[1] / speed, -normal)
+    f_body = r.T @ f_ned
+    return ca.vertcat(f_body, ca.cross(r_keel, f_body)), normal, ca.fmax(depth, 0.0)
 
 
 def casadi_rhs(x: ca.SX, u: ca.SX, prm: ca.SX) -> ca.SX:
     """Return the state derivative in CasADi symbols.
 
     ``x``: eta (6), nu (6); ``u``: tau (6, the total external wrench in the body frame),
-    the current in NED (3), m, B, r_G (3), r_B (3), rho, g; ``prm``: :func:`param_vector`.
+    the current in NED (3), m, B, r_G (3), r_B (3), rho, g, the seafloor depth;
+    ``prm``: :func:`param_vector`.
     The same expressions are the hydrodynamics C FMU and, evaluated by CasADi,
     :meth:`Hydrodynamics.step`.
     """
@@ -119,7 +155,8 @@ def casadi_rhs(x: ca.SX, u: ca.SX, prm: ca.SX) -> ca.SX:
         (rg[2] * w - rb[2] * big_b) * st + (rg[0] * w - rb[0] * big_b) * ct * cf,
         -(rg[0] * w - rb[0] * big_b) * ct * sf - (rg[1] * w - rb[1] * big_b) * st,
     )
-    rhs = tau - crb @ nu - ca_m @ nu_r - damp - geta + ma @ ca.vertcat(vc_dot, ca.SX.zeros(3))
+    seabed, _, _ = casadi_seabed(x, u[19], prm)
+    rhs = tau + seabed - crb @ nu - ca_m @ nu_r - damp - geta + ma @ ca.vertcat(vc_dot, ca.SX.zeros(3))
     nu_dot = minv @ rhs
     tmat = ca.vertcat(
         ca.horzcat(1, sf * ca.tan(theta), cf * ca.tan(theta)),
@@ -145,9 +182,11 @@ _FUNCTIONS: dict[str, ca.Function] = {}
 def _functions() -> dict[str, ca.Function]:
     """``rk4(x, u, p, h)`` and ``rhs(x, u, p)`` as CasADi functions (built once)."""
     if not _FUNCTIONS:
-        x, u, prm, h = ca.SX.sym("x", 12), ca.SX.sym("u", 19), ca.SX.sym("p", N_PARAMS), ca.SX.sym("h")
+        x, u, prm, h = ca.SX.sym("x", 12), ca.SX.sym("u", 20), ca.SX.sym("p", N_PARAMS), ca.SX.sym("h")
         _FUNCTIONS["rk4"] = ca.Function("hydro_rk4", [x, u, prm, h], [casadi_rk4(x, u, prm, h)])
         _FUNCTIONS["rhs"] = ca.Function("hydro_rhs", [x, u, prm], [casadi_rhs(x, u, prm)])
+        _, normal, depth = casadi_seabed(x, u[19], prm)
+        _FUNCTIONS["seabed"] = ca.Function("hydro_seabed", [x, u, prm], [normal, depth])
     return _FUNCTIONS
 
 
@@ -176,7 +215,8 @@ class Hydrodynamics:
             raise ValueError("inertia must be positive and added mass non-negative")
         self.x = np.zeros(12)
         self.nu_dot = np.zeros(6)
-        self._u = np.zeros(19)
+        self._u = np.zeros(20)
+        self._u[19] = math.inf  # no seabed unless given
         self._p = np.array(param_vector(p))
 
     def reset(self, eta: NDArray[np.float64], nu: NDArray[np.float64] | None = None) -> None:
@@ -195,8 +235,12 @@ class Hydrodynamics:
         rb: NDArray[np.float64],
         rho: float,
         g: float,
+        seafloor: float = math.inf,
     ) -> None:
-        """Advance ``dt`` seconds with the inputs held, in RK4 steps of at most ``integration_step``."""
+        """Advance ``dt`` seconds with the inputs held, in RK4 steps of at most ``integration_step``.
+
+        ``seafloor`` is the seabed's depth (m; inf: none).
+        """
         n = max(1, math.ceil(dt / self.params.integration_step - 1e-9))
         u = self._u
         u[0:6] = tau
@@ -207,6 +251,7 @@ class Hydrodynamics:
         u[14:17] = rb
         u[17] = rho
         u[18] = g
+        u[19] = seafloor
         f = _functions()
         h = dt / n
         x = self.x
@@ -214,6 +259,11 @@ class Hydrodynamics:
             x = f["rk4"](x, u, self._p, h)
         self.x = np.asarray(x, dtype=float).ravel()
         self.nu_dot = np.asarray(f["rhs"](x, u, self._p), dtype=float).ravel()[6:12]
+
+    def seabed(self) -> tuple[float, float]:
+        """Return the seabed's normal force (N) and the keel's penetration (m) in the present state."""
+        n, d = _functions()["seabed"](self.x, self._u, self._p)
+        return float(n), float(d)
 
     @property
     def eta(self) -> NDArray[np.float64]:

@@ -39,6 +39,8 @@ from .sensors import DEG, MICRO_G
 __all__ = ["InsParams", "Ins", "depth_from_pressure", "DEPTH_METHODS", "so3_exp", "so3_log"]
 
 DEPTH_METHODS = ("naive", "unesco", "teos10", "profile")
+#: process noise multiplier for an IMU sample its sensor flags saturated (clipped)
+SATURATED_QSCALE = 1.0e4
 N = 17
 NX = 23
 P_ATM = 101325.0
@@ -216,12 +218,17 @@ class Ins:
 
     def gravity(self) -> float:
         """Return the filter's gravity model at its depth estimate."""
-        return self.params.gravity0 + self.params.gravity_gradient * max(self.pos[2], 0.0)
+        return self.params.gravity0 + self.params.gravity_gradient * min(max(self.pos[2], 0.0), 11000.0)
 
-    def predict(self, omega: NDArray[np.float64], force: NDArray[np.float64], dt: float) -> None:
-        """Propagate with one IMU sample (body rate rad/s, specific force m/s^2) over ``dt`` s."""
+    def predict(
+        self, omega: NDArray[np.float64], force: NDArray[np.float64], dt: float, qscale: float = 1.0
+    ) -> None:
+        """Propagate with one IMU sample (body rate rad/s, specific force m/s^2) over ``dt`` s.
+
+        ``qscale`` multiplies the process noise (more than 1: a saturated IMU sample, trusted less).
+        """
         if self._casadi is not None:
-            xn, cov = self._casadi["predict"](self.xn, self.cov.ravel(), omega, force, dt, self._p)
+            xn, cov = self._casadi["predict"](self.xn, self.cov.ravel(), omega, force, dt, qscale, self._p)
             self._store(xn, cov)
             return
         p = self.params
@@ -247,7 +254,7 @@ class Ins:
         q[6:9] = p.gyro_noise**2
         q[9:12] = 2 * p.gyro_bias_sigma**2 / p.gyro_bias_tau
         q[12:15] = 2 * p.accel_bias_sigma**2 / p.accel_bias_tau
-        self.cov = phi @ self.cov @ phi.T + np.diag(q * dt)
+        self.cov = phi @ self.cov @ phi.T + np.diag(q * (dt * qscale))
         self.cov = 0.5 * (self.cov + self.cov.T)
 
     def _update(self, residual: NDArray[np.float64], h: NDArray[np.float64], rm: NDArray[np.float64]) -> None:
@@ -312,27 +319,36 @@ class Ins:
         v_body: NDArray[np.float64] | None,
         sound_speed: float | None,
         p_abs: float,
+        p_valid: bool = True,
+        imu_valid: bool = True,
     ) -> float:
         """Predict, fuse the DVL velocity (None: no bottom lock) and the depth, in one call.
 
         The same as :meth:`predict`, :meth:`update_dvl` and :meth:`update_depth` in turn;
-        returns the depth measured.
+        returns the depth measured. A pressure reading the sensor flags out of its range
+        (``p_valid`` false) is not fused; a saturated IMU sample (``imu_valid`` false) is
+        propagated with :data:`SATURATED_QSCALE` times the process noise.
         """
         p = self.params
         z = depth_from_pressure(p_abs, p.depth_method, p.latitude_deg)
         self.dvl_used = v_body is not None
+        qscale = 1.0 if imu_valid else SATURATED_QSCALE
         if self._casadi is None:
-            self.predict(omega, force, dt)
+            self.predict(omega, force, dt, qscale)
             if v_body is not None:
                 self.update_dvl(v_body, sound_speed)
-            self.update_depth(p_abs)
+            if p_valid:
+                self.update_depth(p_abs)
             return z
         if v_body is None:
             y, valid = np.zeros(3), 0.0
         else:
             scale = sound_speed / p.dvl_sound_speed_assumed if p.correct_sound_speed and sound_speed else 1.0
             y, valid = np.asarray(v_body, dtype=float) * scale, 1.0
-        xn, cov, _ = self._casadi["step"](self.xn, self.cov.ravel(), omega, force, dt, y, valid, z, self._p)
+        step = self._casadi["step"]
+        xn, cov, _ = step(
+            self.xn, self.cov.ravel(), omega, force, dt, qscale, y, valid, z, float(p_valid), self._p
+        )
         self._store(xn, cov)
         return z
 

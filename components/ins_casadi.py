@@ -178,10 +178,12 @@ def _sym(name: str, n: int = 1) -> Any:
 def functions() -> dict[str, ca.Function]:
     """Return the filter's steps as CasADi functions of (state, covariance, measurements, parameters).
 
-    predict(xn, P, omega, force, dt, prm); dvl(xn, P, y, prm) (y already corrected for
+    predict(xn, P, omega, force, dt, qscale, prm) (qscale multiplies the process noise:
+    1, or more while the IMU is saturated); dvl(xn, P, y, prm) (y already corrected for
     sound speed); depth(xn, P, z, prm); position(xn, P, north, east, sigma);
-    level(xn, P, roll, pitch, sigma); step(xn, P, omega, force, dt, y, valid, z, prm)
-    (predict, the DVL update when valid, the depth update); initial(position, euler, prm).
+    level(xn, P, roll, pitch, sigma); step(xn, P, omega, force, dt, qscale, y, valid, z,
+    zvalid, prm) (predict, the DVL update when valid, the depth update when zvalid);
+    initial(position, euler, prm).
     """
     if _FUNCTIONS:
         return _FUNCTIONS
@@ -190,8 +192,10 @@ def functions() -> dict[str, ca.Function]:
     pc = _cov(pv)
     pos, vel, rot, bg, ba, s, bz = _unpack(xn)
     # -- predict ---------------------------------------------------------------------------
-    omega, force, dt = _sym("omega", 3), _sym("force", 3), _sym("dt")
-    g = p["gravity0"] + p["gravity_gradient"] * ca.fmax(pos[2], 0.0)
+    omega, force, dt, qscale = _sym("omega", 3), _sym("force", 3), _sym("dt"), _sym("qscale")
+    # the gravity model at the estimated depth, held to the ocean's (an unaided vertical
+    # channel must not feed a runaway depth back into gravity without bound)
+    g = p["gravity0"] + p["gravity_gradient"] * ca.fmin(ca.fmax(pos[2], 0.0), 11000.0)
     w = omega - bg
     f = force - ba
     a = rot @ f + ca.vertcat(0, 0, g)
@@ -216,11 +220,11 @@ def functions() -> dict[str, ca.Function]:
         ca.SX.ones(3) * 2 * p["accel_bias_sigma"] ** 2 / p["accel_bias_tau"],
         ca.SX.zeros(2),
     )
-    p_n = phi @ pc @ phi.T + ca.diag(q * dt)
+    p_n = phi @ pc @ phi.T + ca.diag(q * (dt * qscale))
     p_n = 0.5 * (p_n + p_n.T)
     predict = ca.Function(
         "ins_predict",
-        [xn, pv, omega, force, dt, prm],
+        [xn, pv, omega, force, dt, qscale, prm],
         [_pack(pos_n, vel_n, rot_n, bg, ba, s, bz), _flat(p_n)],
     )
     # -- DVL update --------------------------------------------------------------------------
@@ -267,14 +271,18 @@ def functions() -> dict[str, ca.Function]:
     x_l, p_l, _ = _update(xn, pc, res, hl, ca.SX.eye(2) * sigma**2)
     level = ca.Function("ins_level", [xn, pv, roll, pitch, sigma], [x_l, _flat(p_l)])
     # -- one whole step: predict, the DVL update if ``valid``, the depth update -------------
-    valid = _sym("valid")
-    x1, p1 = predict(xn, pv, omega, force, dt, prm)
+    valid, zvalid = _sym("valid"), _sym("zvalid")
+    x1, p1 = predict(xn, pv, omega, force, dt, qscale, prm)
     x2, p2, nis2 = dvl(x1, p1, y, prm)
     x2 = ca.if_else(valid, x2, x1)
     p2 = ca.if_else(valid, p2, p1)
     x3, p3 = depth(x2, p2, zm, prm)
+    x3 = ca.if_else(zvalid, x3, x2)
+    p3 = ca.if_else(zvalid, p3, p2)
     step = ca.Function(
-        "ins_step", [xn, pv, omega, force, dt, y, valid, zm, prm], [x3, p3, ca.if_else(valid, nis2, 0.0)]
+        "ins_step",
+        [xn, pv, omega, force, dt, qscale, y, valid, zm, zvalid, prm],
+        [x3, p3, ca.if_else(valid, nis2, 0.0)],
     )
     # -- initialization: at rest at a position fix, attitude from the AHRS -------------------------
     p0, eu = _sym("position", 3), _sym("euler", 3)

@@ -34,6 +34,9 @@ class Phase:
 
     INIT, DESCENT, APPROACH, SURVEY, CENTRE, HOVER, DEPLOY, REACH = 0, 1, 2, 3, 4, 5, 6, 7
     SUCTION, LIFT, TRANSPORT, RELEASE, STOW, DONE, FAILED = 8, 9, 10, 11, 12, 13, 99
+    #: from the landing to the surveyed site (between approach and survey; after the others
+    #: so that their codes stay)
+    TRANSIT = 14
     NAMES = {
         0: "init",
         1: "descent",
@@ -49,6 +52,7 @@ class Phase:
         11: "release",
         12: "stow",
         13: "done",
+        14: "transit",
         99: "failed",
     }
 
@@ -60,6 +64,8 @@ FAILURES = {
     101: "target unreachable",
     102: "attachment lost",
     103: "the sample is not in the basket",
+    104: "the hull hit the seabed",
+    105: "no depth reference: the pressure sensor is beyond its rated range",
 }
 
 
@@ -95,8 +101,20 @@ class MissionParams:
     basket_settle_time: float = 1.5
     #: vertical speed of the waypoint when going down to the grasp altitude (m/s)
     descent_rate: float = 0.15
+    #: how fast the cup's target goes down from the pre-grasp point onto the starfish (m/s)
+    reach_speed: float = 0.05
+    #: m/s: how fast the depth waypoint goes down from the weight's release to the survey altitude
+    approach_rate: float = 0.5
     #: how often the target may be lost over it (and looked for again) before the mission fails
     max_retries: int = 3
+    #: the target's site, surveyed from the ship (world NED north, east, m); None: survey from
+    #: where the vehicle lands. With a site the vehicle transits there on its USBL-aided INS
+    #: and flies a lawnmower centred on it, sized to cover the INS's horizontal uncertainty
+    #: and the site's (``coverage_sigmas`` of both combined) instead of lanes x lane_length
+    site: tuple[float, float] | None = None
+    site_sigma: float = 2.0
+    coverage_sigmas: float = 3.0
+    transit_speed: float = 0.5
     init_time: float = 5.0
     timeouts: dict[int, float] = field(
         default_factory=lambda: {
@@ -113,6 +131,7 @@ class MissionParams:
             Phase.TRANSPORT: 120.0,
             Phase.RELEASE: 60.0,
             Phase.STOW: 120.0,
+            Phase.TRANSIT: 7200.0,
         }
     )
 
@@ -133,6 +152,12 @@ class MissionInputs:
     grasped: bool = False
     #: the starfish lies in the basket (the arm's report); None: not connected (not checked)
     in_basket: bool | None = None
+    #: the hull touches the seabed (the mission never means it to)
+    seabed_contact: bool = False
+    #: the INS's horizontal position standard deviation (m)
+    position_sigma: float = 0.0
+    #: the pressure sensor reads within its rated range (the INS's depth is aided)
+    depth_valid: bool = True
 
 
 @dataclass
@@ -178,6 +203,7 @@ class Mission:
         self.target_vehicle: NDArray[np.float64] | None = None
         self.seabed: float | None = None
         self.transport_leg = 0
+        self.reach_z = 0.0
         self.centre_stage = 0
         self.retries = 0
         self.last_seen: float | None = None
@@ -200,14 +226,16 @@ class Mission:
         assert self.seabed is not None
         return self.seabed - altitude
 
-    def _lawnmower(self, start: NDArray[np.float64], z: float) -> list[NDArray[np.float64]]:
+    def _lawnmower(
+        self, start: NDArray[np.float64], z: float, lanes: int | None = None, length: float | None = None
+    ) -> list[NDArray[np.float64]]:
         p = self.params
+        lanes = p.lanes if lanes is None else lanes
+        length = p.lane_length if length is None else length
         pts = []
-        for k in range(p.lanes):
+        for k in range(lanes):
             east = start[1] + k * p.lane_spacing
-            north0, north1 = (
-                (start[0], start[0] + p.lane_length) if k % 2 == 0 else (start[0] + p.lane_length, start[0])
-            )
+            north0, north1 = (start[0], start[0] + length) if k % 2 == 0 else (start[0] + length, start[0])
             psi = 0.0 if k % 2 == 0 else math.pi
             pts.append(np.array([north0, east, z, psi]))
             pts.append(np.array([north1, east, z, psi]))
@@ -253,6 +281,14 @@ class Mission:
         if i.altitude_valid:  # the seabed's depth in the INS frame, smoothed over ~1 s
             raw = float(i.pose[2] + i.altitude)
             self.seabed = raw if self.seabed is None else self.seabed + 0.1 * (raw - self.seabed)
+        if i.seabed_contact:  # the plan never lands the hull: a touchdown is a failure, said so
+            self._fail(104, i.t)
+            return o
+        if not i.depth_valid and ph not in (Phase.INIT, Phase.DESCENT):
+            # past the free fall the depth loop flies on the INS's depth; unaided it is not
+            # to be trusted near the seabed: stop, and say why
+            self._fail(105, i.t)
+            return o
         timeout = p.timeouts.get(ph)
         if timeout is not None and i.t - self.phase_start > timeout:
             self._fail(ph, i.t)
@@ -272,17 +308,35 @@ class Mission:
                 self._go(Phase.APPROACH, i.t)
         elif ph == Phase.APPROACH:
             if self.seabed is not None:
-                o.waypoint = np.array(
-                    [o.waypoint[0], o.waypoint[1], self._depth_at(p.survey_altitude), o.waypoint[3]]
+                # down to the survey altitude at a bounded rate: the vehicle arrives from the
+                # free fall at up to ~1 m/s (heavier the deeper it is), and a waypoint stepped
+                # to the target would let the depth loop overshoot into the seabed
+                target = self._depth_at(p.survey_altitude)
+                z = o.waypoint[2] + float(
+                    np.clip(target - o.waypoint[2], -p.approach_rate * 0.1, p.approach_rate * 0.1)
                 )
+                o.waypoint = np.array([o.waypoint[0], o.waypoint[1], z, o.waypoint[3]])
                 if self._settled(self._close(i.pose, o.waypoint, p.waypoint_tolerance), i.t) or (
                     self.settled_since is not None and i.t - self.settled_since > 5.0
                 ):
-                    o.usbl = False  # from here on, dead reckoning on the DVL
-                    self.lane_points = self._lawnmower(np.array(i.pose[:2]), o.waypoint[2])
-                    self.lane_index = 0
-                    o.waypoint = self.lane_points[0].copy()
-                    self._go(Phase.SURVEY, i.t)
+                    if p.site is not None:  # to the surveyed site, still on the ship's fixes
+                        self._go(Phase.TRANSIT, i.t)
+                    else:
+                        self._start_survey(np.array(i.pose[:2]), o, i.t)
+        elif ph == Phase.TRANSIT:
+            assert p.site is not None
+            if i.detected:  # seen on the way: no need to survey
+                self.target_world = _beside(i.pose[:2], i.pose[3], i.target_offset[:2])
+                o.waypoint = np.array([self.target_world[0], self.target_world[1], o.waypoint[2], i.pose[3]])
+                o.usbl = False
+                self._go(Phase.CENTRE, i.t)
+            else:
+                z = self._depth_at(p.survey_altitude) if self.seabed is not None else o.waypoint[2]
+                heading = math.atan2(p.site[1] - i.pose[1], p.site[0] - i.pose[0])
+                site = np.array([p.site[0], p.site[1], z, heading])
+                o.waypoint = self._carrot(i.pose, site, p.transit_speed)
+                if self._close(i.pose, site, 2.0 * p.waypoint_tolerance):
+                    self._start_survey(np.array(p.site), o, i.t, centred=True, sigma=i.position_sigma)
         elif ph == Phase.SURVEY:
             if i.detected:
                 self.target_world = _beside(i.pose[:2], i.pose[3], i.target_offset[:2])
@@ -348,10 +402,17 @@ class Mission:
             if not i.arm_reachable:
                 self._fail(101, i.t)
             elif self._arm_arrived(i, p.arm_tolerance):
+                self.reach_z = float(o.arm_target[2])
                 self._go(Phase.REACH, i.t)
         elif ph == Phase.REACH:
             assert self.target_vehicle is not None
-            o.arm_target = self.target_vehicle + np.array([0.0, 0.0, p.contact_overshoot])
+            # the cup goes down onto the starfish at reach_speed: a fast cup would knock it
+            # away (in the dense water of the trenches it weighs almost nothing)
+            # (the carrot waits for the cup, so that the arm never has to catch up with it)
+            goal = float(self.target_vehicle[2] + p.contact_overshoot)
+            if abs(float(i.ee[2]) - self.reach_z) < 0.02:
+                self.reach_z = min(goal, self.reach_z + p.reach_speed * 0.1)
+            o.arm_target = np.array([self.target_vehicle[0], self.target_vehicle[1], self.reach_z])
             o.suction = True
             if i.grasped:
                 o.arm_target = np.array(i.ee, dtype=float)  # hold the cup where it sealed: no pressing
@@ -412,11 +473,31 @@ class Mission:
                 self._go(Phase.DONE, i.t)
         return o
 
-    def _carrot(self, pose: NDArray[np.float64], wp: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Return a waypoint at most survey_speed x 4 s ahead on the way to ``wp`` (paces the survey)."""
+    def _start_survey(
+        self, at: NDArray[np.float64], o: MissionOutputs, t: float, centred: bool = False, sigma: float = 0.0
+    ) -> None:
+        """Start the lawnmower: from ``at``, or (``centred``) around it, sized to the uncertainty."""
+        p = self.params
+        o.usbl = False  # from here on, dead reckoning on the DVL
+        if centred:
+            half = p.coverage_sigmas * math.hypot(sigma, p.site_sigma)
+            lanes = max(2, math.ceil(2 * half / p.lane_spacing) + 1)
+            width = (lanes - 1) * p.lane_spacing
+            start = np.array([at[0] - half, at[1] - width / 2])
+            self.lane_points = self._lawnmower(start, o.waypoint[2], lanes, 2 * half)
+        else:
+            self.lane_points = self._lawnmower(at, o.waypoint[2])
+        self.lane_index = 0
+        o.waypoint = self.lane_points[0].copy()
+        self._go(Phase.SURVEY, t)
+
+    def _carrot(
+        self, pose: NDArray[np.float64], wp: NDArray[np.float64], speed: float | None = None
+    ) -> NDArray[np.float64]:
+        """Return a waypoint at most speed (default survey_speed) x 4 s ahead on the way to ``wp``."""
         d = np.array([wp[0] - pose[0], wp[1] - pose[1]])
         dist = float(np.hypot(*d))
-        reach = self.params.survey_speed * 4.0
+        reach = (self.params.survey_speed if speed is None else speed) * 4.0
         if dist <= reach:
             return wp.copy()
         k = reach / dist

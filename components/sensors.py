@@ -65,6 +65,9 @@ class ImuParams:
     accel_pressure_coeff: float = 0.5 * MICRO_G
     t_cal: float = 20.0
     seed: int = 0
+    #: rated ranges: a reading beyond is clipped there and flagged (a FOG's +-500 deg/s, +-10 g)
+    rate_range: float = 500.0 * DEG
+    accel_range: float = 10.0 * 9.80665
 
 
 @dataclass
@@ -162,6 +165,18 @@ class Imu:
         rate = tuple(nu[3 + i] + ((on_g[i] + gg[i]) + tg) + ng * n[6 + i] for i in range(3))
         force = tuple(sf[i] + (((on_a[i] + ga[i]) + tc) + pc) + na * n[9 + i] for i in range(3))
         return rate, force  # type: ignore[return-value]
+
+    def clip(
+        self, rate: tuple[float, ...], force: tuple[float, ...]
+    ) -> tuple[tuple[float, ...], tuple[float, ...], bool]:
+        """Clip a sample to the rated ranges; return (rate, force, within range)."""
+        rr, ar = self.params.rate_range, self.params.accel_range
+        ok = max(map(abs, rate)) <= rr and max(map(abs, force)) <= ar
+        if ok:
+            return rate, force, True
+        rate = tuple(min(max(x, -rr), rr) for x in rate)
+        force = tuple(min(max(x, -ar), ar) for x in force)
+        return rate, force, False
 
     @property
     def _turn_on(self) -> tuple[list[float], list[float]]:
@@ -265,13 +280,21 @@ class PressureSensor:
         self.offset = self.rng.uniform(-p.accuracy, p.accuracy) * p.full_scale
 
     def measure(self, p_abs: float, t: float) -> float:
-        """Return the reading at time ``t`` (s) of absolute pressure ``p_abs`` (Pa)."""
+        """Return the reading at time ``t`` (s) of absolute pressure ``p_abs`` (Pa).
+
+        Within [0, full_scale]; beyond its rated range the gauge reads its full scale (see
+        :meth:`in_range`).
+        """
         p = self.params
         drift = p.drift_per_year * p.full_scale * t / (365.25 * 86400)
         x = p_abs + self.offset + drift + p.noise * p.full_scale * self.rng.standard_normal()
         q = p.resolution * p.full_scale
         x = round(x / q) * q if q > 0 else x
-        return float(min(max(x, 0.0), 1.5 * p.full_scale))
+        return float(min(max(x, 0.0), p.full_scale))
+
+    def in_range(self, p_abs: float) -> bool:
+        """Whether ``p_abs`` lies within the rated range (a reading beyond it is saturated, not valid)."""
+        return 0.0 <= p_abs <= self.params.full_scale
 
 
 @dataclass(frozen=True)
@@ -291,6 +314,10 @@ class UsblParams:
     sound_speed: float = 1500.0  # m/s
     min_interval: float = 1.0  # s, the ship's ping rate at short range
     seed: int = 0
+    #: rated slant range (m): a full-ocean-depth system's; beyond it no reply comes back
+    max_range: float = 11500.0
+    #: probability that a ping gets no usable reply (multipath, noise), drawn per ping
+    dropout: float = 0.0
 
 
 @dataclass
@@ -306,6 +333,8 @@ class Usbl:
         self.rng = np.random.default_rng(p.seed)
         self.pending: tuple[float, float, float, float] | None = None  # arrival time, n, e, sigma
         self.next_ping = 0.0
+        self.in_range = True
+        self.dropped = 0  # pings without a fix (out of range or lost)
 
     def sigma(self, position: NDArray[np.float64]) -> float:
         """Return the standard deviation (m, per horizontal axis) of a fix at ``position``."""
@@ -321,9 +350,14 @@ class Usbl:
             self.pending = None
         if self.pending is None and t >= self.next_ping:
             slant = float(np.linalg.norm(np.asarray(position[:3]) - np.array(p.ship)))
-            s = self.sigma(position)
-            n, e = (float(position[i]) + s * float(self.rng.standard_normal()) for i in (0, 1))
             arrival = t + max(p.min_interval, 2.0 * slant / p.sound_speed)
-            self.pending = (arrival, n, e, s)
             self.next_ping = arrival
+            self.in_range = slant <= p.max_range
+            lost = p.dropout > 0 and float(self.rng.random()) < p.dropout
+            if self.in_range and not lost:
+                s = self.sigma(position)
+                n, e = (float(position[i]) + s * float(self.rng.standard_normal()) for i in (0, 1))
+                self.pending = (arrival, n, e, s)
+            else:
+                self.dropped += 1
         return fix

@@ -127,6 +127,8 @@ def mission_summary(rec: Any) -> dict[str, Any]:
     else:
         out["object_final_position_error_m"] = None
     out["object_in_basket"] = bool(inb[-1, 0] > 0.5)
+    out["seabed_contacts"] = _touchdowns(rec)
+    out["ins_error_at_bottom_lock_sigmas"] = _lock_sigmas(rec, ti, err, alone)
     _, flags = _series(rec, "mission", "done", "failure")
     done, code = bool(flags[-1, 0] > 0.5), int(flags[-1, 1])
     if code:
@@ -147,6 +149,39 @@ def mission_summary(rec: Any) -> dict[str, Any]:
         out["failure"] = None
     out["success"] = bool(done and out["object_in_basket"] and out["failure"] is None)
     return out
+
+
+def _touchdowns(rec: Any) -> list[dict[str, float]]:
+    """Every touchdown of the hull on the seabed: its time, vertical speed and peak force."""
+    h = rec.channels.get("hydrodynamics")
+    if h is None or "seabed_contact" not in h.values:
+        return []
+    t = np.asarray(h.time, dtype=float)
+    c = np.asarray(h.values["seabed_contact"], dtype=bool)
+    force = np.asarray(h.values["seabed_force"], dtype=float)
+    w = np.asarray(h.values["nu.w"], dtype=float)
+    out = []
+    starts = np.flatnonzero(c & ~np.concatenate([[False], c[:-1]]))
+    for k in starts:
+        end = k
+        while end < len(c) and c[end]:
+            end += 1
+        speed = float(w[k - 1]) if k > 0 else float(w[k])
+        out.append({"t": float(t[k]), "speed_m_s": speed, "peak_force_n": float(force[k:end].max())})
+    return out
+
+
+def _lock_sigmas(
+    rec: Any, ti: NDArray[np.float64], err: NDArray[np.float64], alone: NDArray[Any]
+) -> float | None:
+    """Return the INS horizontal error at bottom lock in its own sigmas (3 or less: consistent)."""
+    locked = np.nonzero(alone)[0]
+    if not len(locked) or "sigma.n" not in rec.channels["ins"].values:
+        return None
+    k = int(locked[0])
+    _, sig = _series(rec, "ins", "sigma.n", "sigma.e")
+    s = float(np.hypot(*sig[k]))
+    return float(np.hypot(*err[k, :2]) / s) if s > 0 else None
 
 
 def _fmt(x: Any, unit: str = "", digits: int = 3) -> str:
@@ -257,7 +292,46 @@ def plot(recording: Path, out_dir: Path) -> list[Path]:
 
     # (d) the three grasp stages: detection, hovering over the target, the grasp
     written.append(_grasp_stages(rec, plt, out_dir / f"{stem}_d_grasp.png", recording))
+
+    # (e) the descent: depth, vertical speed, net buoyancy (the compression at work) and the
+    # INS's depth error, with the pressure gauge's validity
+    if "compression" in rec.channels:
+        written.append(_descent(rec, plt, out_dir / f"{stem}_e_descent.png"))
     return written
+
+
+def _descent(rec: Any, plt: Any, path: Path) -> Path:
+    t, z = _series(rec, "hydrodynamics", "eta.z")
+    _, w = _series(rec, "hydrodynamics", "nu.w")
+    tc, net = _series(rec, "compression", "net")
+    ti, zi = _series(rec, "ins", "eta_hat.z")
+    _, sd = _series(rec, "ins", "sigma.d")
+    err = zi[:, 0] - _at(t, z, ti)[:, 0]
+    fig, axes = plt.subplots(4, 1, figsize=(7, 8.5), sharex=True)
+    axes[0].plot(t / 3600.0, z[:, 0])
+    axes[0].invert_yaxis()
+    axes[0].set_ylabel("Depth (m)")
+    axes[1].plot(t / 3600.0, w[:, 0])
+    axes[1].set_ylabel("Heave speed (m/s)")
+    axes[2].plot(tc / 3600.0, net[:, 0])
+    axes[2].axhline(0.0, c="k", lw=0.6)
+    axes[2].set_ylabel("B - W (N)")
+    axes[3].plot(ti / 3600.0, err, label="INS depth - truth")
+    axes[3].fill_between(ti / 3600.0, -3 * sd[:, 0], 3 * sd[:, 0], alpha=0.2, label="INS 3 sigma")
+    if "pressure_sensor" in rec.channels and "valid" in rec.channels["pressure_sensor"].values:
+        tp, valid = _series(rec, "pressure_sensor", "valid")
+        off = tp[valid[:, 0] < 0.5]
+        if len(off):
+            axes[3].axvspan(
+                off[0] / 3600.0, off[-1] / 3600.0, color="tab:red", alpha=0.1, label="gauge saturated"
+            )
+    axes[3].set_ylabel("INS depth error (m)")
+    axes[3].legend(loc="upper left", fontsize=8)
+    axes[3].set_xlabel("Time (h)")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle("The descent: depth, speed, net buoyancy under compression, INS depth error")
+    return _save(fig, path)
 
 
 def _save(fig: Any, path: Path) -> Path:

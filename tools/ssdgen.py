@@ -174,6 +174,7 @@ def vehicle(s: Scenario) -> None:
     s.connect("hydrodynamics", "thrusters", *NU)
     s.connect("thrusters", "hydrodynamics", *(f"thrust[{i}]" for i in range(1, 9)))
     s.connect("ocean", "hydrodynamics", "current.n", "current.e", "current.d", "rho", "g")
+    s.connect("ocean", "hydrodynamics", "seafloor", rename={"seafloor": "seafloor_depth"})
     s.connect("compression", "hydrodynamics", "m", "B", "rB.x", "rB.y", "rB.z", "rG.x", "rG.y", "rG.z")
 
 
@@ -215,6 +216,8 @@ def navigation(s: Scenario) -> None:
         rename={"v.x": "dvl.x", "v.y": "dvl.y", "v.z": "dvl.z", "valid": "dvl.valid"},
     )
     s.connect("pressure_sensor", "ins", "p_meas")
+    s.connect("pressure_sensor", "ins", "valid", rename={"valid": "p_valid"})
+    s.connect("imu", "ins", "valid", rename={"valid": "imu_valid"})
     s.connect("ocean", "ins", "c")
 
 
@@ -283,7 +286,7 @@ TAU_ARM = ("tau_arm.X", "tau_arm.Y", "tau_arm.Z", "tau_arm.K", "tau_arm.M", "tau
 
 def manipulation(s: Scenario) -> None:
     """The mission, camera, arm controller and arm on the vehicle, navigation and control."""
-    s.connect("ins", "mission", "eta_hat.x", "eta_hat.y", "eta_hat.z", "eta_hat.psi")
+    s.connect("ins", "mission", "eta_hat.x", "eta_hat.y", "eta_hat.z", "eta_hat.psi", "sigma.n", "sigma.e")
     s.connect(
         "dvl",
         "mission",
@@ -365,8 +368,14 @@ def manipulation(s: Scenario) -> None:
         rename={"ee_body.x": "ee.x", "ee_body.y": "ee.y", "ee_body.z": "ee.z"},
     )
     s.connect("mission", "arm", "suction")
+    s.connect("hydrodynamics", "mission", "seabed_contact")
+    s.connect("pressure_sensor", "mission", "valid", rename={"valid": "depth_valid"})
     s.connect("hydrodynamics", "arm", *ETA)
     s.connect("ocean", "arm", "rho", "g")
+    s.connect("ocean", "arm", "seafloor", rename={"seafloor": "seafloor_depth"})
+    s.connect("ocean", "camera", "seafloor", rename={"seafloor": "seafloor_depth"})
+    s.connect("ocean", "camera", "c")
+    s.connect("ocean", "mission", "c")
     s.connect("arm", "hydrodynamics", *TAU_ARM)
 
 
@@ -432,7 +441,17 @@ def recovery() -> Scenario:
     )
 
 
+def challenger() -> Scenario:
+    return mission(
+        "challenger",
+        "The study's mission at the Challenger Deep (10 935 m, 11.37 N, 142.59 E): the same FMUs, "
+        "parts rated for the depth (resources/<component>.ssv), the starfish at a fixed site.",
+        30000.0,
+    )
+
+
 SCENARIOS = {
+    "challenger": challenger,
     "recovery": recovery,
     "grasp": grasp,
     "survey": survey,

@@ -82,7 +82,14 @@ class ArmFmu(ComponentFmu):
             description="target.n/e count from where the vehicle first comes within landing_altitude",
         ),
         Var("landing_altitude", "parameter", start=50.0, unit="m", min=0.0),
-        Var("seafloor_depth", "parameter", start=_P.seafloor_depth, unit="m", min=0.0),
+        Var(
+            "seafloor_depth",
+            "input",
+            start=_P.seafloor_depth,
+            unit="m",
+            min=0.0,
+            description="the seabed's depth (the ocean's), read at initialization",
+        ),
         Var("holding_pressure", "parameter", start=_P.holding_pressure, unit="Pa", min=0.0),
         Var("cup_radius", "parameter", start=_P.cup_radius, unit="m", min=1e-3),
         Var("max_approach_speed", "parameter", start=_P.max_approach_speed, unit="m/s", min=0.0),
@@ -123,6 +130,8 @@ class ArmFmu(ComponentFmu):
         self.arm = ArmPhysics(params, q0=tuple(v[f"q0[{j}]"] for j in _J))
         self.arm.place(self._pose())
         self._target_placed = not v["target_from_landing"]
+        if self._target_placed:  # a fixed site: the seabed's square goes under it now
+            self.arm.place_target(v["target.n"], v["target.e"])
         self._asleep = False
         self._publish()
 

@@ -33,6 +33,21 @@ class CameraFmu(ComponentFmu):
         ),
         Var("target_yaw", "input", start=0.0, unit="rad"),
         Var("altitude", "input", start=2.35, unit="m", description="DVL altitude of the vehicle origin"),
+        Var(
+            "c",
+            "input",
+            start=1500.0,
+            unit="m/s",
+            description="sound speed (the sound-velocity sensor): corrects the DVL's altitude",
+        ),
+        Var(
+            "dvl_sound_speed_assumed",
+            "parameter",
+            start=1500.0,
+            unit="m/s",
+            min=1000.0,
+            description="the sound speed the DVL's altitude is computed with",
+        ),
         Var("phi_hat", "input", start=0.0, unit="rad", description="estimated roll"),
         Var("theta_hat", "input", start=0.0, unit="rad", description="estimated pitch"),
         Var("detected", "output", type="Boolean", start=False),
@@ -64,7 +79,14 @@ class CameraFmu(ComponentFmu):
             for k, c in zip("rgb", _P.attenuation, strict=True)
         ),
         Var("read_noise", "parameter", start=_P.read_noise, min=0.0),
-        Var("seafloor_depth", "parameter", start=_P.seafloor_depth, unit="m", min=0.0),
+        Var(
+            "seafloor_depth",
+            "input",
+            start=_P.seafloor_depth,
+            unit="m",
+            min=0.0,
+            description="the seabed's depth (the ocean's), read at initialization",
+        ),
         Var("seed", "parameter", type="Integer", start=0),
         Var("save_frames", "parameter", type="Boolean", start=False),
         Var("save_every", "parameter", type="Integer", start=10, min=1),
@@ -101,7 +123,9 @@ class CameraFmu(ComponentFmu):
         cam.set_target(np.array([v["target.x"], v["target.y"], v["target.z"]]), v["target_yaw"])
         save = bool(v["save_frames"]) and self.frame % int(v["save_every"]) == 0
         image = cam.render(pose, need_image=save)
-        d = cam.detect(image, v["altitude"], v["phi_hat"], v["theta_hat"])
+        # the DVL's altitude is ranged with its assumed sound speed; the true one rescales it
+        altitude = v["altitude"] * v["c"] / v["dvl_sound_speed_assumed"]
+        d = cam.detect(image, altitude, v["phi_hat"], v["theta_hat"])
         v["detected"] = d.detected
         for i, a in enumerate("xyz"):
             v[f"target_body.{a}"] = float(d.position[i])

@@ -1,7 +1,7 @@
 """Compression FMU: volume, buoyancy, centre of buoyancy and of gravity vs pressure and temperature."""
 
 from components.compression import DEFAULT_MATERIALS, Compression, Material, VehicleMass, neutral_volume
-from fmus_src.common.runtime import ComponentFmu, Var
+from fmus_src.common.runtime import ComponentFmu, FmuInputError, Var
 
 _M = VehicleMass()
 _IN = ("p", "rho", "T", "g", "release_weight")
@@ -45,6 +45,14 @@ def _material_vars():
             ),
         ]
     return tuple(out)
+
+
+#: a full-ocean-depth syntactic foam (11 000 m service, with margin): 120 MPa
+FOAM_RATED_PRESSURE = 120e6
+
+
+class FoamCrushed(FmuInputError):
+    """The sea pressure exceeded the foam's rating."""
 
 
 class CompressionFmu(ComponentFmu):
@@ -97,6 +105,17 @@ class CompressionFmu(ComponentFmu):
         Var("weight_density", "parameter", start=_M.weight_density, unit="kg/m3", min=1.0),
         Var("weight.z", "parameter", start=_M.weight_position[2], unit="m"),
         Var("weight_attached", "parameter", type="Boolean", start=True, description="carry it at the start"),
+        Var(
+            "foam.rated_pressure",
+            "parameter",
+            start=FOAM_RATED_PRESSURE,
+            unit="Pa",
+            min=1e5,
+            description="sea pressure the syntactic foam is rated to; beyond it the foam crushes (a failure)",
+        ),
+        Var(
+            "foam_margin", "output", unit="Pa", description="the foam's rated pressure less the sea pressure"
+        ),
         *_material_vars(),
     )
 
@@ -129,6 +148,14 @@ class CompressionFmu(ComponentFmu):
 
     def _publish(self):
         v = self.v
+        rated = v["foam.rated_pressure"]
+        if v["p"] > rated:
+            raise FoamCrushed(
+                f"the syntactic foam is rated to {rated / 1e6:.1f} MPa and the sea pressure is "
+                f"{v['p'] / 1e6:.1f} MPa: it crushes and the vehicle loses its buoyancy (lost). Fit a "
+                "foam rated for the dive (compression.foam.rated_pressure) or dive shallower."
+            )
+        v["foam_margin"] = rated - v["p"]
         self.released = self.released or bool(v["release_weight"])
         out = self.model.evaluate(v["p"], v["rho"], v["g"], self.t_vehicle, not self.released)
         for k, x in out.items():

@@ -10,7 +10,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import casadi as ca
 
-from components.hydrodynamics import casadi_rhs, casadi_rk4
+from components.hydrodynamics import casadi_rhs, casadi_rk4, casadi_seabed
 from components.thrusters import casadi_step
 from fmus_src.common.casadi_fmu import Core, main
 from fmus_src.common.geometry import N_THRUSTERS
@@ -38,6 +38,11 @@ def core() -> Core:
         *(p[f"damping_linear.{d}"] for d in _DOF),
         *(p[f"damping_quadratic.{d}"] for d in _DOF),
         p["rho_ref"],
+        p["seabed_stiffness"],
+        p["seabed_damping"],
+        p["seabed_friction"],
+        p["seabed_slip"],
+        p["keel"],
     )
     pos = ca.vertcat(*(ca.horzcat(*(p[f"pos[{i}].{a}"] for a in "xyz")) for i in _IDX))
     dirs = ca.vertcat(*(ca.horzcat(*(p[f"dir[{i}].{a}"] for a in "xyz")) for i in _IDX))
@@ -59,12 +64,15 @@ def core() -> Core:
         *(u[f"rB.{a}"] for a in "xyz"),
         u["rho"],
         u["g"],
+        u["seafloor_depth"],
     )
 
     def outputs(x, nudot):
         y = {f"eta.{n}": x[k] for k, (n, _) in enumerate(_ETA)}
         y.update({f"nu.{n}": x[6 + k] for k, (n, _) in enumerate(_NU)})
         y.update({f"nudot.{n}": nudot[k] for k, (n, _) in enumerate(_NU)})
+        _, normal, depth = casadi_seabed(x, u["seafloor_depth"], prm)
+        y.update({"seabed_force": normal, "seabed_penetration": depth, "seabed_contact": depth > 0})
         return y
 
     x0 = ca.vertcat(*(p[f"eta0.{n}"] for n, _ in _ETA), ca.SX.zeros(6))

@@ -43,6 +43,13 @@ class HydrodynamicsFmu(ComponentFmu):
         Var("B", "input", start=2452.5, unit="N", description="buoyancy (from the compression model)"),
         *(Var(f"rB.{a}", "input", start=0.0, unit="m") for a in "xyz"),
         *(Var(f"rG.{a}", "input", start=0.05 if a == "z" else 0.0, unit="m") for a in "xyz"),
+        Var(
+            "seafloor_depth",
+            "input",
+            start=11000.0,
+            unit="m",
+            description="the seabed's depth (connect the ocean's): the hull cannot pass it",
+        ),
         *(Var(f"eta.{n}", "output", unit=u, start=0.0) for n, u in _ETA),
         *(Var(f"nu.{n}", "output", unit=u, start=0.0) for n, u in _NU),
         *(
@@ -55,6 +62,23 @@ class HydrodynamicsFmu(ComponentFmu):
                 description="body-frame derivative of nu",
             )
             for n, u in _NU
+        ),
+        Var(
+            "seabed_force",
+            "output",
+            unit="N",
+            start=0.0,
+            description="the sediment's normal force on the keel",
+        ),
+        Var(
+            "seabed_penetration",
+            "output",
+            unit="m",
+            start=0.0,
+            description="the keel's depth into the sediment",
+        ),
+        Var(
+            "seabed_contact", "output", type="Boolean", start=False, description="the keel touches the seabed"
         ),
         *(Var(f"eta0.{n}", "parameter", start=0.0, unit=u, description="initial pose") for n, u in _ETA),
         *(
@@ -82,6 +106,32 @@ class HydrodynamicsFmu(ComponentFmu):
             description="density at which added mass and quadratic damping hold",
         ),
         Var("integration_step", "parameter", start=_P.integration_step, unit="s", min=1e-5, max=1.0),
+        Var(
+            "seabed_stiffness",
+            "parameter",
+            start=_P.seabed_stiffness,
+            unit="N/m",
+            min=0.0,
+            description="soft sediment under the keel (Kelvin-Voigt, compression only)",
+        ),
+        Var("seabed_damping", "parameter", start=_P.seabed_damping, unit="N.s/m", min=0.0),
+        Var("seabed_friction", "parameter", start=_P.seabed_friction, unit="1", min=0.0),
+        Var(
+            "seabed_slip",
+            "parameter",
+            start=_P.seabed_slip,
+            unit="m/s",
+            min=1e-6,
+            description="friction regularization",
+        ),
+        Var(
+            "keel",
+            "parameter",
+            start=_P.keel,
+            unit="m",
+            min=0.0,
+            description="the hull's lowest point below the origin",
+        ),
         *geometry_vars(),
     )
 
@@ -94,6 +144,11 @@ class HydrodynamicsFmu(ComponentFmu):
             tuple(v[f"damping_quadratic.{d}"] for d in _DOF),
             v["rho_ref"],
             v["integration_step"],
+            v["seabed_stiffness"],
+            v["seabed_damping"],
+            v["seabed_friction"],
+            v["seabed_slip"],
+            v["keel"],
         )
         if getattr(self, "_params", None) != params:
             self.model = Hydrodynamics(params)
@@ -101,6 +156,7 @@ class HydrodynamicsFmu(ComponentFmu):
         pos, dirs = geometry_arrays(v)
         self.geometry = Thrusters(positions=np.array(pos), directions=np.array(dirs))
         self.model.reset(np.array([v[f"eta0.{n}"] for n, _ in _ETA]))
+        self.model._u[19] = v["seafloor_depth"]  # for the initial seabed outputs
         self._publish()
 
     def _publish(self):
@@ -110,6 +166,9 @@ class HydrodynamicsFmu(ComponentFmu):
         for (n, _), x, a in zip(_NU, self.model.nu, self.model.nu_dot, strict=True):
             v[f"nu.{n}"] = float(x)
             v[f"nudot.{n}"] = float(a)
+        force, depth = self.model.seabed()
+        v["seabed_force"], v["seabed_penetration"] = force, depth
+        v["seabed_contact"] = depth > 0.0
 
     def step(self, t, dt):
         v = self.v
@@ -118,7 +177,7 @@ class HydrodynamicsFmu(ComponentFmu):
         cur = np.array([v["current.n"], v["current.e"], v["current.d"]])
         rg = np.array([v["rG.x"], v["rG.y"], v["rG.z"]])
         rb = np.array([v["rB.x"], v["rB.y"], v["rB.z"]])
-        self.model.step(dt, tau, cur, v["m"], v["B"], rg, rb, v["rho"], v["g"])
+        self.model.step(dt, tau, cur, v["m"], v["B"], rg, rb, v["rho"], v["g"], v["seafloor_depth"])
         x = self.model.x
         if not np.all(np.isfinite(x)):
             raise FloatingPointError(f"the vehicle state became {x.tolist()} at t = {t + dt:g} s")

@@ -31,6 +31,13 @@ class ImuFmu(ComponentFmu):
         *(Var(f"f.{a}", "output", unit="m/s2", description="measured specific force") for a in "xyz"),
         *(Var(f"attitude.{a}", "output", unit="rad", description="AHRS attitude") for a in _EULER),
         Var(
+            "valid",
+            "output",
+            type="Boolean",
+            start=True,
+            description="every axis within its rated range (false: the sample is clipped there)",
+        ),
+        Var(
             "gyro_noise_density",
             "parameter",
             start=_P.gyro_arw,
@@ -72,6 +79,22 @@ class ImuFmu(ComponentFmu):
         Var("ahrs_roll_pitch_sigma", "parameter", start=0.01 * DEG, unit="rad", min=0.0),
         Var("ahrs_heading_sigma", "parameter", start=0.05 * DEG, unit="rad", min=0.0),
         Var("seed", "parameter", type="Integer", start=0),
+        Var(
+            "rate_range",
+            "parameter",
+            start=_P.rate_range,
+            unit="rad/s",
+            min=0.0,
+            description="rated, each axis",
+        ),
+        Var(
+            "accel_range",
+            "parameter",
+            start=_P.accel_range,
+            unit="m/s2",
+            min=0.0,
+            description="rated, each axis",
+        ),
     )
 
     def initialize(self):
@@ -91,6 +114,8 @@ class ImuFmu(ComponentFmu):
                 v["accel_pressure_coeff"],
                 v["t_cal"],
                 int(v["seed"]),
+                v["rate_range"],
+                v["accel_range"],
             )
         )
         self.ahrs_rng = np.random.default_rng(int(v["seed"]) + 7919)
@@ -102,6 +127,7 @@ class ImuFmu(ComponentFmu):
         nud = (v["nudot.u"], v["nudot.v"], v["nudot.w"], v["nudot.p"], v["nudot.q"], v["nudot.r"])
         phi, theta, psi = v["eta.phi"], v["eta.theta"], v["eta.psi"]
         rate, force = self.model.sample_floats(nu, nud, phi, theta, v["g"], v["T"], v["p"], dt)
+        rate, force, v["valid"] = self.model.clip(rate, force)
         v["omega.x"], v["omega.y"], v["omega.z"] = rate
         v["f.x"], v["f.y"], v["f.z"] = force
         n = self.ahrs_rng.standard_normal(3).tolist()

@@ -11,7 +11,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 import casadi as ca
 
-from components.ins import InsParams
+from components.ins import SATURATED_QSCALE, InsParams
 from components.ins_casadi import NX, PARAMS, depth_expression, functions, param_vector
 from fmus_src.common.casadi_fmu import Core, main
 from fmus_src.ins.ins import _EULER, InsFmu
@@ -84,14 +84,17 @@ def core() -> Core:
     correct = ca.logic_and(p["correct_sound_speed"], sound != 0)
     scale = ca.if_else(correct, sound / p["dvl_sound_speed_assumed"], 1.0)
     y = ca.vertcat(u["dvl.x"], u["dvl.y"], u["dvl.z"]) * scale
+    qscale = ca.if_else(u["imu_valid"], 1.0, SATURATED_QSCALE)
     x1, p1, _ = f["step"](
         xn,
         pv,
         *(ca.vertcat(*(u[f"{s}.{a}"] for a in "xyz")) for s in ("omega", "f")),
         c.h,
+        qscale,
         y,
         u["dvl.valid"],
         z,
+        u["p_valid"],
         prm,
     )
     x2, p2 = f["position"](x1, p1, u["fix.n"], u["fix.e"], u["fix.sigma"])

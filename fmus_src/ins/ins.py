@@ -51,6 +51,20 @@ class InsFmu(ComponentFmu):
         ),
         Var("dvl.valid", "input", type="Boolean", start=False, description="DVL bottom lock"),
         Var("p_meas", "input", start=101325.0, unit="Pa", description="pressure sensor, absolute"),
+        Var(
+            "p_valid",
+            "input",
+            type="Boolean",
+            start=True,
+            description="the pressure sensor reads within its range (false: not fused)",
+        ),
+        Var(
+            "imu_valid",
+            "input",
+            type="Boolean",
+            start=True,
+            description="the IMU sample is within its range (false: saturated, trusted far less)",
+        ),
         Var("c", "input", start=1500.0, unit="m/s", description="sound speed (sound-velocity sensor)"),
         Var("fix.n", "input", start=0.0, unit="m"),
         Var("fix.e", "input", start=0.0, unit="m"),
@@ -162,7 +176,9 @@ class InsFmu(ComponentFmu):
         dvl = (v["dvl.x"], v["dvl.y"], v["dvl.z"]) if v["dvl.valid"] else None
         omega = (v["omega.x"], v["omega.y"], v["omega.z"])
         force = (v["f.x"], v["f.y"], v["f.z"])
-        v["depth_meas"] = m.step(omega, force, dt, dvl, v["c"], v["p_meas"])
+        v["depth_meas"] = m.step(
+            omega, force, dt, dvl, v["c"], v["p_meas"], bool(v["p_valid"]), bool(v["imu_valid"])
+        )
         if v["fix.valid"]:
             m.update_position(v["fix.n"], v["fix.e"], v["fix.sigma"])
         if level_due(t, dt, v["level_rate"]):

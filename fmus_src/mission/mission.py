@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from components.mission import Mission, MissionInputs, MissionParams, Phase
+from components.mission import FAILURES, Mission, MissionInputs, MissionParams, Phase
 from fmus_src.common.runtime import ComponentFmu, Var
 
 _P = MissionParams()
@@ -25,6 +25,11 @@ _SCALARS = (
     ("lost_time", "s"),
     ("basket_settle_time", "s"),
     ("descent_rate", "m/s"),
+    ("approach_rate", "m/s"),
+    ("reach_speed", "m/s"),
+    ("site_sigma", "m"),
+    ("coverage_sigmas", "1"),
+    ("transit_speed", "m/s"),
 )
 
 
@@ -38,6 +43,21 @@ class MissionFmu(ComponentFmu):
             for a, u in (("x", "m"), ("y", "m"), ("z", "m"), ("psi", "rad"))
         ),
         Var("altitude", "input", start=0.0, unit="m", description="DVL altitude"),
+        Var(
+            "c",
+            "input",
+            start=1500.0,
+            unit="m/s",
+            description="sound speed (the sound-velocity sensor): corrects the DVL's altitude",
+        ),
+        Var(
+            "dvl_sound_speed_assumed",
+            "parameter",
+            start=1500.0,
+            unit="m/s",
+            min=1000.0,
+            description="the sound speed the DVL's altitude is computed with",
+        ),
         Var("altitude_valid", "input", type="Boolean", start=False, description="DVL bottom lock"),
         Var("detected", "input", type="Boolean", start=False, description="camera detection"),
         *(
@@ -57,6 +77,20 @@ class MissionFmu(ComponentFmu):
             type="Boolean",
             start=True,
             description="the starfish lies in the basket (checked from the release on)",
+        ),
+        Var(
+            "seabed_contact", "input", type="Boolean", start=False, description="the hull touches the seabed"
+        ),
+        Var(
+            "depth_valid",
+            "input",
+            type="Boolean",
+            start=True,
+            description="the pressure sensor is within its rated range",
+        ),
+        *(
+            Var(f"sigma.{a}", "input", start=0.0, unit="m", description="INS position standard deviation")
+            for a in "ne"
         ),
         *(
             Var(f"wp.{a}", "output", unit=u, description="waypoint, NED")
@@ -86,9 +120,18 @@ class MissionFmu(ComponentFmu):
             "output",
             type="Integer",
             start=0,
-            description="0 none; a phase code (timed out); 100 target "
-            "lost, 101 unreachable, 102 attachment lost",
+            description="0 none; a phase code (timed out); "
+            + ", ".join(f"{k} {v}" for k, v in FAILURES.items() if k >= 100),
         ),
+        Var(
+            "site_given",
+            "parameter",
+            type="Boolean",
+            start=False,
+            description="the target's site is known (site.n, site.e): transit there, survey around it",
+        ),
+        Var("site.n", "parameter", start=0.0, unit="m", description="the target's surveyed site, world NED"),
+        Var("site.e", "parameter", start=0.0, unit="m"),
         *(Var(n, "parameter", start=getattr(_P, n), unit=u, min=0.0) for n, u in _SCALARS),
         Var("lanes", "parameter", type="Integer", start=_P.lanes, min=1),
         Var("max_retries", "parameter", type="Integer", start=_P.max_retries, min=0),
@@ -117,6 +160,7 @@ class MissionFmu(ComponentFmu):
                 max_retries=int(v["max_retries"]),
                 basket=tuple(v[f"basket.{a}"] for a in "xyz"),
                 grasp_offset=tuple(v[f"grasp_offset.{a}"] for a in "xy"),
+                site=(v["site.n"], v["site.e"]) if v["site_given"] else None,
                 **kw,
             )
         )
@@ -138,7 +182,7 @@ class MissionFmu(ComponentFmu):
         i = MissionInputs(
             t + dt,
             np.array([v["eta_hat.x"], v["eta_hat.y"], v["eta_hat.z"], v["eta_hat.psi"]]),
-            v["altitude"],
+            v["altitude"] * v["c"] / v["dvl_sound_speed_assumed"],  # ranged at the true sound speed
             bool(v["altitude_valid"]),
             bool(v["detected"]),
             np.array([v[f"target.{a}"] for a in "xyz"]),
@@ -147,6 +191,9 @@ class MissionFmu(ComponentFmu):
             np.array([v[f"ee.{a}"] for a in "xyz"]),
             bool(v["grasped"]),
             bool(v["in_basket"]),
+            bool(v["seabed_contact"]),
+            max(v["sigma.n"], v["sigma.e"]),
+            bool(v["depth_valid"]),
         )
         self.model.step(i)
         self._publish()

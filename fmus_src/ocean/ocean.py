@@ -29,6 +29,14 @@ class OceanFmu(ComponentFmu):
         Var("current.d", "output", unit="m/s", depends_on=_Z, description="current, down"),
         Var("altitude", "output", unit="m", depends_on=_Z, description="height above the seafloor"),
         Var(
+            "seafloor",
+            "output",
+            unit="m",
+            start=_P.seafloor_depth,
+            variability="discrete",
+            description="the seabed's depth (the seafloor_depth parameter), for the models that meet it",
+        ),
+        Var(
             "extrapolated",
             "output",
             type="Boolean",
@@ -83,6 +91,7 @@ class OceanFmu(ComponentFmu):
         cur = self.ocean.current(z, t, self.state)
         v["current.n"], v["current.e"], v["current.d"] = (float(c) for c in cur)
         v["altitude"] = self.ocean.params.seafloor_depth - z
+        v["seafloor"] = self.ocean.params.seafloor_depth
 
     def step(self, t, dt):
         self.ocean.step_turbulence(self.state, dt)

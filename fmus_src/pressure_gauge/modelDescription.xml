@@ -17,9 +17,12 @@
     <Float64 name="noise" valueReference="5" causality="parameter" variability="fixed" start="0.00014" unit="bar" min="0"/>
     <Float64 name="resolution" valueReference="6" causality="parameter" variability="fixed" start="7e-06" unit="bar" min="0"/>
     <Int32 name="seed" valueReference="7" causality="parameter" variability="fixed" start="0"/>
+    <Boolean name="in_range" valueReference="8" causality="output" variability="discrete" description="the ambient pressure is within the rated full scale"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="2" dependencies=""/>
+    <Output valueReference="8" dependencies=""/>
     <InitialUnknown valueReference="2"/>
+    <InitialUnknown valueReference="8"/>
   </ModelStructure>
 </fmiModelDescription>

@@ -9,6 +9,7 @@
  *           vr 3 full_scale parameter bar  vr 4 accuracy parameter (fraction of FS)
  *           vr 5 noise parameter bar (1 sigma)  vr 6 resolution parameter bar
  *   Int32   vr 7 seed parameter
+ *   Boolean vr 8 in_range output (the ambient pressure within full scale)
  */
 #include <math.h>
 #include <stdint.h>
@@ -105,7 +106,10 @@ fmi3Status fmi3SetInt32(fmi3Instance i, const fmi3ValueReference vr[], size_t n,
     return fmi3OK;
 }
 fmi3Status fmi3GetBoolean(fmi3Instance i, const fmi3ValueReference vr[], size_t n, fmi3Boolean v[], size_t nv) {
-    (void)i; (void)vr; (void)v; (void)nv; return n ? fmi3Error : fmi3OK;
+    G* g = (G*)i;
+    (void)nv;
+    for (size_t j = 0; j < n; j++) { if (vr[j] != 8) return fmi3Error; v[j] = g->p <= g->fs; }
+    return fmi3OK;
 }
 fmi3Status fmi3DoStep(fmi3Instance i, fmi3Float64 t, fmi3Float64 h, fmi3Boolean nsp, fmi3Boolean* ev,
                       fmi3Boolean* term, fmi3Boolean* early, fmi3Float64* last) {

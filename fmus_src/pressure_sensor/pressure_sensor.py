@@ -12,7 +12,16 @@ class PressureSensorFmu(ComponentFmu):
     STEP_SIZE = 0.1
     VARIABLES = (
         Var("p_abs", "input", start=101325.0, unit="Pa", description="true absolute pressure"),
-        Var("p_meas", "output", unit="Pa", description="measured absolute pressure"),
+        Var(
+            "p_meas", "output", unit="Pa", description="measured absolute pressure (saturates at full scale)"
+        ),
+        Var(
+            "valid",
+            "output",
+            type="Boolean",
+            start=True,
+            description="the pressure is within the rated range (false: p_meas is the saturated full scale)",
+        ),
         Var("full_scale", "parameter", start=_P.full_scale, unit="Pa", min=1e3),
         Var(
             "accuracy",
@@ -41,6 +50,9 @@ class PressureSensorFmu(ComponentFmu):
             )
         )
         v["p_meas"] = self.model.measure(v["p_abs"], 0.0)
+        v["valid"] = self.model.in_range(v["p_abs"])
 
     def step(self, t, dt):
-        self.v["p_meas"] = self.model.measure(self.v["p_abs"], t + dt)
+        v = self.v
+        v["p_meas"] = self.model.measure(v["p_abs"], t + dt)
+        v["valid"] = self.model.in_range(v["p_abs"])

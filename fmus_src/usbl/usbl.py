@@ -29,6 +29,15 @@ class UsblFmu(ComponentFmu):
         Var("sound_speed", "parameter", start=_P.sound_speed, unit="m/s", min=100.0),
         Var("min_interval", "parameter", start=_P.min_interval, unit="s", min=1e-3),
         Var("seed", "parameter", type="Integer", start=0),
+        Var("max_range", "parameter", start=_P.max_range, unit="m", min=1.0, description="rated slant range"),
+        Var("dropout", "parameter", start=_P.dropout, unit="1", min=0.0, max=1.0, description="lost pings"),
+        Var(
+            "in_range",
+            "output",
+            type="Boolean",
+            start=True,
+            description="the vehicle is within the rated range",
+        ),
     )
 
     def initialize(self):
@@ -41,9 +50,12 @@ class UsblFmu(ComponentFmu):
                 v["sound_speed"],
                 v["min_interval"],
                 int(v["seed"]),
+                v["max_range"],
+                v["dropout"],
             )
         )
         v["fix.valid"] = False
+        v["in_range"] = True
 
     def step(self, t, dt):
         v = self.v
@@ -52,5 +64,6 @@ class UsblFmu(ComponentFmu):
             return
         fix = self.model.step(t + dt, np.array([v["eta.x"], v["eta.y"], v["eta.z"]]))
         v["fix.valid"] = fix is not None
+        v["in_range"] = self.model.in_range
         if fix is not None:
             v["fix.n"], v["fix.e"], v["fix.sigma"] = fix

@@ -217,7 +217,8 @@ def test_holding_a_starfish_adds_its_weight_in_water():
         a.step(0.1, Q_PRE, np.zeros(3), False, POSE, RHO, G)  # pump off, the stone drops
         hold(a, Q_PRE, 3.0)
         empty = a.wrench.copy()
-        w = p.target_mass * G * (1 - RHO / p.target_density)
+        # its density is the surface one, scaled with the water's (it compresses like the sea)
+        w = p.target_mass * G * (1 - 1025.0 / p.target_density)
         np.testing.assert_allclose(held[:3] - empty[:3], [0, 0, w], atol=0.01 * w)
         np.testing.assert_allclose(held[3:] - empty[3:], np.cross(obj, [0, 0, w]), atol=0.02 * w)
     finally:

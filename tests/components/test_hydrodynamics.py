@@ -106,3 +106,51 @@ def test_integration_step_convergence_over_a_ten_minute_manoeuvre():
         ends.append(h.x.copy())
     assert np.max(np.abs(ends[0][:3] - ends[1][:3])) < 1e-6  # m, after hundreds of metres
     assert np.max(np.abs(ends[0][3:6] - ends[1][3:6])) < 1e-8  # rad
+
+
+def _kelvin_voigt_drop(m, k, c, v0):
+    """The reference: a mass on compression-only Kelvin-Voigt sediment, neutrally buoyant."""
+    d, v, dt, peak = 0.0, v0, 1e-6, 0.0
+    while True:
+        f = max(0.0, k * d + c * v)
+        if d > 0 and f == 0.0:
+            return peak, v  # the sediment lets go: the body leaves at this speed
+        v -= f / m * dt
+        d += v * dt
+        peak = max(peak, d)
+        if d < 0:
+            return peak, v
+
+
+def test_a_drop_onto_the_seabed_stops_in_the_sediment_and_rebounds_as_the_model_says():
+    # neutrally buoyant, no hydrodynamic damping: only the sediment acts on a 1 m/s touchdown
+    p = HydroParams(linear_damping=(0.0,) * 6, quadratic_damping=(0.0,) * 6, integration_step=0.002)
+    h = Hydrodynamics(p)
+    seafloor = 100.0
+    h.reset(np.array([0, 0, seafloor - p.keel - 0.05, 0, 0, 0]), np.array([0, 0, 1.0, 0, 0, 0]))
+    peak, speeds = 0.0, []
+    for _ in range(300):
+        h.step(0.01, np.zeros(6), ZERO3, M, M * G, ZERO3, ZERO3, RHO, G, seafloor)
+        peak = max(peak, h.seabed()[1])
+        speeds.append(h.nu[2])
+    m_eff = M + p.added_mass[2]
+    ref_peak, ref_exit = _kelvin_voigt_drop(m_eff, p.seabed_stiffness, p.seabed_damping, 1.0)
+    assert peak == pytest.approx(ref_peak, rel=0.02)
+    assert peak < 1.0 * math.sqrt(m_eff / p.seabed_stiffness)  # within the undamped bound
+    assert speeds[-1] == pytest.approx(ref_exit, rel=0.02)  # the rebound: restitution as predicted
+    assert -speeds[-1] < 1.0  # energy lost in the sediment
+    assert h.eta[2] < seafloor - p.keel  # it left the seabed again, upwards
+
+
+def test_a_vehicle_resting_on_the_seabed_has_no_net_vertical_force():
+    p = HydroParams()
+    h = Hydrodynamics(p)
+    seafloor, net = 100.0, 120.0  # N heavier than it displaces
+    h.reset(np.array([0, 0, seafloor - p.keel - 0.2, 0, 0, 0]))
+    for _ in range(600):
+        h.step(0.1, np.zeros(6), ZERO3, M, M * G - net, ZERO3, ZERO3, RHO, G, seafloor)
+    force, depth = h.seabed()
+    assert force == pytest.approx(net, rel=1e-6)
+    assert depth == pytest.approx(net / p.seabed_stiffness, rel=1e-6)
+    assert abs(h.nu_dot[2]) < 1e-9 and abs(h.nu[2]) < 1e-9
+    assert h.eta[2] + p.keel - seafloor == pytest.approx(depth, rel=1e-6)  # never through it

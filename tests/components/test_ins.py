@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from components.ins import Ins, InsParams, depth_from_pressure, euler_to_r, so3_log
-from components.ocean import Ocean
+from components.ocean import Ocean, OceanParams
 from components.sensors import Dvl, DvlParams, Imu, ImuParams, PressureParams, PressureSensor
 
 DT = 0.1
@@ -152,3 +152,44 @@ def test_fused_compiled_step_equals_the_numpy_reference():
             ins.step(w, f, 0.1, y if k % 3 else None, 1520.0, 101325.0 + 3e4)
     np.testing.assert_allclose(a.xn, b.xn, rtol=0, atol=1e-9)
     np.testing.assert_allclose(a.cov, b.cov, rtol=0, atol=1e-8 * np.abs(b.cov).max())
+
+
+def test_a_saturated_pressure_reading_is_not_fused_and_the_covariance_grows_honestly():
+    # the gauge past its full scale: the INS drops the depth update; its depth variance grows
+    # like an unaided vertical channel's, and the error stays within its own 3 sigma
+    imu = Imu(ImuParams(seed=2))
+    ps = PressureSensor(PressureParams(seed=3, full_scale=70e6))
+    ocean = Ocean(OceanParams(seafloor_depth=10000.0))
+    ins = Ins()
+    z = 6790.0
+    ins.initialize(np.array([0.0, 0.0, z]), np.zeros(3))
+    sig, errs, aided = [], [], []
+    for k in range(1200):  # 120 s sinking at 0.5 m/s through the gauge's full scale
+        water = ocean.properties(z)
+        omega, force = imu.sample(
+            np.array([0, 0, 0.5, 0, 0, 0]), np.zeros(6), np.zeros(3), water["g"], water["T"], water["p"], DT
+        )
+        z += 0.5 * DT
+        p_abs = ocean.properties(z)["p"] + 101325.0
+        aided.append(ps.in_range(p_abs))
+        ins.step(omega, force, DT, None, None, ps.measure(p_abs, k * DT), aided[-1])
+        sig.append(math.sqrt(ins.cov[2, 2]))
+        errs.append(ins.pos[2] - z)
+    lost = aided.index(False)  # the gauge passes its full scale here
+    assert 100 < lost < 1100 and not any(aided[lost:])
+    after = np.array(sig[lost:])
+    assert np.all(np.diff(after) > 0) and after[-1] > 1.005 * after[0]  # it knows less and less
+    assert all(abs(e) < 3 * s + 0.05 for e, s in zip(errs, sig, strict=True))
+
+
+def test_a_saturated_imu_sample_inflates_the_process_noise():
+    a, b = Ins(), Ins()
+    for ins in (a, b):
+        ins.initialize(np.zeros(3), np.zeros(3))
+    start = np.trace(a.cov[3:9, 3:9])
+    w, f = np.zeros(3), np.array([0.0, 0.0, -9.8])
+    for _ in range(10):
+        a.step(w, f, 0.1, None, None, 101325.0 + 1e5, p_valid=False)
+        b.step(w, f, 0.1, None, None, 101325.0 + 1e5, p_valid=False, imu_valid=False)
+    grown_a, grown_b = np.trace(a.cov[3:9, 3:9]) - start, np.trace(b.cov[3:9, 3:9]) - start
+    assert grown_b > 100 * grown_a > 0

@@ -1,5 +1,7 @@
 """The mission state machine on scripted inputs: every transition and every timeout."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -198,3 +200,63 @@ def test_a_starfish_that_misses_the_basket_is_a_failure_not_done():
     # and in the basket it is done
     m = Mission()
     assert run(World(m, basket=True))[-1] == Phase.DONE and m.out.done
+
+
+def test_with_a_site_it_transits_there_and_surveys_an_area_sized_by_the_uncertainty():
+    global TARGET
+    saved = TARGET
+    TARGET = np.array([60.0, -35.0])  # the starfish, 1.5 m from the surveyed site below
+    try:
+        m = Mission(MissionParams(site=(61.0, -36.0), site_sigma=2.0, coverage_sigmas=3.0))
+        w = World(m)
+        phases = run(w)
+        assert phases[:4] == [Phase.INIT, Phase.DESCENT, Phase.APPROACH, Phase.TRANSIT]
+        assert phases[-1] == Phase.DONE and np.allclose(m.target_world, TARGET, atol=1e-6)
+        # the lawnmower around the site: +-3 sigma of the site's 2 m (the INS reports 0 here)
+        if Phase.SURVEY in phases:
+            xs = [p[0] for p in m.lane_points]
+            ys = [p[1] for p in m.lane_points]
+            assert min(xs) == pytest.approx(61.0 - 6.0) and max(xs) == pytest.approx(61.0 + 6.0)
+            assert max(ys) - min(ys) >= 12.0 - 1e-9
+    finally:
+        TARGET = saved
+
+
+def test_the_survey_area_grows_with_the_ins_uncertainty():
+    m = Mission(MissionParams(site=(0.0, 0.0), site_sigma=1.0, lane_spacing=2.0))
+    out = m.out
+    m._start_survey(np.array([0.0, 0.0]), out, 0.0, centred=True, sigma=0.0)
+    small = len(m.lane_points)
+    m._start_survey(np.array([0.0, 0.0]), out, 0.0, centred=True, sigma=5.0)
+    big = m.lane_points
+    half = 3.0 * math.hypot(5.0, 1.0)
+    assert len(big) > small and max(p[0] for p in big) == pytest.approx(half)
+    assert len(big) // 2 == math.ceil(2 * half / 2.0) + 1  # lanes, two points each
+
+
+def test_touching_the_seabed_or_losing_the_depth_reference_fails_with_its_code():
+    m = Mission()
+    w = World(m)
+    while m.out.phase != Phase.SURVEY:
+        w.step()
+    i = w.inputs()
+    i.seabed_contact = True
+    m.step(i)
+    assert m.out.failed and m.out.failure == 104
+    m = Mission()
+    w = World(m)
+    while m.out.phase != Phase.APPROACH:
+        w.step()
+    i = w.inputs()
+    i.depth_valid = False
+    m.step(i)
+    assert m.out.failed and m.out.failure == 105
+    # during the free fall an out-of-range gauge is no failure (nothing flies on the depth)
+    m = Mission()
+    w = World(m)
+    while m.out.phase != Phase.DESCENT:
+        w.step()
+    i = w.inputs()
+    i.depth_valid = False
+    m.step(i)
+    assert not m.out.failed

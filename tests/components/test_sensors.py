@@ -187,3 +187,42 @@ def test_the_profile_table_is_the_integration_at_the_latitude_to_5_mm():
         for z in (500.0, 3000.0, 6000.0, 10900.0):
             p = float(np.interp(z, o.z, o.p)) + 101325.0
             assert abs(depth_from_pressure(p, "profile", lat) - z) < 5e-3
+
+
+def test_the_pressure_gauge_saturates_at_full_scale_and_says_so():
+    from components.sensors import PressureParams, PressureSensor
+
+    p = PressureParams(full_scale=70e6, noise=0.0, accuracy=0.0, drift_per_year=0.0)
+    s = PressureSensor(p)
+    for true in (10e6, 69.9e6, 70e6):
+        assert s.in_range(true) and s.measure(true, 0.0) == pytest.approx(
+            true, abs=p.resolution * p.full_scale
+        )
+    for true in (70.1e6, 112.7e6):  # beyond its rating: the full scale, flagged, never a plausible number
+        assert not s.in_range(true) and s.measure(true, 0.0) == p.full_scale
+
+
+def test_the_imu_clips_at_its_rated_ranges_and_flags_the_sample():
+    from components.sensors import Imu, ImuParams
+
+    imu = Imu(ImuParams(rate_range=2.0, accel_range=50.0))
+    assert imu.clip((0.1, -1.9, 0.0), (1.0, 2.0, -9.8)) == ((0.1, -1.9, 0.0), (1.0, 2.0, -9.8), True)
+    rate, force, ok = imu.clip((3.0, 0.0, -2.5), (0.0, 60.0, -9.8))
+    assert not ok and rate == (2.0, 0.0, -2.0) and force == (0.0, 50.0, -9.8)
+
+
+def test_the_usbl_gives_no_fix_beyond_its_rated_range_and_drops_pings_as_told():
+    from components.sensors import Usbl, UsblParams
+
+    far = Usbl(UsblParams(max_range=8000.0))
+    fixes = [far.step(t, np.array([0.0, 0.0, 10900.0])) for t in np.arange(0.0, 200.0, 0.1)]
+    assert not any(f is not None for f in fixes) and not far.in_range and far.dropped > 5
+    near = Usbl(UsblParams(max_range=11500.0))
+    fixes = [near.step(t, np.array([0.0, 0.0, 10900.0])) for t in np.arange(0.0, 400.0, 0.1)]
+    got = [f for f in fixes if f is not None]
+    assert near.in_range and len(got) >= 20  # one per round trip, 14.5 s at 10.9 km
+    assert got[0][2] == pytest.approx(2e-3 * 10900.0)  # 0.2 % of slant range: 22 m
+    lossy = Usbl(UsblParams(max_range=11500.0, dropout=0.5, seed=3))
+    fixes = [lossy.step(t, np.array([0.0, 0.0, 10900.0])) for t in np.arange(0.0, 4000.0, 0.1)]
+    n_fix = sum(f is not None for f in fixes)
+    assert 0.35 < n_fix / (n_fix + lossy.dropped) < 0.65

@@ -138,6 +138,14 @@ def test_hydrodynamics_equal_the_python_fmu(product_fmus, python_twins):
     params["integration_step"] = 0.03  # four substeps of 0.025 s
     a = _compare(product_fmus["hydrodynamics"], python_twins["hydrodynamics"], inputs[:100], params)
     assert abs(a[-1, 0]) > 0.1  # the vehicle moved
+    # onto the seabed: 150 N heavy, the sediment 1 m below the keel
+    landing = [{**u, "B": 2302.5, "seafloor_depth": 6.45} for u in inputs[:300]]
+    a = _compare(product_fmus["hydrodynamics"], python_twins["hydrodynamics"], landing, {"eta0.z": 5.0})
+    slave = Slave(product_fmus["hydrodynamics"])
+    contact = a[:, slave.outputs.index("seabed_contact")]
+    depth = a[:, slave.outputs.index("seabed_penetration")]
+    slave.s.freeInstance()
+    assert contact.any() and 0 < depth.max() < 0.15  # held by the sediment, the keel a few cm in
 
 
 def test_vehicle_controller_equals_the_python_fmu_bit_for_bit(product_fmus, python_twins):

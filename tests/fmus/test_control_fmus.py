@@ -132,4 +132,7 @@ def test_mission_fmu_runs_the_state_machine_and_times_out(product_fmus):
     )
     assert list(dict.fromkeys(res["phase"])) == [0, 1, 2]  # init, descent, approach (seabed in range)
     assert res["release_weight"][-1]
-    assert res["wp.z"][-1] == pytest.approx(5950.0 + 50.0 - 3.0)  # survey altitude above the DVL seabed
+    # towards the survey altitude above the DVL's seabed, at the approach rate (0.5 m/s)
+    t_approach = res["time"][list(res["phase"]).index(2)]
+    expected = min(5950.0 + 0.5 * (10.0 - t_approach), 5950.0 + 50.0 - 3.0)
+    assert res["wp.z"][-1] == pytest.approx(expected, abs=0.06)

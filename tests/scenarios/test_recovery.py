@@ -60,11 +60,14 @@ def test_accuracy_is_within_the_study_targets(recovery_run):
     assert s["station_keeping_rms_m"] < 0.10
     assert s["ee_error_pregrasp_m"] < 0.02
     assert s["object_final_position_error_m"] < 0.05 and s["object_in_basket"]
-    # the ship's fixes bound the error of the descent; in bottom lock it grows with distance
+    # the ship's fixes bound the error of the descent: at bottom lock the INS is as far off
+    # as its own covariance says (within 3 sigma), a few metres
     assert s["ins_error_at_bottom_lock_m"] < 30.0
-    # the survey (three lanes to the starfish) on the DVL alone: 0.05-0.5 % of distance (issue 4)
-    assert s["distance_in_bottom_lock_m"] > 80.0
-    assert 0.0 < s["ins_error_pct_distance"] < 0.5
+    assert s["ins_error_at_bottom_lock_sigmas"] < 3.0
+    # the starfish at its fixed site: found after the transit there, on the DVL since
+    names = [p["name"] for p in s["phases"]]
+    assert names.index("transit") < names.index("centre")
+    assert s["distance_in_bottom_lock_m"] > 0.5 and s["seabed_contacts"] == []
 
 
 def test_the_recording_holds_the_descent_and_the_grasp(recovery_run):
@@ -73,14 +76,15 @@ def test_the_recording_holds_the_descent_and_the_grasp(recovery_run):
     z = np.asarray(rec.channels["hydrodynamics"].values["eta.z"])
     assert z[0] == pytest.approx(0.0, abs=1e-6) and z.max() > 5995.0
     assert rec.channels["mission"].time[-1] == pytest.approx(s["sim_time_s"], abs=0.11)
-    assert "parameters" in rec.metadata and rec.metadata["parameters"]["arm.target_from_landing"] == "1.0"
+    params = rec.metadata["parameters"]
+    assert params["arm.target_from_landing"] == "0.0" and params["mission.site_given"] == "1.0"
 
 
-def test_cosim_plot_writes_the_four_figures(recovery_run, tmp_path, capsys):
+def test_cosim_plot_writes_the_five_figures(recovery_run, tmp_path, capsys):
     mcap, _ = recovery_run
     assert main(["plot", str(mcap), "--out", str(tmp_path)]) == 0
     pngs = sorted(tmp_path.glob("*.png"))
-    assert [p.name.split("_", 2)[1] for p in pngs] == ["a", "b", "c", "d"]
+    assert [p.name.split("_", 2)[1] for p in pngs] == ["a", "b", "c", "d", "e"]  # e: the descent
     for p in pngs:
         with Image.open(p) as im:
             w, h = im.size

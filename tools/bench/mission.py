@@ -75,10 +75,44 @@ def baseline(commit: str, tmp: Path) -> tuple[float, float, dict] | None:
         subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=REPO, capture_output=True)
 
 
+def libcosim(ssp: Path) -> None:
+    """Run the mission in OSP's libcosim (libcosimpy): wall time and the mission's outcome."""
+    try:
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+        from libcosimpy.CosimObserver import CosimObserver
+    except ImportError:
+        print("  (libcosimpy is not installed: pip install libcosimpy)")
+        return
+    log_output_level(CosimLogLevel.ERROR)
+    t0 = time.perf_counter()
+    ex = CosimExecution.from_ssp_file(str(ssp))  # the step from the SSD's OSP annotation
+    index = {s.name.decode(): s.index for s in ex.slave_infos()}
+
+    def ref(comp: str, name: str) -> int:
+        return next(v.reference for v in ex.slave_variables(index[comp]) if v.name.decode() == name)
+
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    mission = index["mission"]
+    finished, t = ref("mission", "finished"), 0
+    while t < 14400:
+        t += 100
+        ex.simulate_until(int(t * 1e9))
+        if obs.last_boolean_values(mission, [finished])[0]:
+            break
+    wall = time.perf_counter() - t0
+    done = obs.last_boolean_values(mission, [ref("mission", "done")])[0]
+    basket = obs.last_boolean_values(index["arm"], [ref("arm", "in_basket")])[0]
+    outcome = f"done {done}, starfish in the basket {basket}, t = {t} s"
+    print(f"  in libcosim (libcosimpy) {wall:10.2f} s wall  {outcome}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--baseline", default=BASELINE, help="the commit to compare with ('' to skip)")
     ap.add_argument("--no-profile", action="store_true")
+    ap.add_argument("--no-libcosim", action="store_true", help="skip the run in OSP's libcosim")
     args = ap.parse_args()
     cosim = [sys.executable, "-m", "cosim.cli.main"]
     env = dict(os.environ)
@@ -106,6 +140,8 @@ def main() -> None:
             r = wall / b
             ok = "met" if r <= TARGET_RATIO else "MISSED"
             print(f"  ratio to its {what:<6} run   {r:10.2f}x  (target {TARGET_RATIO}x: {ok})")
+    if not args.no_libcosim:
+        libcosim(ssp)
     if ps is not None:
         print("profiled run: per FMU (do_step only), most expensive first")
         print(f"  {'component':<20}{'wall s':>8}{'us/step':>10}{'ms/sim-s':>10}")
