@@ -5,14 +5,14 @@ PY      = $(VENV)/bin/python
 COSIM   = $(VENV)/bin/cosim
 STAMP   = $(VENV)/.installed
 
-.PHONY: all venv fmus test lint demo bench robustness hil clean
+.PHONY: all venv fmus test lint demo bench robustness campaign hil clean
 
 all: fmus
 
 $(STAMP): pyproject.toml setup.py cosim/native/*.c
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[mission,dev]'
+	$(PY) -m pip install --quiet -e '.[mission,campaign,dev]'
 	touch $(STAMP)
 
 venv: $(STAMP)
@@ -49,6 +49,12 @@ hil: fmus
 # The recovery mission for 20 seeds (about 8 minutes on 2 cores): the success count.
 robustness: fmus
 	$(PY) tools/bench/robustness.py --seeds 20
+
+# the shipped reliability study (about 11 minutes on 2 cores); --resume: a stopped run goes
+# on where it stopped (delete runs/campaigns/recovery_conditions to start afresh)
+campaign: fmus
+	$(PY) -m cosim campaign scenarios/campaigns/recovery_conditions.toml \
+		--out runs/campaigns/recovery_conditions --resume
 
 clean:
 	rm -rf build runs scenarios/*.ssp .pytest_cache .mypy_cache .ruff_cache

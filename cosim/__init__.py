@@ -9,6 +9,7 @@ from __future__ import annotations
 __version__ = "0.1.0"
 
 from .api import SimulationResult, load, simulate
+from .campaign import campaign
 from .errors import CosimError
 from .execution import Execution, RunOptions, RunResult
 from .system import SystemStructure, load_system
@@ -21,6 +22,7 @@ __all__ = [
     "RunResult",
     "SimulationResult",
     "SystemStructure",
+    "campaign",
     "load",
     "load_system",
     "simulate",
