@@ -844,21 +844,27 @@ def wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
     return (lo, hi)
 
 
-def sobol_from_design(f_a: np.ndarray, f_b: np.ndarray, f_ab: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def sobol_from_design(
+    f_a: np.ndarray, f_b: np.ndarray, f_ab: np.ndarray, *, bootstrap: int = 0
+) -> tuple[np.ndarray, ...]:
     """First-order and total Sobol indices from Saltelli's design (scipy.stats.sobol_indices).
 
     ``f_a`` and ``f_b`` are the outputs at the N points of A and B, ``f_ab`` the (d, N)
-    outputs at AB_i.
+    outputs at AB_i. With ``bootstrap`` resamples, also their 95 % bootstrap intervals:
+    ``(s1, st, s1_low, s1_high, st_low, st_high)`` (seeded: the same numbers every time).
     """
     from scipy.stats import sobol_indices
 
     n = len(f_a)
-    res = sobol_indices(
-        func={"f_A": np.asarray(f_a, float)[None, :], "f_B": np.asarray(f_b, float)[None, :],
-              "f_AB": np.asarray(f_ab, float)[:, None, :]},
-        n=n,
-    )  # fmt: skip
-    return np.asarray(res.first_order).ravel(), np.asarray(res.total_order).ravel()
+    func = {"f_A": np.asarray(f_a, float)[None, :], "f_B": np.asarray(f_b, float)[None, :],
+            "f_AB": np.asarray(f_ab, float)[:, None, :]}  # fmt: skip
+    res = sobol_indices(func=func, n=n, rng=np.random.default_rng(0))
+    s1, st = np.asarray(res.first_order).ravel(), np.asarray(res.total_order).ravel()
+    if not bootstrap:
+        return s1, st
+    b = res.bootstrap(confidence_level=0.95, n_resamples=bootstrap)
+    ci1, cit = b.first_order.confidence_interval, b.total_order.confidence_interval
+    return s1, st, *(np.asarray(x).ravel() for x in (ci1.low, ci1.high, cit.low, cit.high))
 
 
 def report(out: str | Path, c: Campaign | None = None) -> Path:
@@ -934,8 +940,10 @@ def report(out: str | Path, c: Campaign | None = None) -> Path:
     # Sobol indices (Saltelli's design)
     if c is not None and c.method == "sobol" and c.sampled:
         d, nb = len(c.sampled), c.samples
-        lines += ["## Sobol indices", "", "First-order (S1) and total (ST), over the sampled factors "
-                  "(outputs averaged over seeds, levels and faults).", ""]  # fmt: skip
+        lines += ["## Sobol indices", "", f"First-order (S1) and total (ST) indices over the sampled "
+                  f"factors, from Saltelli's design with N = {nb} (outputs averaged over seeds, levels "
+                  "and faults), with 95 % bootstrap intervals: with a small N they are wide, and an "
+                  "index whose interval holds 0 is not told apart from none.", ""]  # fmt: skip
         outputs = ["success", *[m for m in METRICS if any(r.get(m) is not None for r in rows)]]
         for o in outputs:
             acc: dict[tuple[str, int], list[float]] = {}
@@ -944,19 +952,33 @@ def report(out: str | Path, c: Campaign | None = None) -> Path:
                 if v is None:
                     continue
                 acc.setdefault((r["design"], r["row"]), []).append(float(v))
-            try:
-                fa = np.array([np.mean(acc[("A", i)]) for i in range(nb)])
-                fb = np.array([np.mean(acc[("B", i)]) for i in range(nb)])
-                fab = np.array([[np.mean(acc[(f"AB{j}", i)]) for i in range(nb)] for j in range(d)])
-            except KeyError:
-                lines.append(f"- {o}: not every design point has a result yet")
+            keys = [("A", i) for i in range(nb)] + [("B", i) for i in range(nb)]
+            keys += [(f"AB{j}", i) for j in range(d) for i in range(nb)]
+            missing = sum(k not in acc for k in keys)
+            if missing:
+                why = "their cases failed before it was measured" if o != "success" else "unfinished"
+                lines += [f"- {o}: no indices, {missing} of {len(keys)} design points have no value ({why})"]
+                lines.append("")
                 continue
+            fa = np.array([np.mean(acc[("A", i)]) for i in range(nb)])
+            fb = np.array([np.mean(acc[("B", i)]) for i in range(nb)])
+            fab = np.array([[np.mean(acc[(f"AB{j}", i)]) for i in range(nb)] for j in range(d)])
             if np.var(np.concatenate([fa, fb])) == 0:
-                lines.append(f"- {o}: constant over the design (no variance to apportion)")
+                lines += [f"- {o}: constant over the design (no variance to apportion)", ""]
                 continue
-            s1, st = sobol_from_design(fa, fb, fab)
-            lines += [f"**{o}**", "", "| factor | S1 | ST |", "|---|---|---|"]
-            lines += [f"| {f.name} | {a:.3f} | {b:.3f} |" for f, a, b in zip(c.sampled, s1, st, strict=True)]
+            import warnings
+
+            with warnings.catch_warnings():  # a factor with no effect at all: BCa has no interval
+                warnings.simplefilter("ignore")
+                s1, st, s1l, s1h, stl, sth = sobol_from_design(fa, fb, fab, bootstrap=999)
+            lines += [f"**{o}**", "", "| factor | S1 | 95 % | ST | 95 % |", "|---|---|---|---|---|"]
+
+            def ci(a: float, b: float) -> str:
+                return f"{a:.2f} to {b:.2f}" if np.isfinite(a) and np.isfinite(b) else "none (no effect)"
+
+            for j, f in enumerate(c.sampled):
+                lines.append(f"| {f.name} | {s1[j]:.2f} | {ci(s1l[j], s1h[j])} | {st[j]:.2f} | "
+                             f"{ci(stl[j], sth[j])} |")  # fmt: skip
             lines.append("")
     # two factors: the success map
     if len(factor_names) == 2 and n:

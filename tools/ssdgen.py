@@ -36,6 +36,8 @@ class Scenario:
     #: the summary and plot functions ("module:function") of the master annotation
     summary: str | None = None
     plot: str | None = None
+    #: the Foxglove scene ("module:Class") of the master annotation
+    scene: str | None = None
 
     def connect(self, src: str, dst: str, *names: str, rename: dict[str, str] | None = None) -> None:
         """Connect ``src.n`` to ``dst.n`` (or ``dst.rename[n]``) for each name."""
@@ -131,6 +133,7 @@ def write(s: Scenario, fmus: Path, folder: Path) -> Path:
     stop = f' stopWhen="{s.stop_when}"' if s.stop_when else ""
     stop += f' summary="{s.summary}"' if s.summary else ""
     stop += f' plot="{s.plot}"' if s.plot else ""
+    stop += f' scene="{s.scene}"' if s.scene else ""
     out += [
         "  </ssd:Units>",
         f'  <ssd:DefaultExperiment startTime="0" stopTime="{s.stop_time}">',
@@ -402,6 +405,7 @@ def mission(name: str, description: str, stop_time: float, stop_when: str = "mis
         stop_when=stop_when,
         summary="scenarios.report:summarize",
         plot="scenarios.report:plot",
+        scene="scenarios.scene:MissionScene",
     )
     vehicle(s)
     navigation(s)

@@ -117,6 +117,25 @@ def register(sub: Any) -> None:
         help="inject faults: an OSP (libcosim) scenario file, with cosim's extensions (repeatable)",
     )
     p.add_argument(
+        "--live",
+        nargs="?",
+        const=8765,
+        type=int,
+        metavar="PORT",
+        help="stream the system's Foxglove scene on Foxglove's WebSocket server at ws://127.0.0.1:PORT "
+        "(default 8765; 0 picks a free port) while it runs; the run never waits for a viewer",
+    )
+    p.add_argument(
+        "--images",
+        action="store_true",
+        help="record the camera's view (every camera step) as foxglove.CompressedImage in the recording",
+    )
+    p.add_argument(
+        "--no-scene",
+        action="store_true",
+        help="leave the system's Foxglove scene (3-D frames, bodies, images) out of the recording",
+    )
+    p.add_argument(
         "--no-supervise",
         action="store_true",
         help="run in this process only (a crash of an FMU that is not isolated then ends cosim too)",
@@ -259,6 +278,19 @@ def run_here(args: argparse.Namespace, reporter: Any = None) -> int:
         key = k.strip()
         params[prefix + key if single and not key.startswith(prefix) else key] = v.strip()
     inputs = read_input_csv(args.input, prefix) if args.input else {}
+    master = structure.ssd.master if structure.ssd is not None else None
+    scene = master.scene if master is not None and not args.no_scene else None
+    frames_dir = None
+    if args.images:
+        if "camera" not in structure.components or scene is None:
+            raise UsageError(
+                f"--images records the view of a component named 'camera' through the system's scene; "
+                f"'{args.system}' has {'no camera' if 'camera' not in structure.components else 'no scene'}."
+            )
+        frames_dir = out.with_name(out.stem + ".frames")
+        params.setdefault("camera.save_frames", "true")
+        params.setdefault("camera.save_every", "1")
+        params.setdefault("camera.frame_dir", str(frames_dir))
     record = [
         prefix + r.strip() if single and not r.strip().startswith(prefix) else r.strip()
         for r in args.record.split(",")
@@ -301,15 +333,16 @@ def run_here(args: argparse.Namespace, reporter: Any = None) -> int:
         recorder = CsvRecorder(out, record, args.interval)
     else:
         meta = {"seed": "" if args.seed is None else str(args.seed)}
-        master = structure.ssd.master if structure.ssd is not None else None
         if master is not None and master.plot:
             meta["plot"] = master.plot
         recorder = McapRecorder(out, record, args.interval, meta)
+    observers: list[Observer] = [recorder]
+    if scene is not None or args.live is not None:
+        observers.append(_scene_observer(scene, recorder, args.live))
     text = ""
     try:
-        ex = Execution(
-            structure, options, [recorder] + ([_Announce(reporter)] if reporter is not None else [])
-        )
+        announce: list[Observer] = [_Announce(reporter)] if reporter is not None else []
+        ex = Execution(structure, options, observers + announce)
     except CosimError as e:
         _failed_summary(summary_path, out, e)
         raise
@@ -331,6 +364,10 @@ def run_here(args: argparse.Namespace, reporter: Any = None) -> int:
     finally:
         if progress is not None:
             sys.stderr.write("\n")
+        if frames_dir is not None:  # the frames are in the recording now
+            import shutil
+
+            shutil.rmtree(frames_dir, ignore_errors=True)
         res = getattr(ex, "result", None)
         if res is not None:
             summary = {
@@ -380,6 +417,33 @@ def run_here(args: argparse.Namespace, reporter: Any = None) -> int:
         f"{res.wall_time:.3f} s wall ({res.real_time_factor:.3g}x real time). Recording: {out}"
     )
     return 0
+
+
+def _scene_observer(scene: str | None, recorder: Any, live: int | None) -> Observer:
+    """Make the observer of the Foxglove scene: into the recording, and live with ``--live``."""
+    from ..observers.foxglove import LiveSink, McapSink, SceneObserver
+    from ..observers.mcap import McapRecorder
+
+    if scene is None:
+        raise UsageError(
+            "--live streams the system's Foxglove scene, and this system names none (the cosim:Master "
+            "annotation's scene attribute, docs/ssp-annotations.md)."
+        )
+    sinks: list[Any] = [McapSink(recorder)] if isinstance(recorder, McapRecorder) else []
+    if live is not None:
+        try:
+            sink = LiveSink(live)
+        except Exception as e:
+            raise UsageError(
+                f"--live {live}: Foxglove's WebSocket server cannot start ({e}); give another port."
+            ) from e
+        print(
+            f"Foxglove: open ws://127.0.0.1:{sink.port} (Open connection > Foxglove WebSocket)",
+            file=sys.stderr,
+            flush=True,
+        )
+        sinks.append(sink)
+    return SceneObserver(scene, sinks)
 
 
 class _Announce:

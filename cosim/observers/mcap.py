@@ -138,6 +138,10 @@ class McapRecorder(RecorderBase):
         self._next_flush = 0.0
         self._stream: BinaryIO | None = None
         self._writer: BatchWriter | None = None
+        #: messages of channels other than the components' (Foxglove's schemas), written
+        #: with the next flush: channel -> (log times, records)
+        self._foreign: dict[int, tuple[list[int], list[bytes]]] = {}
+        self._seq: dict[int, int] = {}
 
     def start(self, execution) -> None:  # type: ignore[no-untyped-def]
         """Open the file, write metadata, schemas and channels."""
@@ -311,10 +315,49 @@ class McapRecorder(RecorderBase):
                     pos += len(ecols)
             p.extra_rows.clear()
             parts.append((p.cid, rec.tobytes(), log, p.dtype.itemsize))
-        w.add_chunks(parts + self._fault_parts())
+        w.add_chunks(parts + self._fault_parts() + self._foreign_parts())
         self._k = 0
 
-    def _fault_parts(self) -> list[tuple[int, bytes, NDArray[np.int64], int]]:
+    def add_channel(
+        self, topic: str, schema: tuple[str, str, bytes], message_encoding: str, metadata: Mapping[str, str]
+    ) -> int:
+        """Add a channel of another kind (``schema`` = name, encoding, data); return its id.
+
+        Call it from an observer's ``start``, after this recorder's; messages are given to
+        :meth:`log` and written with the component channels' next chunk.
+        """
+        if self._writer is None:
+            raise RuntimeError("the recorder has not started")
+        sid = self._writer.add_schema(*schema)
+        cid = self._writer.add_channel(topic, message_encoding, sid, dict(metadata))
+        self._foreign[cid] = ([], [])
+        self._seq[cid] = 0
+        return cid
+
+    def log(self, channel: int, log_time_ns: int, data: bytes) -> None:
+        """Queue one message of a channel made by :meth:`add_channel`."""
+        import struct
+
+        times, recs = self._foreign[channel]
+        seq = self._seq[channel]
+        self._seq[channel] = seq + 1
+        head = struct.pack("<BQHIQQ", 0x05, 22 + len(data), channel, seq, log_time_ns, log_time_ns)
+        recs.append(head + data)
+        times.append(log_time_ns)
+
+    def _foreign_parts(self) -> list[tuple[int, bytes, NDArray[np.int64], Any]]:
+        out = []
+        for cid, (times, recs) in self._foreign.items():
+            if not recs:
+                continue
+            sizes = np.fromiter((len(r) for r in recs), dtype=np.int64, count=len(recs))
+            offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+            out.append((cid, b"".join(recs), np.array(times, dtype=np.int64), offsets))
+            times.clear()
+            recs.clear()
+        return out
+
+    def _fault_parts(self) -> list[tuple[int, bytes, NDArray[np.int64], Any]]:
         """Return the fault events applied since the last flush, as JSON messages on ``/faults``."""
         if self._faults_cid is None:
             return []
@@ -339,6 +382,7 @@ class McapRecorder(RecorderBase):
             return
         try:
             self.flush()
+            self._writer.add_chunks(self._foreign_parts())  # logged after the last sample
             if self._faults_cid is not None:
                 self._writer.add_chunks(self._fault_parts())
                 self._writer.add_metadata("faults", {"events": json.dumps(self.execution.fault_log)})

@@ -101,10 +101,11 @@ class BatchWriter:
         """Write ``len(log_times)`` Message records of one channel, each ``record_size`` bytes."""
         self.add_chunks([(channel_id, records, log_times, record_size)])
 
-    def add_chunks(self, parts: list[tuple[int, bytes, NDArray[np.int64], int]]) -> None:
+    def add_chunks(self, parts: list[tuple[int, bytes, NDArray[np.int64], Any]]) -> None:
         """Write the Message records of several channels as one chunk, with an index per channel.
 
-        ``parts`` holds (channel, serialized records, their log times, bytes per record).
+        ``parts`` holds (channel, serialized records, their log times, bytes per record): an
+        int for records of one size, or an array of each record's offset in the bytes.
         """
         parts = [p for p in parts if len(p[2])]
         if not parts:
@@ -129,7 +130,10 @@ class BatchWriter:
             n = len(log_times)
             index = np.empty(n, dtype=[("t", "<u8"), ("o", "<u8")])
             index["t"] = log_times
-            index["o"] = np.uint64(pos) + np.arange(n, dtype=np.uint64) * np.uint64(record_size)
+            if isinstance(record_size, np.ndarray):
+                index["o"] = np.uint64(pos) + record_size.astype(np.uint64)
+            else:
+                index["o"] = np.uint64(pos) + np.arange(n, dtype=np.uint64) * np.uint64(record_size)
             by.setdefault(cid, []).append(index)
             pos += len(recs)
             self.counts[cid] += n

@@ -149,7 +149,7 @@ def _hint(v: str | None) -> float | None:
 
 def master_settings(annotations: tuple[Annotation, ...], where: str) -> MasterSettings:
     """Return the master settings found in cosim's annotations or those of other tools."""
-    base = algo = stop = summary = plot = tol = None
+    base = algo = stop = summary = plot = scene = tol = None
     for e in _elements(annotations, {OSP_TYPE, OSP_OLD_TYPE, VICO_TYPE}):
         tag = local(e.tag)
         if tag == "FixedStepAlgorithm" and e.get("baseStepSize"):
@@ -183,13 +183,14 @@ def master_settings(annotations: tuple[Annotation, ...], where: str) -> MasterSe
         stop = e.get("stopWhen") or stop
         summary = e.get("summary") or summary
         plot = e.get("plot") or plot
-        for attr, hook in (("summary", summary), ("plot", plot)):
+        scene = e.get("scene") or scene
+        for attr, hook in (("summary", summary), ("plot", plot), ("scene", scene)):
             if hook is not None and not re.fullmatch(r"[A-Za-z_][\w.]*:[A-Za-z_]\w*", hook):
                 raise SspError(
                     f"{where}: the cosim:Master {attr}='{hook}' must name a Python function as "
                     "'package.module:function'."
                 )
-    return MasterSettings(base, tol, algo, stop, summary, plot)
+    return MasterSettings(base, tol, algo, stop, summary, plot, scene)
 
 
 def connector_contract(annotations: tuple[Annotation, ...], where: str) -> Contract | None:

@@ -220,6 +220,8 @@ class MasterSettings:
     summary: str | None = None
     #: ``module:function`` that ``cosim plot`` calls to draw a recording of this system
     plot: str | None = None
+    #: ``module:Class`` of the system's Foxglove scene (:mod:`cosim.observers.foxglove`)
+    scene: str | None = None
 
 
 @dataclass(frozen=True)

@@ -180,7 +180,9 @@ def test_a_stopped_campaign_resumes_without_rerunning_a_finished_case(tmp_path, 
     with pytest.raises(InputError, match="--resume"):
         run(c, tmp_path / "out", workers=1, progress=False)
     second: list[str] = []
-    run(c, tmp_path / "out", workers=2, resume=True, progress=False, on_row=lambda r: second.append(r["case"]))  # noqa: E501
+    run(
+        c, tmp_path / "out", workers=2, resume=True, progress=False, on_row=lambda r: second.append(r["case"])
+    )
     assert not set(first) & set(second)
     t = read_results(tmp_path / "out")
     assert sorted(t["case"].to_pylist()) == sorted(x["case"] for x in cases(c))  # once each

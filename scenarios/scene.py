@@ -1,0 +1,507 @@
+"""The mission in Foxglove's 3-D panel: frames, bodies, tracks, the camera's view and phase log.
+
+The scene of every mission scenario (``<cosim:Master scene="scenarios.scene:MissionScene"/>``),
+run by :class:`cosim.observers.foxglove.SceneObserver` into the recording and to
+``cosim run --live``. Topics:
+
+``/tf`` (``foxglove.FrameTransforms``), every base step
+    ``ned`` -> ``vehicle`` (the truth pose from the hydrodynamics) and ``ned`` ->
+    ``vehicle_ins`` (the INS estimate) in every message; ``vehicle`` -> ``cup`` (the arm
+    FMU's end effector), the arm's link frames and ``ned`` -> ``starfish`` whenever they
+    move; the fixed frames (``display`` -> ``ned``, ``vehicle`` -> ``arm_base``,
+    ``vehicle`` -> ``camera``) once a second. ``display`` is Foxglove's z-up root (a half
+    turn of NED about north), so the vehicle (FRD) is upright and north is +x.
+``/scene`` (``foxglove.SceneUpdate``)
+    the hull and thrusters, the arm links and cup, the starfish, the basket, the seabed
+    patch, the descent weight (deleted when it is dropped), the camera frustum and light
+    cone, a label with the mission phase: at the start, every 10 s and on a phase change;
+    the truth and INS tracks and the commanded waypoints as line-strip segments every 5 s.
+``/camera/image`` (``foxglove.CompressedImage``) and ``/camera/annotations``
+    the camera FMU's frames (PNG) while it saves them (``camera.save_frames``, every
+    ``camera.save_every``-th step), with the detection drawn as a circle.
+``/log`` (``foxglove.Log``)
+    one line per phase transition and on a failure.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time as _time
+from pathlib import Path
+from typing import Any
+
+import foxglove.messages as fm
+import numpy as np
+
+from components.arm_control import ArmGeometry
+from components.mission import FAILURES, Phase
+from components.thrusters import DEFAULT_GEOMETRY
+from cosim.observers.foxglove import DISPLAY_TO_NED
+
+__all__ = ["MissionScene", "euler_quaternion"]
+
+
+def euler_quaternion(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
+    """Return the quaternion (x, y, z, w) of the ZYX Euler angles (body to NED)."""
+    cf, sf = math.cos(phi / 2), math.sin(phi / 2)
+    ct, st = math.cos(theta / 2), math.sin(theta / 2)
+    cp, sp = math.cos(psi / 2), math.sin(psi / 2)
+    return (
+        sf * ct * cp - cf * st * sp,
+        cf * st * cp + sf * ct * sp,
+        cf * ct * sp - sf * st * cp,
+        cf * ct * cp + sf * st * sp,
+    )
+
+
+def _q(x: float, y: float, z: float, w: float) -> fm.Quaternion:
+    return fm.Quaternion(x=x, y=y, z=z, w=w)
+
+
+def _v(x: float, y: float, z: float) -> fm.Vector3:
+    return fm.Vector3(x=float(x), y=float(y), z=float(z))
+
+
+def _p(x: float, y: float, z: float) -> fm.Point3:
+    return fm.Point3(x=float(x), y=float(y), z=float(z))
+
+
+def _c(r: float, g: float, b: float, a: float = 1.0) -> fm.Color:
+    return fm.Color(r=r, g=g, b=b, a=a)
+
+
+def _pose(x: float = 0.0, y: float = 0.0, z: float = 0.0, q: tuple[float, ...] = (0, 0, 0, 1)) -> fm.Pose:
+    return fm.Pose(position=_v(x, y, z), orientation=_q(*q))
+
+
+def _ts(t: float) -> fm.Timestamp:
+    ns = round(t * 1e9)
+    return fm.Timestamp(sec=ns // 1_000_000_000, nsec=ns % 1_000_000_000)
+
+
+def _about_y(a: float) -> tuple[float, float, float, float]:
+    return (0.0, math.sin(a / 2), 0.0, math.cos(a / 2))
+
+
+def _yaw_pitch(yaw: float, pitch: float) -> tuple[float, float, float, float]:
+    """Return the quaternion of a turn about z by ``yaw`` followed by one about y by ``pitch``."""
+    c1, s1 = math.cos(yaw / 2), math.sin(yaw / 2)
+    cy, sy = math.cos(pitch / 2), math.sin(pitch / 2)
+    return (-s1 * sy, c1 * sy, s1 * cy, c1 * cy)
+
+
+def _z_to(d: tuple[float, float, float]) -> tuple[float, float, float, float]:
+    """Return the quaternion turning +z onto the unit vector ``d``."""
+    z = d[2]
+    axis = np.cross((0.0, 0.0, 1.0), d)
+    s = float(np.linalg.norm(axis))
+    if s < 1e-12:
+        return (0, 0, 0, 1) if z > 0 else (1, 0, 0, 0)
+    ang = math.atan2(s, z)
+    ax = axis / s * math.sin(ang / 2)
+    return (float(ax[0]), float(ax[1]), float(ax[2]), math.cos(ang / 2))
+
+
+class MissionScene:
+    """The mission's Foxglove scene, made from the signals of a running execution."""
+
+    #: the rates (s) of what is not sent every step; the vehicle's truth pose is. Foxglove
+    #: interpolates transforms between their samples, so the arm and the INS ghost move
+    #: smoothly at these rates, and the recording grows by less than a tenth
+    MOVING_EVERY = 0.5  # the INS estimate, and the arm and the starfish while they move
+    FIXED_EVERY = 10.0  # the fixed frames
+    STATIC_EVERY = 30.0  # the bodies again (for a viewer that joins late, or a seek)
+    TRACK_EVERY = 10.0  # a segment of the tracks (one point a second)
+
+    topics = {
+        "/tf": fm.FrameTransforms,
+        "/scene": fm.SceneUpdate,
+        "/camera/image": fm.CompressedImage,
+        "/camera/annotations": fm.ImageAnnotations,
+        "/log": fm.Log,
+    }
+
+    def __init__(self, execution: Any) -> None:
+        self.ex = execution
+        s = execution.structure
+        self.has = {
+            c: c in s.components for c in ("hydrodynamics", "ins", "arm", "mission", "camera", "ocean")
+        }
+        names: list[str] = []
+
+        def want(comp: str, *vars_: str) -> None:
+            if self.has.get(comp):
+                names.extend(f"{comp}.{v}" for v in vars_)
+
+        want("hydrodynamics", "eta.x", "eta.y", "eta.z", "eta.phi", "eta.theta", "eta.psi")
+        want("ins", "eta_hat.x", "eta_hat.y", "eta_hat.z", "eta_hat.phi", "eta_hat.theta", "eta_hat.psi")
+        want("arm", "q[1]", "q[2]", "q[3]", "ee_body.x", "ee_body.y", "ee_body.z")
+        want("arm", "object.x", "object.y", "object.z", "grasped", "in_basket")
+        want("mission", "phase", "failure", "release_weight", "wp.x", "wp.y", "wp.z")
+        want("camera", "detected", "pixel.u", "pixel.v", "area_px")
+        self.index = {n: i for i, n in enumerate(names)}
+        self.read = execution.reader([s.port(n) for n in names])
+
+        def param(name: str, default: float) -> float:
+            comp = name.split(".")[0]
+            if not self.has.get(comp):
+                return default
+            try:
+                return float(execution.reader([s.port(name)])()[0])
+            except Exception:
+                return default
+
+        self.geometry = ArmGeometry()
+        self.arm_base = (param("arm.base.x", 0.45), param("arm.base.y", 0.0), param("arm.base.z", 0.3))
+        self.basket = (param("arm.basket.x", 1.25), param("arm.basket.y", 0.3), param("arm.basket.z", 0.55))
+        self.mount = (
+            param("camera.mount.x", 0.3),
+            param("camera.mount.y", 0.0),
+            param("camera.mount.z", 0.35),
+        )
+        self.hfov = math.radians(param("camera.hfov", 55.0))
+        self.light = math.radians(param("camera.light_half_angle", 30.0))
+        self.aspect = param("camera.height", 96.0) / max(param("camera.width", 128.0), 1.0)
+        self.seafloor = param("ocean.seafloor_depth", 6000.0)
+        self.frames = self._frame_source()
+        self._last: dict[str, tuple[float, ...]] = {}
+        self._next_static = -math.inf
+        self._next_fixed = -math.inf
+        self._next_moving = -math.inf
+        self._next_track = execution.start_time + self.TRACK_EVERY
+        self._track: dict[str, list[tuple[float, ...]]] = {"truth": [], "ins": [], "wp": []}
+        self._track_t = -math.inf
+        self._segment = 0
+        self._phase: int | None = None
+        self._failure = 0
+        self._weight = True
+        self._site: tuple[float, float] | None = None
+
+    # -- where the camera's frames are --------------------------------------------------
+
+    def _frame_source(self) -> tuple[Path, str, int] | None:
+        """Find the camera's PNG frames if it saves them: (folder, name prefix, every)."""
+        if not self.has.get("camera"):
+            return None
+        s = self.ex.structure
+        try:
+            if not self.ex.reader([s.port("camera.save_frames")])()[0]:
+                return None
+            every = int(self.ex.reader([s.port("camera.save_every")])()[0])
+            v = s.port("camera.frame_dir").variable
+            folder = self.ex.slaves["camera"].get_values("String", [v.value_reference])[0]
+        except Exception:
+            return None
+        # the camera saves its k-th frame (k = 0, 1, ... one per camera step) when k % every
+        # == 0 and it sees the seabed; files older than this run are not its frames
+        self._last_frame = -1
+        self._h_camera = self.ex.grid.h0 * self.ex.decimations["camera"]
+        self._wall0 = _time.time() - 1.0
+        return Path(folder), "camera", max(every, 1)
+
+    # -- the messages --------------------------------------------------------------------
+
+    def step(self, tick: int, time: float) -> list[tuple[str, Any]]:
+        """Return the messages after base step ``tick`` (at ``time``)."""
+        v = self.read()
+        ix = self.index
+        g = lambda n: float(v[ix[n]])  # noqa: E731
+        ts = _ts(time)
+        out: list[tuple[str, Any]] = []
+        tfs: list[fm.FrameTransform] = []
+
+        def tf(parent: str, child: str, t: tuple[float, float, float], q: tuple[float, ...]) -> None:
+            tfs.append(
+                fm.FrameTransform(
+                    timestamp=ts,
+                    parent_frame_id=parent,
+                    child_frame_id=child,
+                    translation=_v(*t),
+                    rotation=_q(*q),
+                )
+            )
+
+        def changed(key: str, value: tuple[float, ...]) -> bool:
+            old = self._last.get(key)
+            if old is not None and max(abs(a - b) for a, b in zip(old, value, strict=True)) < 1e-6:
+                return False
+            self._last[key] = value
+            return True
+
+        fixed = time >= self._next_fixed - 1e-9
+        if fixed:
+            self._next_fixed = time + self.FIXED_EVERY
+            tf("display", "ned", (0.0, 0.0, 0.0), DISPLAY_TO_NED)
+        moving = time >= self._next_moving - 1e-9
+        if moving:
+            self._next_moving = time + self.MOVING_EVERY
+        if self.has["hydrodynamics"]:
+            eta = tuple(g(f"hydrodynamics.eta.{k}") for k in ("x", "y", "z", "phi", "theta", "psi"))
+            tf("ned", "vehicle", eta[:3], euler_quaternion(*eta[3:]))
+            if self._site is None:
+                self._site = (eta[0], eta[1])
+            if fixed:
+                tf("vehicle", "camera", self.mount, (0, 0, 0, 1))
+        if self.has["ins"] and moving:
+            est = tuple(g(f"ins.eta_hat.{k}") for k in ("x", "y", "z", "phi", "theta", "psi"))
+            tf("ned", "vehicle_ins", est[:3], euler_quaternion(*est[3:]))
+        if self.has["arm"]:
+            q = (g("arm.q[1]"), g("arm.q[2]"), g("arm.q[3]"))
+            ee = (g("arm.ee_body.x"), g("arm.ee_body.y"), g("arm.ee_body.z"))
+            if fixed:
+                tf("vehicle", "arm_base", self.arm_base, (0, 0, 0, 1))
+            if (moving and changed("arm", q + ee)) or fixed:
+                # the upper arm: the shoulder's yaw, then its pitch (z then y)
+                tf("arm_base", "arm_upper", (0.0, 0.0, 0.0), _yaw_pitch(q[0], -q[1]))
+                tf("arm_upper", "arm_forearm", (self.geometry.l1, 0.0, 0.0), _about_y(-q[2]))
+                # the cup where the arm FMU says it is, oriented with the forearm
+                tf("vehicle", "cup", ee, _yaw_pitch(q[0], -(q[1] + q[2])))
+            obj = (g("arm.object.x"), g("arm.object.y"), g("arm.object.z"))
+            if (moving and changed("starfish", obj)) or fixed:
+                tf("ned", "starfish", obj, (0, 0, 0, 1))
+        if tfs:
+            out.append(("/tf", fm.FrameTransforms(transforms=tfs)))
+        out += self._mission(time, ts, g)
+        out += self._scene(time, ts, g)
+        out += self._images(time, ts, g)
+        return out
+
+    def _mission(self, time: float, ts: fm.Timestamp, g: Any) -> list[tuple[str, Any]]:
+        if not self.has["mission"]:
+            return []
+        out: list[tuple[str, Any]] = []
+        phase = round(g("mission.phase"))
+        failure = round(g("mission.failure"))
+        if phase != self._phase:
+            prev = Phase.NAMES.get(self._phase, "start") if self._phase is not None else "start"
+            name = Phase.NAMES.get(phase, str(phase))
+            msg = f"phase {name} (after {prev}) at t = {time:.1f} s"
+            out.append(("/log", fm.Log(timestamp=ts, level=fm.LogLevel.Info, message=msg, name="mission")))
+            self._phase = phase
+            out.append(("/scene", fm.SceneUpdate(entities=[self._label(ts)])))
+        if failure and failure != self._failure:
+            reason = FAILURES.get(failure) or f"timeout of phase {Phase.NAMES.get(failure, failure)}"
+            msg = f"mission failed: {reason} (code {failure}) at t = {time:.1f} s"
+            out.append(("/log", fm.Log(timestamp=ts, level=fm.LogLevel.Error, message=msg, name="mission")))
+            self._failure = failure
+            out.append(("/scene", fm.SceneUpdate(entities=[self._label(ts)])))
+        if self._weight and g("mission.release_weight") > 0.5:
+            self._weight = False
+            out.append(
+                (
+                    "/log",
+                    fm.Log(
+                        timestamp=ts, level=fm.LogLevel.Info, message="descent weight dropped", name="mission"
+                    ),
+                )
+            )
+            dele = fm.SceneEntityDeletion(
+                timestamp=ts, type=fm.SceneEntityDeletionType.MatchingId, id="weight"
+            )
+            out.append(("/scene", fm.SceneUpdate(deletions=[dele])))
+        return out
+
+    def _scene(self, time: float, ts: fm.Timestamp, g: Any) -> list[tuple[str, Any]]:
+        out: list[tuple[str, Any]] = []
+        entities: list[fm.SceneEntity] = []
+        if time >= self._next_static:
+            self._next_static = time + self.STATIC_EVERY
+            entities += self._bodies(ts)
+        # tracks: a segment every TRACK_EVERY s, one point a second
+        if self.has["hydrodynamics"] and (not self._track["truth"] or time >= self._track_t + 1.0):
+            self._track_t = time
+            self._track["truth"].append(tuple(g(f"hydrodynamics.eta.{k}") for k in "xyz"))
+            if self.has["ins"]:
+                self._track["ins"].append(tuple(g(f"ins.eta_hat.{k}") for k in "xyz"))
+            if self.has["mission"]:
+                wp = tuple(g(f"mission.wp.{k}") for k in "xyz")
+                if (
+                    not self._track["wp"]
+                    or max(abs(a - b) for a, b in zip(wp, self._track["wp"][-1], strict=True)) > 0.05
+                ):
+                    self._track["wp"].append(wp)
+        if time >= self._next_track:
+            self._next_track = time + self.TRACK_EVERY
+            entities += self._segments(ts)
+        if entities:
+            out.append(("/scene", fm.SceneUpdate(entities=entities)))
+        return out
+
+    def _segments(self, ts: fm.Timestamp) -> list[fm.SceneEntity]:
+        colours = {"truth": _c(0.1, 0.8, 0.2), "ins": _c(1.0, 0.5, 0.0), "wp": _c(0.3, 0.5, 1.0, 0.8)}
+        out = []
+        k = self._segment
+        self._segment += 1
+        for name, pts in self._track.items():
+            if len(pts) < 2:
+                continue
+            line = fm.LinePrimitive(
+                type=fm.LinePrimitiveLineType.LineStrip,
+                pose=_pose(),
+                thickness=0.05 if name != "wp" else 0.03,
+                points=[_p(*p) for p in pts],
+                color=colours[name],
+            )
+            out.append(fm.SceneEntity(timestamp=ts, frame_id="ned", id=f"track_{name}_{k}", lines=[line]))
+            self._track[name] = pts[-1:]  # the next segment starts where this one ends
+        return out
+
+    def _bodies(self, ts: fm.Timestamp) -> list[fm.SceneEntity]:
+        ent = []
+        hull = fm.CubePrimitive(
+            pose=_pose(0.0, 0.0, 0.05), size=_v(1.6, 0.8, 0.5), color=_c(1.0, 0.8, 0.1, 0.9)
+        )
+        thr = []
+        for pos, d in DEFAULT_GEOMETRY:
+            thr.append(
+                fm.CylinderPrimitive(
+                    pose=_pose(*pos, q=_z_to(d)),
+                    size=_v(0.12, 0.12, 0.18),
+                    bottom_scale=1.0,
+                    top_scale=1.0,
+                    color=_c(0.2, 0.2, 0.2),
+                )
+            )
+        ent.append(fm.SceneEntity(timestamp=ts, frame_id="vehicle", id="hull", cubes=[hull], cylinders=thr))
+        ent.append(self._label(ts))
+        if self._weight and self.has["mission"]:
+            w = fm.SpherePrimitive(
+                pose=_pose(0.0, 0.0, 0.6), size=_v(0.3, 0.3, 0.3), color=_c(0.4, 0.4, 0.45)
+            )
+            ent.append(fm.SceneEntity(timestamp=ts, frame_id="vehicle", id="weight", spheres=[w]))
+        if self.has["arm"]:
+            geo = self.geometry
+            grey = _c(0.75, 0.75, 0.8)
+            up = fm.CylinderPrimitive(
+                pose=_pose(geo.l1 / 2, q=_z_to((1.0, 0.0, 0.0))),
+                size=_v(0.06, 0.06, geo.l1),
+                bottom_scale=1.0,
+                top_scale=1.0,
+                color=grey,
+            )
+            fore = fm.CylinderPrimitive(
+                pose=_pose(geo.l2 / 2, q=_z_to((1.0, 0.0, 0.0))),
+                size=_v(0.05, 0.05, geo.l2),
+                bottom_scale=1.0,
+                top_scale=1.0,
+                color=grey,
+            )
+            ent.append(fm.SceneEntity(timestamp=ts, frame_id="arm_upper", id="arm_upper", cylinders=[up]))
+            ent.append(
+                fm.SceneEntity(timestamp=ts, frame_id="arm_forearm", id="arm_forearm", cylinders=[fore])
+            )
+            cup = fm.CylinderPrimitive(
+                pose=_pose(),
+                size=_v(0.06, 0.06, 0.04),
+                bottom_scale=1.0,
+                top_scale=0.6,
+                color=_c(0.1, 0.4, 0.9),
+            )
+            ent.append(fm.SceneEntity(timestamp=ts, frame_id="cup", id="cup", cylinders=[cup]))
+            ent.append(fm.SceneEntity(timestamp=ts, frame_id="starfish", id="starfish", triangles=[_star()]))
+            b = fm.CubePrimitive(
+                pose=_pose(*self.basket), size=_v(0.3, 0.3, 0.2), color=_c(0.6, 0.4, 0.2, 0.5)
+            )
+            ent.append(fm.SceneEntity(timestamp=ts, frame_id="vehicle", id="basket", cubes=[b]))
+        if self._site is not None:
+            x, y = self._site
+            bed = fm.CubePrimitive(
+                pose=_pose(x, y, self.seafloor + 0.05),
+                size=_v(400.0, 400.0, 0.1),
+                color=_c(0.45, 0.38, 0.3, 1.0),
+            )
+            ent.append(fm.SceneEntity(timestamp=ts, frame_id="ned", id="seabed", cubes=[bed]))
+        if self.has["camera"]:
+            ent.append(fm.SceneEntity(timestamp=ts, frame_id="camera", id="camera_view", lines=self._view()))
+        return ent
+
+    def _label(self, ts: fm.Timestamp) -> fm.SceneEntity:
+        """Label the hull with the mission phase (and failure)."""
+        phase = Phase.NAMES.get(self._phase, "") if self._phase is not None else ""
+        label = phase + (f" - FAILED: {FAILURES.get(self._failure, self._failure)}" if self._failure else "")
+        text = fm.TextPrimitive(
+            pose=_pose(0.0, 0.0, -1.0),
+            billboard=True,
+            font_size=14.0,
+            scale_invariant=True,
+            color=_c(1, 1, 1),
+            text=label,
+        )
+        return fm.SceneEntity(timestamp=ts, frame_id="vehicle", id="label", texts=[text])
+
+    def _view(self) -> list[fm.LinePrimitive]:
+        d = 3.0  # m: drawn to the survey altitude
+        hx = math.tan(self.hfov / 2) * d
+        hy = hx * self.aspect
+        corners = [(hx, hy, d), (hx, -hy, d), (-hx, -hy, d), (-hx, hy, d)]
+        pts: list[fm.Point3] = []
+        for c in corners:
+            pts += [_p(0, 0, 0), _p(*c)]
+        for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
+            pts += [_p(*a), _p(*b)]
+        frustum = fm.LinePrimitive(
+            type=fm.LinePrimitiveLineType.LineList,
+            pose=_pose(),
+            thickness=0.02,
+            points=pts,
+            color=_c(0.9, 0.9, 0.9, 0.8),
+        )
+        r = math.tan(self.light) * d
+        ring = [_p(r * math.cos(a), r * math.sin(a), d) for a in np.linspace(0, 2 * math.pi, 25)]
+        cone = fm.LinePrimitive(
+            type=fm.LinePrimitiveLineType.LineStrip,
+            pose=_pose(),
+            thickness=0.02,
+            points=ring,
+            color=_c(1.0, 1.0, 0.6, 0.7),
+        )
+        return [frustum, cone]
+
+    def _images(self, time: float, ts: fm.Timestamp, g: Any) -> list[tuple[str, Any]]:
+        if self.frames is None:
+            return []
+        folder, prefix, every = self.frames
+        c = round((time - self.ex.start_time) / self._h_camera) - 1  # the frame of the step just done
+        path = None
+        for k in (c, c - 1):
+            if k > self._last_frame and k % every == 0:
+                cand = folder / f"{prefix}_{k:06d}.png"
+                try:
+                    if os.stat(cand).st_mtime >= self._wall0:
+                        path, self._last_frame = cand, k
+                        break
+                except OSError:
+                    continue
+        if path is None:
+            return []
+        img = fm.CompressedImage(timestamp=ts, frame_id="camera", data=path.read_bytes(), format="png")
+        out: list[tuple[str, Any]] = [("/camera/image", img)]
+        if g("camera.detected") > 0.5:
+            d = 2.0 * math.sqrt(max(g("camera.area_px"), 1.0) / math.pi)
+            circle = fm.CircleAnnotation(
+                timestamp=ts,
+                position=fm.Point2(x=g("camera.pixel.u"), y=g("camera.pixel.v")),
+                diameter=d,
+                thickness=1.5,
+                fill_color=_c(0, 0, 0, 0),
+                outline_color=_c(0.1, 1.0, 0.2),
+            )
+            out.append(("/camera/annotations", fm.ImageAnnotations(circles=[circle])))
+        else:
+            out.append(("/camera/annotations", fm.ImageAnnotations()))
+        return out
+
+
+def _star(radius: float = 0.1, inner: float = 0.035, arms: int = 5) -> fm.TriangleListPrimitive:
+    """Return a flat five-armed star (the starfish), in its own frame, as triangles."""
+    pts = []
+    for k in range(arms):
+        a0 = 2 * math.pi * k / arms
+        a1 = a0 + math.pi / arms
+        a_1 = a0 - math.pi / arms
+        tip = _p(radius * math.cos(a0), radius * math.sin(a0), 0.0)
+        left = _p(inner * math.cos(a_1), inner * math.sin(a_1), 0.0)
+        right = _p(inner * math.cos(a1), inner * math.sin(a1), 0.0)
+        pts += [_p(0, 0, 0), left, tip, _p(0, 0, 0), tip, right]
+    return fm.TriangleListPrimitive(pose=_pose(), points=pts, color=_c(1.0, 0.45, 0.2))

@@ -1,0 +1,261 @@
+"""The grasp in Foxglove's schemas: the recording read back with the standard decoders
+(mcap + mcap-protobuf-support), checked against the components' own channels, and the live
+server reached by a WebSocket client on loopback."""
+
+import base64
+import json
+import math
+import os
+import struct
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from conftest import REPO
+
+from components.frames import rotation
+from cosim.cli.build import pack_scenario
+from cosim.cli.main import main
+from cosim.observers.mcap import read_mcap
+
+pytest.importorskip("foxglove")
+mcap_protobuf = pytest.importorskip("mcap_protobuf.decoder")
+
+
+@pytest.fixture(scope="module")
+def grasp_ssp(product_fmus, tmp_path_factory):
+    fmu_dir = next(iter(product_fmus.values())).parent
+    return pack_scenario(REPO / "scenarios" / "grasp", fmu_dir, tmp_path_factory.mktemp("fg") / "grasp.ssp")
+
+
+@pytest.fixture(scope="module")
+def grasp_fox(grasp_ssp, tmp_path_factory):
+    out = tmp_path_factory.mktemp("fg_run") / "grasp.mcap"
+    assert main(["--quiet", "run", str(grasp_ssp), "--seed", "1", "-o", str(out), "--images"]) == 0
+    from mcap.reader import make_reader
+
+    topics: dict[str, list] = {}
+    with open(out, "rb") as f:
+        reader = make_reader(f, decoder_factories=[mcap_protobuf.DecoderFactory()])
+        for schema, channel, message, decoded in reader.iter_decoded_messages(
+            topics=["/tf", "/scene", "/camera/image", "/camera/annotations", "/log"]
+        ):
+            topics.setdefault(channel.topic, []).append((message.log_time, schema.name, decoded))
+    return read_mcap(out), topics, out
+
+
+def _frames(topics, child):
+    """(time, translation, quaternion) of every transform to ``child``."""
+    out = []
+    for t, _, msg in topics["/tf"]:
+        for tf in msg.transforms:
+            if tf.child_frame_id == child:
+                stamp = tf.timestamp.seconds + tf.timestamp.nanos * 1e-9
+                assert stamp == pytest.approx(t * 1e-9, abs=1e-9)
+                r, q = tf.translation, tf.rotation
+                out.append(
+                    (stamp, np.array([r.x, r.y, r.z]), np.array([q.x, q.y, q.z, q.w]), tf.parent_frame_id)
+                )
+    return out
+
+
+def _matrix(q):
+    x, y, z, w = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def test_the_schemas_are_foxgloves(grasp_fox):
+    _, topics, _ = grasp_fox
+    names = {topic: {s for _, s, _ in msgs} for topic, msgs in topics.items()}
+    assert names["/tf"] == {"foxglove.FrameTransforms"}
+    assert names["/scene"] == {"foxglove.SceneUpdate"}
+    assert names["/camera/image"] == {"foxglove.CompressedImage"}
+    assert names["/log"] == {"foxglove.Log"}
+
+
+def test_the_vehicle_frame_is_the_truth_pose_at_every_step(grasp_fox):
+    rec, topics, _ = grasp_fox
+    h = rec.channels["hydrodynamics"]
+    frames = _frames(topics, "vehicle")
+    times = np.array([f[0] for f in frames])
+    # one per base step, from the start to the end
+    assert len(frames) >= len(h.time)
+    np.testing.assert_allclose(np.diff(times), 0.1, atol=1e-6)
+    by_time = {round(t, 6): i for i, t in enumerate(h.time)}
+    checked = 0
+    for t, xyz, q, parent in frames:
+        i = by_time.get(round(t, 6))
+        if i is None:
+            continue
+        assert parent == "ned"
+        truth = [h.values[f"eta.{k}"][i] for k in "xyz"]
+        np.testing.assert_array_equal(xyz, truth)
+        r = rotation(*(h.values[f"eta.{k}"][i] for k in ("phi", "theta", "psi")))
+        np.testing.assert_allclose(_matrix(q), r, atol=1e-12)
+        checked += 1
+    assert checked >= len(h.time) - 1
+
+
+def test_the_display_frame_makes_ned_upright(grasp_fox):
+    _, topics, _ = grasp_fox
+    (t, _, q, parent) = _frames(topics, "ned")[0]
+    assert parent == "display" and t == 0.0
+    m = _matrix(q)
+    np.testing.assert_allclose(m @ [0, 0, 1], [0, 0, -1], atol=1e-15)  # down is down on screen
+    np.testing.assert_allclose(m @ [1, 0, 0], [1, 0, 0], atol=1e-15)  # north is +x
+
+
+def test_the_cup_frame_is_the_arm_fmus_cup_and_the_starfish_follows_it(grasp_fox):
+    rec, topics, _ = grasp_fox
+    arm, h = rec.channels["arm"], rec.channels["hydrodynamics"]
+    at = {round(t, 6): i for i, t in enumerate(arm.time)}
+    cups = _frames(topics, "cup")
+    assert len(cups) > 50  # the arm moves through the grasp
+    for t, xyz, _, parent in cups:
+        i = at[round(t, 6)]
+        assert parent == "vehicle"
+        np.testing.assert_array_equal(xyz, [arm.values[f"ee_body.{k}"][i] for k in "xyz"])
+    stars = _frames(topics, "starfish")
+    held = []
+    for t, xyz, _, _ in stars:
+        i = at[round(t, 6)]
+        np.testing.assert_array_equal(xyz, [arm.values[f"object.{k}"][i] for k in "xyz"])
+        if arm.values["grasped"][i]:
+            eta = [h.values[f"eta.{k}"][i] for k in ("x", "y", "z", "phi", "theta", "psi")]
+            cup_world = np.array(eta[:3]) + rotation(*eta[3:]) @ [
+                arm.values[f"ee_body.{k}"][i] for k in "xyz"
+            ]
+            held.append((xyz, cup_world))
+    assert len(held) > 10
+    gaps = [np.linalg.norm(a - b) for a, b in held]
+    assert max(gaps) < 0.1  # held under the cup
+    assert np.linalg.norm(held[-1][0] - held[0][0]) > 0.3  # and carried with it to the basket
+
+
+def test_the_scene_has_the_bodies_and_the_tracks(grasp_fox):
+    _, topics, _ = grasp_fox
+    ids = {e.id for _, _, m in topics["/scene"] for e in m.entities}
+    for name in (
+        "hull",
+        "arm_upper",
+        "arm_forearm",
+        "cup",
+        "starfish",
+        "basket",
+        "seabed",
+        "camera_view",
+        "label",
+    ):
+        assert name in ids
+    assert any(i.startswith("track_truth_") for i in ids) and any(i.startswith("track_ins_") for i in ids)
+    star = next(e for _, _, m in topics["/scene"] for e in m.entities if e.id == "starfish")
+    assert star.frame_id == "starfish" and len(star.triangles[0].points) == 30  # five arms
+
+
+def test_the_phase_log_follows_the_mission(grasp_fox):
+    _, topics, out = grasp_fox
+    lines = [m.message for _, _, m in topics["/log"] if m.message.startswith("phase ")]
+    phases = [line.split()[1] for line in lines]
+    summary = json.loads(out.with_name("grasp.summary.json").read_text())
+    expected = [p["name"] for p in summary["phases"]]
+    # the summary's last phase ("done") is entered at the step the run stops, after the last sample
+    assert phases == expected or phases == expected[:-1], (phases, expected)
+
+
+def test_the_camera_images_decode_to_the_cameras_size(grasp_fox, tmp_path):
+    from PIL import Image
+
+    _, topics, out = grasp_fox
+    images = topics["/camera/image"]
+    assert len(images) > 100  # the camera renders near the seabed, a frame a step
+    for _, _, m in images[:: max(1, len(images) // 10)]:
+        assert m.format == "png" and m.frame_id == "camera"
+        img = Image.open(__import__("io").BytesIO(m.data))
+        assert img.size == (128, 96)
+    detected = [m for _, _, m in topics["/camera/annotations"] if len(m.circles)]
+    assert detected and all(0 <= c.position.x <= 128 for m in detected for c in m.circles)
+    assert not out.with_name("grasp.frames").exists()  # the frames are in the recording only
+
+
+def test_the_scene_costs_little(grasp_ssp, grasp_fox, tmp_path):
+    """Without images, the 3-D channels add a bounded share to the recording (the measured
+    figure is in make bench): here at most 15 % on the short grasp, the arm moving throughout."""
+    base = tmp_path / "base.mcap"
+    fox = tmp_path / "fox.mcap"
+    assert main(["--quiet", "run", str(grasp_ssp), "--seed", "1", "-o", str(base), "--no-scene"]) == 0
+    assert main(["--quiet", "run", str(grasp_ssp), "--seed", "1", "-o", str(fox)]) == 0
+    assert base.stat().st_size < fox.stat().st_size < 1.15 * base.stat().st_size
+    # the components' channels are the same bits with and without the scene
+    a, b = read_mcap(base), read_mcap(fox)
+    for name, ch in a.channels.items():
+        for var, col in ch.values.items():
+            np.testing.assert_array_equal(col, b.channels[name].values[var])
+
+
+def _recv_json(ws, op, timeout=30.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        m = ws.recv(timeout=end - time.monotonic())
+        if isinstance(m, str):
+            d = json.loads(m)
+            if d.get("op") == op:
+                return d
+    raise AssertionError(f"no {op} message")
+
+
+def test_live_streams_the_scene_to_a_websocket_client(grasp_ssp, tmp_path):
+    ws_client = pytest.importorskip("websockets.sync.client")
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    out = str(tmp_path / "live.mcap")
+    cmd = [sys.executable, "-m", "cosim", "run", str(grasp_ssp), "--seed", "1", "-o", out,
+           "--live", "0", "--realtime", "20"]  # fmt: skip
+    env = {**os.environ, "COSIM_NO_SUPERVISE": "1"}
+    p = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, env=env)
+    try:
+        url = None
+        deadline = time.monotonic() + 120
+        while url is None and time.monotonic() < deadline:
+            line = p.stderr.readline()
+            if not line:
+                break
+            if "ws://" in line:
+                url = line.split("open ")[1].split()[0]
+        assert url, "the run did not announce its server"
+        with ws_client.connect(url, subprotocols=["foxglove.sdk.v1"], open_timeout=20) as ws:
+            _recv_json(ws, "serverInfo")
+            channels = {}
+            while "/tf" not in channels:
+                for c in _recv_json(ws, "advertise")["channels"]:
+                    channels[c["topic"]] = c
+            tf = channels["/tf"]
+            assert tf["encoding"] == "protobuf" and tf["schemaName"] == "foxglove.FrameTransforms"
+            fds = descriptor_pb2.FileDescriptorSet.FromString(base64.b64decode(tf["schema"]))
+            pool = descriptor_pool.DescriptorPool()
+            for fd in fds.file:
+                pool.Add(fd)
+            cls = message_factory.GetMessageClass(pool.FindMessageTypeByName("foxglove.FrameTransforms"))
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": tf["id"]}]}))
+            got = []
+            while len(got) < 5:
+                m = ws.recv(timeout=30)
+                if isinstance(m, bytes) and m[0] == 1:
+                    sub, stamp = struct.unpack_from("<IQ", m, 1)
+                    assert sub == 7
+                    msg = cls.FromString(m[13:])
+                    got.append((stamp, msg))
+        children = {t.child_frame_id for _, m in got for t in m.transforms}
+        assert "vehicle" in children
+        stamps = [s for s, _ in got]
+        assert stamps == sorted(stamps) and math.isfinite(stamps[-1])
+    finally:
+        p.terminate()
+        p.wait(timeout=30)
