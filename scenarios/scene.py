@@ -109,10 +109,12 @@ class MissionScene:
     #: the rates (s) of what is not sent every step; the vehicle's truth pose is. Foxglove
     #: interpolates transforms between their samples, so the arm and the INS ghost move
     #: smoothly at these rates, and the recording grows by less than a tenth
-    MOVING_EVERY = 0.5  # the INS estimate, and the arm and the starfish while they move
+    MOVING_EVERY = 0.5  # the arm and the starfish while they move
+    INS_EVERY = 1.0  # the INS estimate (a ghost of the vehicle)
     FIXED_EVERY = 10.0  # the fixed frames
-    STATIC_EVERY = 30.0  # the bodies again (for a viewer that joins late, or a seek)
-    TRACK_EVERY = 10.0  # a segment of the tracks (one point a second)
+    STATIC_EVERY = 60.0  # the bodies again (for a viewer that joins late, or a seek)
+    TRACK_EVERY = 30.0  # a segment of the tracks
+    TRACK_POINT_EVERY = 2.0  # a point of the tracks
 
     topics = {
         "/tf": fm.FrameTransforms,
@@ -142,6 +144,9 @@ class MissionScene:
         want("camera", "detected", "pixel.u", "pixel.v", "area_px")
         self.index = {n: i for i, n in enumerate(names)}
         self.read = execution.reader([s.port(n) for n in names])
+        six = ("x", "y", "z", "phi", "theta", "psi")
+        self._i_eta = [self.index.get(f"hydrodynamics.eta.{k}", 0) for k in six]
+        self._i_est = [self.index.get(f"ins.eta_hat.{k}", 0) for k in six]
 
         def param(name: str, default: float) -> float:
             comp = name.split(".")[0]
@@ -169,6 +174,7 @@ class MissionScene:
         self._next_static = -math.inf
         self._next_fixed = -math.inf
         self._next_moving = -math.inf
+        self._next_ins = -math.inf
         self._next_track = execution.start_time + self.TRACK_EVERY
         self._track: dict[str, list[tuple[float, ...]]] = {"truth": [], "ins": [], "wp": []}
         self._track_t = -math.inf
@@ -204,9 +210,9 @@ class MissionScene:
 
     def step(self, tick: int, time: float) -> list[tuple[str, Any]]:
         """Return the messages after base step ``tick`` (at ``time``)."""
-        v = self.read()
+        v = self.read().tolist()
         ix = self.index
-        g = lambda n: float(v[ix[n]])  # noqa: E731
+        g = lambda n: v[ix[n]]  # noqa: E731
         ts = _ts(time)
         out: list[tuple[str, Any]] = []
         tfs: list[fm.FrameTransform] = []
@@ -237,16 +243,25 @@ class MissionScene:
         if moving:
             self._next_moving = time + self.MOVING_EVERY
         if self.has["hydrodynamics"]:
-            eta = tuple(g(f"hydrodynamics.eta.{k}") for k in ("x", "y", "z", "phi", "theta", "psi"))
-            tf("ned", "vehicle", eta[:3], euler_quaternion(*eta[3:]))
+            eta = [v[i] for i in self._i_eta]
+            tfs.append(
+                fm.FrameTransform(
+                    timestamp=ts,
+                    parent_frame_id="ned",
+                    child_frame_id="vehicle",
+                    translation=fm.Vector3(x=eta[0], y=eta[1], z=eta[2]),
+                    rotation=_q(*euler_quaternion(eta[3], eta[4], eta[5])),
+                )
+            )
             if self._site is None:
                 self._site = (eta[0], eta[1])
             if fixed:
                 tf("vehicle", "camera", self.mount, (0, 0, 0, 1))
-        if self.has["ins"] and moving:
-            est = tuple(g(f"ins.eta_hat.{k}") for k in ("x", "y", "z", "phi", "theta", "psi"))
-            tf("ned", "vehicle_ins", est[:3], euler_quaternion(*est[3:]))
-        if self.has["arm"]:
+        if self.has["ins"] and time >= self._next_ins - 1e-9:
+            self._next_ins = time + self.INS_EVERY
+            est = [v[i] for i in self._i_est]
+            tf("ned", "vehicle_ins", tuple(est[:3]), euler_quaternion(*est[3:]))
+        if self.has["arm"] and (moving or fixed):
             q = (g("arm.q[1]"), g("arm.q[2]"), g("arm.q[3]"))
             ee = (g("arm.ee_body.x"), g("arm.ee_body.y"), g("arm.ee_body.z"))
             if fixed:
@@ -309,7 +324,7 @@ class MissionScene:
             self._next_static = time + self.STATIC_EVERY
             entities += self._bodies(ts)
         # tracks: a segment every TRACK_EVERY s, one point a second
-        if self.has["hydrodynamics"] and (not self._track["truth"] or time >= self._track_t + 1.0):
+        if self.has["hydrodynamics"] and time >= self._track_t + self.TRACK_POINT_EVERY - 1e-9:
             self._track_t = time
             self._track["truth"].append(tuple(g(f"hydrodynamics.eta.{k}") for k in "xyz"))
             if self.has["ins"]:

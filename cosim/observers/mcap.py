@@ -121,6 +121,9 @@ class McapRecorder(RecorderBase):
         flushed is recovered; see :func:`cosim.observers.recover.recover_mcap`).
     """
 
+    #: simulated seconds between the chunks of the other channels (see :meth:`add_channel`)
+    FOREIGN_SECONDS = 30.0
+
     def __init__(
         self,
         path: str | Path,
@@ -142,6 +145,7 @@ class McapRecorder(RecorderBase):
         #: with the next flush: channel -> (log times, records)
         self._foreign: dict[int, tuple[list[int], list[bytes]]] = {}
         self._seq: dict[int, int] = {}
+        self._foreign_due = 0.0
 
     def start(self, execution) -> None:  # type: ignore[no-untyped-def]
         """Open the file, write metadata, schemas and channels."""
@@ -315,7 +319,14 @@ class McapRecorder(RecorderBase):
                     pos += len(ecols)
             p.extra_rows.clear()
             parts.append((p.cid, rec.tobytes(), log, p.dtype.itemsize))
-        w.add_chunks(parts + self._fault_parts() + self._foreign_parts())
+        w.add_chunks(parts + self._fault_parts())
+        # the other channels' messages (a 3-D scene: small protobuf messages, whose doubles
+        # compress poorly) go in chunks of their own, larger and compressed harder: at most
+        # FOREIGN_SECONDS of them are lost with a process that dies
+        pending = sum(len(t) for t, _ in self._foreign.values())
+        if pending >= 500 or (pending and times[-1] >= self._foreign_due):
+            w.add_chunks(self._foreign_parts(), level=6)
+            self._foreign_due = float(times[-1]) + self.FOREIGN_SECONDS
         self._k = 0
 
     def add_channel(
@@ -382,7 +393,7 @@ class McapRecorder(RecorderBase):
             return
         try:
             self.flush()
-            self._writer.add_chunks(self._foreign_parts())  # logged after the last sample
+            self._writer.add_chunks(self._foreign_parts(), level=6)  # the rest
             if self._faults_cid is not None:
                 self._writer.add_chunks(self._fault_parts())
                 self._writer.add_metadata("faults", {"events": json.dumps(self.execution.fault_log)})

@@ -101,7 +101,9 @@ class BatchWriter:
         """Write ``len(log_times)`` Message records of one channel, each ``record_size`` bytes."""
         self.add_chunks([(channel_id, records, log_times, record_size)])
 
-    def add_chunks(self, parts: list[tuple[int, bytes, NDArray[np.int64], Any]]) -> None:
+    def add_chunks(
+        self, parts: list[tuple[int, bytes, NDArray[np.int64], Any]], level: int | None = None
+    ) -> None:
         """Write the Message records of several channels as one chunk, with an index per channel.
 
         ``parts`` holds (channel, serialized records, their log times, bytes per record): an
@@ -111,7 +113,8 @@ class BatchWriter:
         if not parts:
             return
         records = b"".join(p[1] for p in parts)
-        compressed = self.zstd.compress(records)
+        zstd = self.zstd if level is None else zstandard.ZstdCompressor(level=level)
+        compressed = zstd.compress(records)
         start = min(int(p[2].min()) for p in parts)
         end = max(int(p[2].max()) for p in parts)
         chunk = Chunk(
