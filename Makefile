@@ -41,6 +41,8 @@ bench: fmus
 	$(PY) tools/bench/arm.py
 	$(PY) tools/bench/camera.py
 	$(PY) tools/bench/mission.py
+	$(PY) tools/bench/foxglove.py
+	$(PY) tools/bench/campaign.py
 
 # The grasp scenario in real time with the thrusters on the emulated board (UDP), ~3 min.
 hil: fmus

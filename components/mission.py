@@ -348,7 +348,16 @@ class Mission:
                         wp[2] = self._depth_at(p.survey_altitude)
                 wp = self.lane_points[self.lane_index]
                 o.waypoint = self._carrot(i.pose, wp)
-                if self._close(i.pose, wp, p.waypoint_tolerance):
+                # a lane point is passed when the vehicle is within the tolerance of it, or
+                # when it has held still as near as it gets (the carrot on the point itself):
+                # against a strong current the controller's proportional term alone holds it
+                # a little off (its integrator works within 0.5 m only, for the carrot's
+                # sake), and the camera's footprint (about 3 m at the survey altitude) covers
+                # the lane either way
+                near = self._close(i.pose, o.waypoint, 2.0 * p.waypoint_tolerance) and bool(
+                    np.allclose(o.waypoint[:3], wp[:3])
+                )
+                if self._close(i.pose, wp, p.waypoint_tolerance) or self._settled(near, i.t):
                     self.lane_index += 1
                     if self.lane_index >= len(self.lane_points):
                         self._fail(100, i.t)  # surveyed the whole area: no target

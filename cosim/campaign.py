@@ -820,12 +820,22 @@ def campaign(
     dask_local: bool = False,
     resume: bool = False,
     progress: bool = True,
+    keep: str | None = None,
+    limit: int | None = None,
 ) -> Path:
-    """Run the campaign file ``path`` (see the module docstring); return the results folder."""
+    """Run the campaign file ``path`` (see the module docstring); return the results folder.
+
+    ``keep`` (none | failed | all) overrides the file's; ``limit`` stops after that many new
+    cases. Read the rows with :func:`read_results`.
+    """
     c = load_campaign(path)
+    if keep is not None:
+        if keep not in ("none", "failed", "all"):
+            raise InputError(f"keep={keep!r}: use none, failed or all.")
+        c.keep = keep
     folder = Path(out) if out is not None else Path("runs") / "campaigns" / Path(path).stem
     return run(c, folder, workers=workers, scheduler=scheduler, dask_local=dask_local, resume=resume,
-               progress=progress)  # fmt: skip
+               progress=progress, limit=limit)  # fmt: skip
 
 
 # -- statistics and the report -------------------------------------------------------------

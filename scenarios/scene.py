@@ -144,8 +144,12 @@ class MissionScene:
         want("camera", "detected", "pixel.u", "pixel.v", "area_px")
         self.index = {n: i for i, n in enumerate(names)}
         self.read = execution.reader([s.port(n) for n in names])
+        # what every step needs (the vehicle's pose, the mission's phase) is read on its own
+        fast = [n for n in names if n.startswith(("hydrodynamics.eta.", "mission."))]
+        self.fast_index = {n: i for i, n in enumerate(fast)}
+        self.read_fast = execution.reader([s.port(n) for n in fast])
         six = ("x", "y", "z", "phi", "theta", "psi")
-        self._i_eta = [self.index.get(f"hydrodynamics.eta.{k}", 0) for k in six]
+        self._eta_names = [f"hydrodynamics.eta.{k}" for k in six]
         self._i_est = [self.index.get(f"ins.eta_hat.{k}", 0) for k in six]
 
         def param(name: str, default: float) -> float:
@@ -210,8 +214,19 @@ class MissionScene:
 
     def step(self, tick: int, time: float) -> list[tuple[str, Any]]:
         """Return the messages after base step ``tick`` (at ``time``)."""
-        v = self.read().tolist()
-        ix = self.index
+        fixed = time >= self._next_fixed - 1e-9
+        moving = time >= self._next_moving - 1e-9
+        full = (
+            fixed
+            or moving
+            or self.frames is not None
+            or time >= self._next_ins - 1e-9
+            or time >= self._track_t + self.TRACK_POINT_EVERY - 1e-9
+        )
+        if full:
+            v, ix = self.read().tolist(), self.index
+        else:
+            v, ix = self.read_fast().tolist(), self.fast_index
         g = lambda n: v[ix[n]]  # noqa: E731
         ts = _ts(time)
         out: list[tuple[str, Any]] = []
@@ -235,15 +250,13 @@ class MissionScene:
             self._last[key] = value
             return True
 
-        fixed = time >= self._next_fixed - 1e-9
         if fixed:
             self._next_fixed = time + self.FIXED_EVERY
             tf("display", "ned", (0.0, 0.0, 0.0), DISPLAY_TO_NED)
-        moving = time >= self._next_moving - 1e-9
         if moving:
             self._next_moving = time + self.MOVING_EVERY
         if self.has["hydrodynamics"]:
-            eta = [v[i] for i in self._i_eta]
+            eta = [v[ix[n]] for n in self._eta_names]
             tfs.append(
                 fm.FrameTransform(
                     timestamp=ts,
@@ -387,7 +400,7 @@ class MissionScene:
             ent.append(fm.SceneEntity(timestamp=ts, frame_id="vehicle", id="weight", spheres=[w]))
         if self.has["arm"]:
             geo = self.geometry
-            grey = _c(0.75, 0.75, 0.8)
+            grey = _c(0.25, 0.35, 0.6)
             up = fm.CylinderPrimitive(
                 pose=_pose(geo.l1 / 2, q=_z_to((1.0, 0.0, 0.0))),
                 size=_v(0.06, 0.06, geo.l1),

@@ -27,6 +27,16 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--generic", action="store_true", help="one figure per component, even when the system names a plot"
     )
+    p.add_argument(
+        "--animate",
+        action="store_true",
+        help="a GIF of the recording's Foxglove scene (3-D, following --follow) instead of the figures",
+    )
+    p.add_argument("--from", dest="start", type=float, metavar="T", help="--animate: start (s)")
+    p.add_argument("--to", dest="stop", type=float, metavar="T", help="--animate: end (s)")
+    p.add_argument("--frames", type=int, default=120, help="--animate: frames (default 120)")
+    p.add_argument("--fps", type=float, default=10.0, help="--animate: frames per second (default 10)")
+    p.add_argument("--follow", default="vehicle", help="--animate: the frame the view follows")
     p.set_defaults(func=run)
 
 
@@ -42,6 +52,15 @@ def run(args: argparse.Namespace) -> int:
     except Exception as e:
         raise InputError(f"The recording '{path}' cannot be read as MCAP ({type(e).__name__}: {e}).") from e
     out: Path = args.out or path.parent
+    if args.animate:
+        from ..animate import animate
+
+        if args.frames < 2:
+            raise UsageError(f"--frames {args.frames}: give at least 2.")
+        gif = out / f"{path.stem}.gif" if out.suffix.lower() != ".gif" else out
+        print(animate(path, gif, start=args.start, stop=args.stop, fps=args.fps, frames=args.frames,
+                      follow=args.follow))  # fmt: skip
+        return 0
     hook = rec.metadata.get("cosim", {}).get("plot")
     if hook and not args.generic:
         module, _, func = hook.partition(":")

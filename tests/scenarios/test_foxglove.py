@@ -259,3 +259,54 @@ def test_live_streams_the_scene_to_a_websocket_client(grasp_ssp, tmp_path):
     finally:
         p.terminate()
         p.wait(timeout=30)
+
+
+def test_the_layout_shows_what_the_recording_holds(grasp_fox):
+    """docs/foxglove/recovery.json: every topic and plotted field it names is in a recording."""
+    from mcap.reader import make_reader
+
+    _, _, out = grasp_fox
+    layout = json.loads((REPO / "docs/foxglove/recovery.json").read_text())
+    with open(out, "rb") as f:
+        summary = make_reader(f).get_summary()
+    fields = {}
+    for ch in summary.channels.values():
+        schema = summary.schemas[ch.schema_id]
+        text = schema.data.decode() if schema.encoding == "ros2msg" else ""
+        fields[ch.topic] = {line.split()[1] for line in text.splitlines() if line.strip()}
+    panels = layout["configById"]
+    for name, cfg in panels.items():
+        for p in cfg.get("paths", []):
+            topic, _, field = p["value"].partition(".")
+            assert field in fields[topic], (name, p["value"])
+    assert panels["Image!camera"]["imageMode"]["imageTopic"] in fields
+    assert set(panels["Image!camera"]["imageMode"]["annotations"]) <= set(fields)
+    assert panels["RosOut!phases"]["topicToRender"] in fields
+    assert set(panels["3D!mission"]["topics"]) <= set(fields)
+    assert panels["3D!mission"]["followTf"] == "vehicle"
+
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+
+    assert sorted(leaves(layout["layout"])) == sorted(panels)
+
+
+def test_the_clip_renders_the_scene(grasp_ssp, grasp_fox, tmp_path):
+    """cosim plot --animate: a GIF of the scene, as many frames as asked, the vehicle followed;
+    a recording without a scene is refused with a clear message."""
+    from PIL import Image
+
+    from cosim.animate import animate
+    from cosim.errors import InputError
+
+    _, _, out = grasp_fox
+    gif = animate(out, tmp_path / "clip.gif", start=60.0, stop=90.0, frames=6)
+    with Image.open(gif) as im:
+        assert im.n_frames == 6 and im.size[0] > 300
+        im.seek(3)
+        colours = np.asarray(im.convert("RGB")).reshape(-1, 3)
+    assert len(np.unique(colours, axis=0)) > 20  # something was drawn
+    plain = tmp_path / "plain.mcap"
+    assert main(["--quiet", "run", str(grasp_ssp), "--no-scene", "-o", str(plain), "--stop-time", "1"]) == 0
+    with pytest.raises(InputError, match="no Foxglove scene"):
+        animate(plain, tmp_path / "none.gif")

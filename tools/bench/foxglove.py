@@ -1,0 +1,72 @@
+"""What the Foxglove scene costs the mission: wall time and recording size with and without it.
+
+Runs scenarios/<scenario>.ssp (default: the recovery, surface to basket) with seed 1 as the
+user runs it, alternately with the scene (the default) and with ``--no-scene``, ``--repeat``
+times each, and prints the best wall time of each (the engine's own wall time, so process
+start-up is left out), the file sizes and the ratios. Target (issue 16): at most 1.10 on
+both. Also the grasp with ``--images`` (the camera's view in the recording), for its size.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+TARGET = 1.10
+
+
+def run(ssp: Path, out: Path, *extra: str) -> tuple[float, int]:
+    subprocess.run(
+        [sys.executable, "-m", "cosim", "--quiet", "run", str(ssp), "--seed", "1", "-o", str(out), *extra],
+        check=True,
+        stdout=subprocess.DEVNULL,
+        cwd=REPO,
+    )
+    summary = json.loads(out.with_name(out.stem + ".summary.json").read_text())
+    return float(summary["wall_time_s"]), out.stat().st_size
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--scenario", default="recovery")
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    ssp = REPO / "scenarios" / f"{args.scenario}.ssp"
+    with tempfile.TemporaryDirectory() as tmp:
+        t = Path(tmp)
+        walls: dict[str, list[float]] = {"scene": [], "none": []}
+        sizes: dict[str, int] = {}
+        for _ in range(args.repeat):
+            for kind, extra in (("none", ("--no-scene",)), ("scene", ())):
+                w, size = run(ssp, t / f"{kind}.mcap", *extra)
+                walls[kind].append(w)
+                sizes[kind] = size
+        best = {k: min(v) for k, v in walls.items()}
+        print(f"Foxglove scene, {args.scenario} (seed 1), best of {args.repeat}:")
+        print(
+            f"  wall  without {best['none']:7.2f} s   with {best['scene']:7.2f} s   "
+            f"ratio {best['scene'] / best['none']:.3f}  (target <= {TARGET})"
+        )
+        print(
+            f"  size  without {sizes['none'] / 1e6:7.2f} MB  with {sizes['scene'] / 1e6:7.2f} MB  "
+            f"ratio {sizes['scene'] / sizes['none']:.3f}  (target <= {TARGET})"
+        )
+        print(f"  every wall time (s): without {walls['none']}, with {walls['scene']}")
+        g = REPO / "scenarios" / "grasp.ssp"
+        _, plain = run(g, t / "g.mcap", "--no-scene")
+        _, scene = run(g, t / "gs.mcap")
+        _, images = run(g, t / "gi.mcap", "--images")
+        print(
+            f"  grasp: {plain / 1e6:.2f} MB without the scene, {scene / 1e6:.2f} MB with it "
+            f"({scene / plain:.3f}), {images / 1e6:.2f} MB with the camera's images too"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
