@@ -25,14 +25,17 @@ run by :class:`cosim.observers.foxglove.SceneObserver` into the recording and to
 
 from __future__ import annotations
 
+import functools
 import math
 import os
+import struct
 import time as _time
 from pathlib import Path
 from typing import Any
 
 import foxglove.messages as fm
 import numpy as np
+from numpy.typing import NDArray
 
 from components.arm_control import ArmGeometry
 from components.mission import FAILURES, Phase
@@ -52,6 +55,22 @@ def euler_quaternion(phi: float, theta: float, psi: float) -> tuple[float, float
         cf * st * cp + sf * ct * sp,
         cf * ct * sp - sf * st * cp,
         cf * ct * cp + sf * st * sp,
+    )
+
+
+def euler_quaternion_array(phi: Any, theta: Any, psi: Any) -> NDArray[np.float64]:
+    """Return the quaternions (n, 4: x, y, z, w) of arrays of ZYX Euler angles."""
+    cf, sf = np.cos(phi / 2), np.sin(phi / 2)
+    ct, st = np.cos(theta / 2), np.sin(theta / 2)
+    cp, sp = np.cos(psi / 2), np.sin(psi / 2)
+    return np.stack(
+        [
+            sf * ct * cp - cf * st * sp,
+            cf * st * cp + sf * ct * sp,
+            cf * ct * sp - sf * st * cp,
+            cf * ct * cp + sf * st * sp,
+        ],
+        axis=1,
     )
 
 
@@ -82,6 +101,56 @@ def _ts(t: float) -> fm.Timestamp:
 
 def _about_y(a: float) -> tuple[float, float, float, float]:
     return (0.0, math.sin(a / 2), 0.0, math.cos(a / 2))
+
+
+@functools.lru_cache(maxsize=8192)
+def _varint(n: int) -> bytes:
+    """Return ``n`` (>= 0) as a protobuf varint (the times of a fixed step repeat: cached)."""
+    if n < 0x80:
+        return bytes((n,))
+    out = bytearray()
+    while n >= 0x80:
+        out.append((n & 0x7F) | 0x80)
+        n >>= 7
+    out.append(n)
+    return bytes(out)
+
+
+def _timestamp(ns: int) -> bytes:
+    """Return a google.protobuf.Timestamp message (seconds, nanos) of ``ns`` nanoseconds."""
+    sec, nsec = divmod(ns, 1_000_000_000)
+    body = (b"\x08" + _varint(sec) if sec else b"") + (b"\x10" + _varint(nsec) if nsec else b"")
+    return b"\x0a" + _varint(len(body)) + body
+
+
+_VECTOR3 = struct.Struct("<BdBdBd")
+_QUATERNION = struct.Struct("<BdBdBdBd")
+
+
+def _frame_transform(
+    stamp: bytes, parent: bytes, child: bytes, t: tuple[float, ...], q: tuple[float, ...]
+) -> bytes:
+    """Encode a foxglove.FrameTransform (the schema's field numbers; every step's hot path).
+
+    The same bytes the SDK's ``FrameTransform(...).encode()`` gives but for zero doubles,
+    which this writes explicitly (protobuf decoders read both the same); tested against
+    the SDK's encoding through the standard decoder.
+    """
+    return b"".join(
+        (
+            stamp,
+            _frame_ids(parent, child),
+            _VECTOR3.pack(0x09, t[0], 0x11, t[1], 0x19, t[2]),
+            b"\x2a\x24",
+            _QUATERNION.pack(0x09, q[0], 0x11, q[1], 0x19, q[2], 0x21, q[3]),
+        )
+    )
+
+
+@functools.lru_cache(maxsize=64)
+def _frame_ids(parent: bytes, child: bytes) -> bytes:
+    """Return the parent and child frame id fields and the translation's tag."""
+    return b"\x12" + bytes((len(parent),)) + parent + b"\x1a" + bytes((len(child),)) + child + b"\x22\x1b"
 
 
 def _yaw_pitch(yaw: float, pitch: float) -> tuple[float, float, float, float]:
@@ -142,15 +211,15 @@ class MissionScene:
         want("arm", "object.x", "object.y", "object.z", "grasped", "in_basket")
         want("mission", "phase", "failure", "release_weight", "wp.x", "wp.y", "wp.z")
         want("camera", "detected", "pixel.u", "pixel.v", "area_px")
+        #: the signals the scene is made of (SceneObserver buffers them, a row per step)
+        self.signals = names
         self.index = {n: i for i, n in enumerate(names)}
-        self.read = execution.reader([s.port(n) for n in names])
-        # what every step needs (the vehicle's pose, the mission's phase) is read on its own
-        fast = [n for n in names if n.startswith(("hydrodynamics.eta.", "mission."))]
-        self.fast_index = {n: i for i, n in enumerate(fast)}
-        self.read_fast = execution.reader([s.port(n) for n in fast])
         six = ("x", "y", "z", "phi", "theta", "psi")
         self._eta_names = [f"hydrodynamics.eta.{k}" for k in six]
         self._i_est = [self.index.get(f"ins.eta_hat.{k}", 0) for k in six]
+        self._i_eta = [self.index.get(f"hydrodynamics.eta.{k}", 0) for k in six]
+        self._mission_prev: NDArray[np.float64] | None = None
+        self._next_any = -math.inf
 
         def param(name: str, default: float) -> float:
             comp = name.split(".")[0]
@@ -212,95 +281,118 @@ class MissionScene:
 
     # -- the messages --------------------------------------------------------------------
 
-    def step(self, tick: int, time: float) -> list[tuple[str, Any]]:
-        """Return the messages after base step ``tick`` (at ``time``)."""
+    def rows(self, times: NDArray[np.float64], values: NDArray[np.float64]) -> list[tuple[str, int, Any]]:
+        """Return the messages of a run of steps: ``values[i]`` holds :attr:`signals` at ``times[i]``.
+
+        Each message is (topic, log time in ns, message or encoded bytes), in time order.
+        """
+        out: list[tuple[str, int, Any]] = []
+        n = len(times)
+        if not n:
+            return out
+        ix = self.index
+        # the common step is the vehicle's pose alone: its transforms are made here, the
+        # quaternions for the whole run at once; any other step goes through _row
+        plain = np.ones(n, dtype=bool)
+        if self.has["mission"]:
+            m = values[:, [ix["mission.phase"], ix["mission.failure"], ix["mission.release_weight"]]]
+            prev = self._mission_prev if self._mission_prev is not None else m[0] + 1.0
+            plain &= ~np.any(np.diff(m, axis=0, prepend=prev[None, :]) != 0.0, axis=1)
+            self._mission_prev = m[-1].copy()
+        if self.frames is not None:
+            plain[:] = False
+        if self.has["hydrodynamics"]:
+            e = values[:, self._i_eta]
+            quats = euler_quaternion_array(e[:, 3], e[:, 4], e[:, 5]).tolist()
+            poses = e[:, :3].tolist()
+        rows = values.tolist()
+        for i, t in enumerate(times.tolist()):
+            ns = round(t * 1e9)
+            if plain[i] and t < self._next_any - 1e-9 and self.has["hydrodynamics"]:
+                body = _frame_transform(_timestamp(ns), b"ned", b"vehicle", poses[i], quats[i])
+                out.append(("/tf", ns, b"\x0a" + _varint(len(body)) + body))
+                continue
+            out += [(topic, ns, msg) for topic, msg in self._row(t, ns, rows[i])]
+            self._next_any = min(
+                self._next_fixed,
+                self._next_moving,
+                self._next_ins,
+                self._track_t + self.TRACK_POINT_EVERY,
+                self._next_static,
+                self._next_track,
+            )
+        return out
+
+    def _row(self, time: float, ns: int, v: list[float]) -> list[tuple[str, Any]]:
         fixed = time >= self._next_fixed - 1e-9
         moving = time >= self._next_moving - 1e-9
-        full = (
-            fixed
-            or moving
-            or self.frames is not None
-            or time >= self._next_ins - 1e-9
-            or time >= self._track_t + self.TRACK_POINT_EVERY - 1e-9
-        )
-        if full:
-            v, ix = self.read().tolist(), self.index
-        else:
-            v, ix = self.read_fast().tolist(), self.fast_index
+        ix = self.index
         g = lambda n: v[ix[n]]  # noqa: E731
-        ts = _ts(time)
+        stamp = _timestamp(ns)
         out: list[tuple[str, Any]] = []
-        tfs: list[fm.FrameTransform] = []
+        tfs: list[bytes] = []
 
-        def tf(parent: str, child: str, t: tuple[float, float, float], q: tuple[float, ...]) -> None:
-            tfs.append(
-                fm.FrameTransform(
-                    timestamp=ts,
-                    parent_frame_id=parent,
-                    child_frame_id=child,
-                    translation=_v(*t),
-                    rotation=_q(*q),
-                )
-            )
-
-        def changed(key: str, value: tuple[float, ...]) -> bool:
-            old = self._last.get(key)
-            if old is not None and max(abs(a - b) for a, b in zip(old, value, strict=True)) < 1e-6:
-                return False
-            self._last[key] = value
-            return True
+        def tf(parent: bytes, child: bytes, t: tuple[float, ...], q: tuple[float, ...]) -> None:
+            tfs.append(_frame_transform(stamp, parent, child, t, q))
 
         if fixed:
             self._next_fixed = time + self.FIXED_EVERY
-            tf("display", "ned", (0.0, 0.0, 0.0), DISPLAY_TO_NED)
+            tf(b"display", b"ned", (0.0, 0.0, 0.0), DISPLAY_TO_NED)
         if moving:
             self._next_moving = time + self.MOVING_EVERY
         if self.has["hydrodynamics"]:
             eta = [v[ix[n]] for n in self._eta_names]
-            tfs.append(
-                fm.FrameTransform(
-                    timestamp=ts,
-                    parent_frame_id="ned",
-                    child_frame_id="vehicle",
-                    translation=fm.Vector3(x=eta[0], y=eta[1], z=eta[2]),
-                    rotation=_q(*euler_quaternion(eta[3], eta[4], eta[5])),
-                )
-            )
+            tf(b"ned", b"vehicle", (eta[0], eta[1], eta[2]), euler_quaternion(eta[3], eta[4], eta[5]))
             if self._site is None:
                 self._site = (eta[0], eta[1])
             if fixed:
-                tf("vehicle", "camera", self.mount, (0, 0, 0, 1))
+                tf(b"vehicle", b"camera", self.mount, (0, 0, 0, 1))
         if self.has["ins"] and time >= self._next_ins - 1e-9:
             self._next_ins = time + self.INS_EVERY
             est = [v[i] for i in self._i_est]
-            tf("ned", "vehicle_ins", tuple(est[:3]), euler_quaternion(*est[3:]))
+            tf(b"ned", b"vehicle_ins", tuple(est[:3]), euler_quaternion(*est[3:]))
         if self.has["arm"] and (moving or fixed):
             q = (g("arm.q[1]"), g("arm.q[2]"), g("arm.q[3]"))
             ee = (g("arm.ee_body.x"), g("arm.ee_body.y"), g("arm.ee_body.z"))
             if fixed:
-                tf("vehicle", "arm_base", self.arm_base, (0, 0, 0, 1))
-            if (moving and changed("arm", q + ee)) or fixed:
+                tf(b"vehicle", b"arm_base", self.arm_base, (0, 0, 0, 1))
+            if (moving and self._changed("arm", q + ee)) or fixed:
                 # the upper arm: the shoulder's yaw, then its pitch (z then y)
-                tf("arm_base", "arm_upper", (0.0, 0.0, 0.0), _yaw_pitch(q[0], -q[1]))
-                tf("arm_upper", "arm_forearm", (self.geometry.l1, 0.0, 0.0), _about_y(-q[2]))
+                tf(b"arm_base", b"arm_upper", (0.0, 0.0, 0.0), _yaw_pitch(q[0], -q[1]))
+                tf(b"arm_upper", b"arm_forearm", (self.geometry.l1, 0.0, 0.0), _about_y(-q[2]))
                 # the cup where the arm FMU says it is, oriented with the forearm
-                tf("vehicle", "cup", ee, _yaw_pitch(q[0], -(q[1] + q[2])))
+                tf(b"vehicle", b"cup", ee, _yaw_pitch(q[0], -(q[1] + q[2])))
             obj = (g("arm.object.x"), g("arm.object.y"), g("arm.object.z"))
-            if (moving and changed("starfish", obj)) or fixed:
-                tf("ned", "starfish", obj, (0, 0, 0, 1))
+            if (moving and self._changed("starfish", obj)) or fixed:
+                tf(b"ned", b"starfish", obj, (0, 0, 0, 1))
         if tfs:
-            out.append(("/tf", fm.FrameTransforms(transforms=tfs)))
-        out += self._mission(time, ts, g)
-        out += self._scene(time, ts, g)
-        out += self._images(time, ts, g)
+            out.append(("/tf", b"".join([b"\x0a" + _varint(len(x)) + x for x in tfs])))
+        if self.has["mission"]:
+            out += self._mission(time, g)
+        out += self._scene(time, g)
+        if self.frames is not None:
+            out += self._images(time, _ts(time), g)
         return out
 
-    def _mission(self, time: float, ts: fm.Timestamp, g: Any) -> list[tuple[str, Any]]:
-        if not self.has["mission"]:
-            return []
-        out: list[tuple[str, Any]] = []
+    def _changed(self, key: str, value: tuple[float, ...]) -> bool:
+        old = self._last.get(key)
+        if old is not None and max(abs(a - b) for a, b in zip(old, value, strict=True)) < 1e-6:
+            return False
+        self._last[key] = value
+        return True
+
+    def _mission(self, time: float, g: Any) -> list[tuple[str, Any]]:
         phase = round(g("mission.phase"))
         failure = round(g("mission.failure"))
+        weight = g("mission.release_weight") > 0.5
+        if (
+            phase == self._phase
+            and (not failure or failure == self._failure)
+            and not (self._weight and weight)
+        ):
+            return []
+        out: list[tuple[str, Any]] = []
+        ts = _ts(time)
         if phase != self._phase:
             prev = Phase.NAMES.get(self._phase, "start") if self._phase is not None else "start"
             name = Phase.NAMES.get(phase, str(phase))
@@ -314,7 +406,7 @@ class MissionScene:
             out.append(("/log", fm.Log(timestamp=ts, level=fm.LogLevel.Error, message=msg, name="mission")))
             self._failure = failure
             out.append(("/scene", fm.SceneUpdate(entities=[self._label(ts)])))
-        if self._weight and g("mission.release_weight") > 0.5:
+        if self._weight and weight:
             self._weight = False
             out.append(
                 (
@@ -330,12 +422,12 @@ class MissionScene:
             out.append(("/scene", fm.SceneUpdate(deletions=[dele])))
         return out
 
-    def _scene(self, time: float, ts: fm.Timestamp, g: Any) -> list[tuple[str, Any]]:
+    def _scene(self, time: float, g: Any) -> list[tuple[str, Any]]:
         out: list[tuple[str, Any]] = []
         entities: list[fm.SceneEntity] = []
         if time >= self._next_static:
             self._next_static = time + self.STATIC_EVERY
-            entities += self._bodies(ts)
+            entities += self._bodies(_ts(time))
         # tracks: a segment every TRACK_EVERY s, one point a second
         if self.has["hydrodynamics"] and time >= self._track_t + self.TRACK_POINT_EVERY - 1e-9:
             self._track_t = time
@@ -351,7 +443,7 @@ class MissionScene:
                     self._track["wp"].append(wp)
         if time >= self._next_track:
             self._next_track = time + self.TRACK_EVERY
-            entities += self._segments(ts)
+            entities += self._segments(_ts(time))
         if entities:
             out.append(("/scene", fm.SceneUpdate(entities=entities)))
         return out

@@ -117,3 +117,24 @@ def cfmu(tmp_path_factory: pytest.TempPathFactory):
         return built[key]
 
     return get
+
+
+# -- ending the test process ----------------------------------------------------------------
+# The tests run Python FMUs (pythonfmu) in this process, and pythonfmu's exporter library can
+# corrupt the heap in its destructors at interpreter exit ("corrupted double-linked list",
+# seen after complete, passing sessions; issue 13). `cosim run` contains it (a supervised
+# child that ends with os._exit); the test process ends the same way, once every plugin has
+# finished and the report is printed, with pytest's exit status.
+_EXIT_STATUS: list[int] = []
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    _EXIT_STATUS.append(int(exitstatus))
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config: pytest.Config) -> None:
+    if _EXIT_STATUS and not hasattr(config, "workerinput"):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(_EXIT_STATUS[-1])

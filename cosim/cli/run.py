@@ -337,8 +337,8 @@ def run_here(args: argparse.Namespace, reporter: Any = None) -> int:
             meta["plot"] = master.plot
         recorder = McapRecorder(out, record, args.interval, meta)
     observers: list[Observer] = [recorder]
-    if scene is not None or args.live is not None:
-        observers.append(_scene_observer(scene, recorder, args.live))
+    if scene is not None or args.live is not None:  # before the recorder: its last rows go in
+        observers.insert(0, _scene_observer(scene, recorder, args.live))
     text = ""
     try:
         announce: list[Observer] = [_Announce(reporter)] if reporter is not None else []

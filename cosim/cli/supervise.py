@@ -62,6 +62,9 @@ def supervised(args: argparse.Namespace, run: Any) -> int:
     r, w = os.pipe()
     sys.stdout.flush()
     sys.stderr.flush()
+    import gc
+
+    gc.freeze()  # the child's collector leaves what it inherits alone (no copy-on-write of it)
     pid = os.fork()
     if pid == 0:  # the child: simulate
         os.close(r)

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import importlib
 import logging
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Protocol
 
 from ..errors import InputError
@@ -35,9 +35,11 @@ class Scene(Protocol):
     """What a scenario's scene class provides."""
 
     topics: Mapping[str, Any]
+    #: the ``comp.var`` signals it is made of
+    signals: Sequence[str]
 
-    def step(self, tick: int, time: float) -> Iterable[tuple[str, Any]]:
-        """Return the messages after this base step."""
+    def rows(self, times: Any, values: Any) -> list[tuple[str, int, Any]]:
+        """Return the messages of a run of steps: (topic, log time in ns, message or bytes)."""
         ...
 
 
@@ -70,22 +72,35 @@ def load_scene(spec: str) -> Callable[[Any], Scene]:
 
 
 class McapSink:
-    """The run's MCAP recording (a :class:`~cosim.observers.mcap.McapRecorder` started before)."""
+    """The run's MCAP recording (a :class:`~cosim.observers.mcap.McapRecorder`).
+
+    Its channels are added when the first message comes (the recorder has started by then,
+    whatever the order of the observers).
+    """
 
     def __init__(self, recorder: Any) -> None:
         self.recorder = recorder
+        self._pending: dict[int, tuple[str, tuple[str, str, bytes]]] = {}
+        self._ids: dict[int, int] = {}
 
     def channel(self, topic: str, schema: tuple[str, str, bytes]) -> int:
-        """Add a protobuf channel to the recording."""
-        return int(self.recorder.add_channel(topic, schema, "protobuf", {"kind": "foxglove"}))
+        """Note a protobuf channel, added to the recording with its first message."""
+        handle = len(self._pending)
+        self._pending[handle] = (topic, schema)
+        return handle
 
     def log(self, handle: Any, log_time_ns: int, data: bytes) -> None:
         """Queue a message for the recording's next chunk."""
-        self.recorder.log(handle, log_time_ns, data)
+        cid = self._ids.get(handle)
+        if cid is None:
+            topic, schema = self._pending[handle]
+            cid = self._ids[handle] = int(
+                self.recorder.add_channel(topic, schema, "protobuf", {"kind": "foxglove"})
+            )
+        self.recorder.log(cid, log_time_ns, data)
 
     def close(self) -> None:
         """Do nothing: the recorder closes its file."""
-        pass  # the recorder closes its file
 
 
 class LiveSink:
@@ -120,40 +135,66 @@ class LiveSink:
 
 
 class SceneObserver:
-    """Run a scene and send its messages to the sinks (an observer after the recorder)."""
+    """Run a scene and send its messages to the sinks.
 
-    def __init__(self, scene: str | Callable[[Any], Scene], sinks: Sequence[Any]) -> None:
+    Every step it buffers the scene's signals (one row); every ``batch`` steps (1 with a
+    live sink: the viewer sees each step as it happens) the scene turns the rows into
+    messages, which are encoded once and given to every sink. Put it before the recorder
+    in the observers, so that its last rows reach the recording before the file closes.
+    """
+
+    def __init__(self, scene: str | Callable[[Any], Scene], sinks: Sequence[Any], batch: int = 100) -> None:
         self.factory = load_scene(scene) if isinstance(scene, str) else scene
         self.sinks = list(sinks)
+        self.batch = 1 if any(isinstance(s, LiveSink) for s in self.sinks) else max(1, batch)
         self.scene: Scene | None = None
         self._handles: dict[str, list[Any]] = {}
         self.counts: dict[str, int] = {}
 
     def start(self, execution: Any) -> None:
-        """Make the scene and open its channels in every sink."""
-        self.scene = self.factory(execution)
-        for topic, cls in self.scene.topics.items():
+        """Make the scene, open its channels in every sink, and its buffer."""
+        import numpy as np
+
+        scene = self.factory(execution)
+        for topic, cls in scene.topics.items():
             s = cls.get_schema()
             schema = (s.name, s.encoding, bytes(s.data))
             self._handles[topic] = [sink.channel(topic, schema) for sink in self.sinks]
             self.counts[topic] = 0
+        s = execution.structure
+        self._read = execution.reader([s.port(n) for n in scene.signals])
+        self._values = np.empty((self.batch, len(scene.signals)))
+        self._times = np.empty(self.batch)
+        self._k = 0
+        self.scene = scene
 
     def sample(self, tick: int, time: float) -> None:
-        """Send the scene's messages after this step."""
-        if self.scene is not None:
-            self._emit(self.scene.step(tick, time), time)
+        """Buffer this step's row; hand a full buffer to the scene."""
+        if self.scene is None:
+            return
+        k = self._k
+        self._values[k] = self._read()
+        self._times[k] = time
+        self._k = k + 1
+        if self._k == self.batch:
+            self._flush()
 
-    def _emit(self, messages: Iterable[tuple[str, Any]], time: float) -> None:
-        ns = round(time * 1e9)
-        for topic, msg in messages:
+    def _flush(self) -> None:
+        n, self._k = self._k, 0
+        if n == 0 or self.scene is None:
+            return
+        for topic, ns, msg in self.scene.rows(self._times[:n], self._values[:n]):
             data = msg if isinstance(msg, bytes) else msg.encode()
             for sink, handle in zip(self.sinks, self._handles[topic], strict=True):
                 sink.log(handle, ns, data)
             self.counts[topic] += 1
 
     def finish(self, result: Any) -> None:
-        """Close the sinks (the recorder may already be closed: a scene speaks in its steps)."""
-        # (the recorder may already be closed: a scene says everything in its steps)
+        """Send the last rows, then close the sinks."""
+        try:
+            self._flush()
+        except Exception:  # the recording matters more than the last scene messages
+            log.exception("the scene failed on its last steps")
         self.scene = None
         for sink in self.sinks:
             try:

@@ -310,3 +310,45 @@ def test_the_clip_renders_the_scene(grasp_ssp, grasp_fox, tmp_path):
     assert main(["--quiet", "run", str(grasp_ssp), "--no-scene", "-o", str(plain), "--stop-time", "1"]) == 0
     with pytest.raises(InputError, match="no Foxglove scene"):
         animate(plain, tmp_path / "none.gif")
+
+
+def test_the_hand_encoded_transforms_decode_as_the_sdks():
+    """The hot path's FrameTransform bytes decode (standard protobuf, the SDK's schema) to the
+    same message as the SDK's own encoding, zeros and large times included."""
+    import foxglove.messages as fm
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    from scenarios.scene import _frame_transform, _timestamp, _varint
+
+    s = fm.FrameTransforms.get_schema()
+    pool = descriptor_pool.DescriptorPool()
+    for fd in descriptor_pb2.FileDescriptorSet.FromString(bytes(s.data)).file:
+        pool.Add(fd)
+    cls = message_factory.GetMessageClass(pool.FindMessageTypeByName("foxglove.FrameTransforms"))
+    rng = np.random.default_rng(3)
+    for ns in (0, 1, 999_999_999, 1_000_000_000, 6_287_800_000_000, 2**40 + 12345):
+        t = tuple(rng.normal(size=3) * 1e3) if ns % 2 else (0.0, -0.0, 5999.25)
+        q = tuple(rng.normal(size=4)) if ns % 2 else (0.0, 0.0, 0.0, 1.0)
+        body = _frame_transform(_timestamp(ns), b"ned", b"vehicle", t, q)
+        mine = cls.FromString(b"\x0a" + _varint(len(body)) + body)
+        sec, nsec = divmod(ns, 1_000_000_000)
+        sdk = fm.FrameTransforms(
+            transforms=[
+                fm.FrameTransform(
+                    timestamp=fm.Timestamp(sec=sec, nsec=nsec),
+                    parent_frame_id="ned",
+                    child_frame_id="vehicle",
+                    translation=fm.Vector3(x=t[0], y=t[1], z=t[2]),
+                    rotation=fm.Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]),
+                )
+            ]
+        )
+        theirs = cls.FromString(sdk.encode())
+
+        def fields(m):
+            (f,) = m.transforms
+            r, q = f.translation, f.rotation
+            ts = (f.timestamp.seconds, f.timestamp.nanos)
+            return ts, f.parent_frame_id, f.child_frame_id, (r.x, r.y, r.z), (q.x, q.y, q.z, q.w)
+
+        assert fields(mine) == fields(theirs)  # (-0.0 == 0.0: the SDK leaves a negative zero out)

@@ -14,6 +14,7 @@ import json
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
@@ -34,15 +35,19 @@ def run(ssp: Path, out: Path, *extra: str) -> tuple[float, int]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--scenario", default="recovery")
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=4)
     args = ap.parse_args()
     ssp = REPO / "scenarios" / f"{args.scenario}.ssp"
     with tempfile.TemporaryDirectory() as tmp:
         t = Path(tmp)
         walls: dict[str, list[float]] = {"scene": [], "none": []}
         sizes: dict[str, int] = {}
-        for _ in range(args.repeat):
-            for kind, extra in (("none", ("--no-scene",)), ("scene", ())):
+        # in the order ABBA ABBA ...: on this machine a run right after another is slower
+        # (the cores' boost), which a fixed order would charge to one side
+        pair = [("none", ("--no-scene",)), ("scene", ())]
+        for r in range(args.repeat):
+            for kind, extra in pair if r % 2 == 0 else pair[::-1]:
+                time.sleep(2.0)
                 w, size = run(ssp, t / f"{kind}.mcap", *extra)
                 walls[kind].append(w)
                 sizes[kind] = size
