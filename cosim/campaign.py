@@ -30,6 +30,7 @@ File format::
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import itertools
 import json
@@ -782,7 +783,13 @@ def _run_dask(
     else:
         cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True)
         client = Client(cluster)
+    paused: dict[str, list[str]] = {}
     try:
+        # Dask's statistical profiler samples every task's stack every 10 ms from the worker's
+        # event loop; on a simulation that costs about a tenth of its time. Paused for the
+        # campaign, resumed after it (the workers may be shared)
+        with contextlib.suppress(Exception):
+            paused = client.run(_profiler, False)
         n = max(1, len(client.scheduler_info().get("workers", {})) or (workers or 1))
         pending = as_completed()
         futures: dict[Any, dict] = {}
@@ -806,9 +813,22 @@ def _run_dask(
             if nxt is not None:
                 submit(nxt)
     finally:
+        if paused:
+            with contextlib.suppress(Exception):
+                client.run(_profiler, True)
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _profiler(on: bool, dask_worker: Any = None) -> list[str]:
+    """Stop (or restart) a Dask worker's profiling callbacks; return their names."""
+    names = []
+    for name, cb in getattr(dask_worker, "periodic_callbacks", {}).items():
+        if name.startswith("profile"):
+            cb.start() if on else cb.stop()
+            names.append(name)
+    return names
 
 
 def campaign(
