@@ -2,8 +2,9 @@
 
 A scenario names a *scene* in its SSD (``<cosim:Master scene="package.module:Class"/>``):
 a class made with the running :class:`~cosim.execution.Execution` that says which topics it
-publishes (``topics``: topic -> a ``foxglove.messages`` class) and, after every base step,
-which messages (``step(tick, time)`` -> ``(topic, message)`` pairs). :class:`SceneObserver`
+publishes (``topics``: topic -> a ``foxglove.messages`` class), which signals it is made of
+(``signals``: ``comp.var`` names) and, for a run of steps (``rows(times, values)``, one row of
+the signals per base step), which messages (``(topic, log time in ns, message)``). :class:`SceneObserver`
 encodes them with the official ``foxglove-sdk`` (protobuf, Foxglove's schemas) and hands
 them to its sinks: the run's MCAP recording (:class:`McapSink`, the same file as the
 components' channels) and Foxglove's WebSocket server (:class:`LiveSink`, ``cosim run
