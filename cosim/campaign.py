@@ -1041,4 +1041,3 @@ def main_report(out: str | Path, campaign_file: str | Path | None = None) -> Pat
     """Rebuild the report of a finished (or partial) campaign folder."""
     c = load_campaign(campaign_file) if campaign_file else None
     return report(out, c)
-

@@ -25,10 +25,8 @@ run by :class:`cosim.observers.foxglove.SceneObserver` into the recording and to
 
 from __future__ import annotations
 
-import functools
 import math
 import os
-import struct
 import time as _time
 from pathlib import Path
 from typing import Any
@@ -40,7 +38,13 @@ from numpy.typing import NDArray
 from components.arm_control import ArmGeometry
 from components.mission import FAILURES, Phase
 from components.thrusters import DEFAULT_GEOMETRY
-from cosim.observers.foxglove import DISPLAY_TO_NED
+from cosim.observers.foxglove import (
+    DISPLAY_TO_NED,
+    frame_transform,
+    frame_transforms,
+    frame_transforms_batch,
+    timestamp_field,
+)
 
 __all__ = ["MissionScene", "euler_quaternion"]
 
@@ -101,56 +105,6 @@ def _ts(t: float) -> fm.Timestamp:
 
 def _about_y(a: float) -> tuple[float, float, float, float]:
     return (0.0, math.sin(a / 2), 0.0, math.cos(a / 2))
-
-
-@functools.lru_cache(maxsize=8192)
-def _varint(n: int) -> bytes:
-    """Return ``n`` (>= 0) as a protobuf varint (the times of a fixed step repeat: cached)."""
-    if n < 0x80:
-        return bytes((n,))
-    out = bytearray()
-    while n >= 0x80:
-        out.append((n & 0x7F) | 0x80)
-        n >>= 7
-    out.append(n)
-    return bytes(out)
-
-
-def _timestamp(ns: int) -> bytes:
-    """Return a google.protobuf.Timestamp message (seconds, nanos) of ``ns`` nanoseconds."""
-    sec, nsec = divmod(ns, 1_000_000_000)
-    body = (b"\x08" + _varint(sec) if sec else b"") + (b"\x10" + _varint(nsec) if nsec else b"")
-    return b"\x0a" + _varint(len(body)) + body
-
-
-_VECTOR3 = struct.Struct("<BdBdBd")
-_QUATERNION = struct.Struct("<BdBdBdBd")
-
-
-def _frame_transform(
-    stamp: bytes, parent: bytes, child: bytes, t: tuple[float, ...], q: tuple[float, ...]
-) -> bytes:
-    """Encode a foxglove.FrameTransform (the schema's field numbers; every step's hot path).
-
-    The same bytes the SDK's ``FrameTransform(...).encode()`` gives but for zero doubles,
-    which this writes explicitly (protobuf decoders read both the same); tested against
-    the SDK's encoding through the standard decoder.
-    """
-    return b"".join(
-        (
-            stamp,
-            _frame_ids(parent, child),
-            _VECTOR3.pack(0x09, t[0], 0x11, t[1], 0x19, t[2]),
-            b"\x2a\x24",
-            _QUATERNION.pack(0x09, q[0], 0x11, q[1], 0x19, q[2], 0x21, q[3]),
-        )
-    )
-
-
-@functools.lru_cache(maxsize=64)
-def _frame_ids(parent: bytes, child: bytes) -> bytes:
-    """Return the parent and child frame id fields and the translation's tag."""
-    return b"\x12" + bytes((len(parent),)) + parent + b"\x1a" + bytes((len(child),)) + child + b"\x22\x1b"
 
 
 def _yaw_pitch(yaw: float, pitch: float) -> tuple[float, float, float, float]:
@@ -220,6 +174,12 @@ class MissionScene:
         self._i_eta = [self.index.get(f"hydrodynamics.eta.{k}", 0) for k in six]
         self._mission_prev: NDArray[np.float64] | None = None
         self._next_any = -math.inf
+        self._next_other = -math.inf
+        arm = ("q[1]", "q[2]", "q[3]", "ee_body.x", "ee_body.y", "ee_body.z")
+        self._i_arm = [self.index.get(f"arm.{k}", 0) for k in arm]
+        self._i_obj = [self.index.get(f"arm.object.{k}", 0) for k in "xyz"]
+        self._i_wp = [self.index.get(f"mission.wp.{k}", 0) for k in "xyz"]
+        self._grid: dict[str, int] = {}
 
         def param(name: str, default: float) -> float:
             comp = name.split(".")[0]
@@ -245,12 +205,11 @@ class MissionScene:
         self.frames = self._frame_source()
         self._last: dict[str, tuple[float, ...]] = {}
         self._next_static = -math.inf
+        self._shapes: list[tuple[str, str, dict[str, Any]]] | None = None
         self._next_fixed = -math.inf
         self._next_moving = -math.inf
-        self._next_ins = -math.inf
         self._next_track = execution.start_time + self.TRACK_EVERY
         self._track: dict[str, list[tuple[float, ...]]] = {"truth": [], "ins": [], "wp": []}
-        self._track_t = -math.inf
         self._segment = 0
         self._phase: int | None = None
         self._failure = 0
@@ -291,66 +250,143 @@ class MissionScene:
         if not n:
             return out
         ix = self.index
-        # the common step is the vehicle's pose alone: its transforms are made here, the
-        # quaternions for the whole run at once; any other step goes through _row
-        plain = np.ones(n, dtype=bool)
+        log_ns = np.rint(times * 1e9).astype(np.int64)
+        # the vehicle's pose is sent every step, made for the whole run of steps at once
+        # (frame_transforms_batch); a step that carries anything else goes through _row:
+        # one that something is due at, or where the mission's phase or failure changes
+        special = np.zeros(n, dtype=bool)
         if self.has["mission"]:
             m = values[:, [ix["mission.phase"], ix["mission.failure"], ix["mission.release_weight"]]]
             prev = self._mission_prev if self._mission_prev is not None else m[0] + 1.0
-            plain &= ~np.any(np.diff(m, axis=0, prepend=prev[None, :]) != 0.0, axis=1)
+            special |= np.any(np.diff(m, axis=0, prepend=prev[None, :]) != 0.0, axis=1)
             self._mission_prev = m[-1].copy()
         if self.frames is not None:
-            plain[:] = False
+            special[:] = True
+        specials = np.flatnonzero(special)
+        extra: dict[int, bytes] = {}
+        # what is due on a fixed grid of times is made for the whole run at once: the INS
+        # ghost's transform and the points of the tracks
+        if self.has["ins"]:
+            r = np.flatnonzero(self._on_grid("ins", times, self.INS_EVERY))
+            est = values[r][:, self._i_est]
+            ghost = frame_transforms_batch(
+                log_ns[r], b"ned", b"vehicle_ins", est[:, :3], euler_quaternion_array(*est[:, 3:].T)
+            )
+            extra = dict(zip(r.tolist(), (m for _, m in ghost.messages()), strict=True))
+        track_rows = (
+            np.flatnonzero(self._on_grid("track", times, self.TRACK_POINT_EVERY))
+            if self.has["hydrodynamics"]
+            else np.zeros(0, dtype=np.intp)
+        )
+        tracked = 0  # the track rows taken so far
+        # the arm's check (every MOVING_EVERY) is due only in a run of steps where it moves
+        still = self._still_all(values)
+        i = 0
+        while i < n:
+            due = int(
+                np.searchsorted(times, (self._next_other if still else self._next_any) - 1e-9, side="left")
+            )
+            k = int(np.searchsorted(specials, i, side="left"))
+            i = max(i, min(due, int(specials[k]) if k < len(specials) else n))
+            if i >= n:
+                break
+            t = float(times[i])
+            v = values[i].tolist()
+            if not special[i] and t < self._next_other - 1e-9 and self._still(v):
+                self._next_moving = t + self.MOVING_EVERY  # only the arm's check was due: nothing moved
+            else:
+                upto = int(np.searchsorted(track_rows, i, side="right"))
+                self._add_track_points(values[track_rows[tracked:upto]])
+                tracked = upto
+                ns = int(log_ns[i])
+                tfs, msgs = self._row(t, ns, v)
+                out += [(topic, ns, msg) for topic, msg in msgs]
+                if tfs:
+                    extra[i] = extra.get(i, b"") + frame_transforms(tfs)
+                self._next_other = min(self._next_fixed, self._next_static, self._next_track)
+            self._next_any = min(self._next_other, self._next_moving)
+            i += 1
+        if still:  # nothing moved: the next check is at the next run's first step
+            self._next_moving = self._next_any = -math.inf
+        self._add_track_points(values[track_rows[tracked:]])
         if self.has["hydrodynamics"]:
             e = values[:, self._i_eta]
-            quats = euler_quaternion_array(e[:, 3], e[:, 4], e[:, 5]).tolist()
-            poses = e[:, :3].tolist()
-        rows = values.tolist()
-        for i, t in enumerate(times.tolist()):
-            ns = round(t * 1e9)
-            if plain[i] and t < self._next_any - 1e-9 and self.has["hydrodynamics"]:
-                body = _frame_transform(_timestamp(ns), b"ned", b"vehicle", poses[i], quats[i])
-                out.append(("/tf", ns, b"\x0a" + _varint(len(body)) + body))
-                continue
-            out += [(topic, ns, msg) for topic, msg in self._row(t, ns, rows[i])]
-            self._next_any = min(
-                self._next_fixed,
-                self._next_moving,
-                self._next_ins,
-                self._track_t + self.TRACK_POINT_EVERY,
-                self._next_static,
-                self._next_track,
+            quats = euler_quaternion_array(e[:, 3], e[:, 4], e[:, 5])
+            out.append(
+                (
+                    "/tf",
+                    int(log_ns[0]),
+                    frame_transforms_batch(log_ns, b"ned", b"vehicle", e[:, :3], quats, extra),
+                )
             )
+        else:
+            out += [("/tf", int(log_ns[i]), extra[i]) for i in sorted(extra)]
         return out
 
-    def _row(self, time: float, ns: int, v: list[float]) -> list[tuple[str, Any]]:
+    def _on_grid(self, key: str, times: NDArray[np.float64], every: float) -> NDArray[np.bool_]:
+        """Return which steps start a new interval of ``every`` seconds since the run's start."""
+        k = np.floor((times - self.ex.start_time) / every + 1e-9).astype(np.int64)
+        fire = np.diff(k, prepend=self._grid.get(key, -1)) != 0
+        self._grid[key] = int(k[-1])
+        return fire
+
+    def _add_track_points(self, rows: NDArray[np.float64]) -> None:
+        """Add the tracks' points at these rows of the signals."""
+        if not len(rows):
+            return
+        self._track["truth"] += map(tuple, rows[:, self._i_eta[:3]].tolist())
+        if self.has["ins"]:
+            self._track["ins"] += map(tuple, rows[:, self._i_est[:3]].tolist())
+        if self.has["mission"]:
+            wps = self._track["wp"]
+            for wp in map(tuple, rows[:, self._i_wp].tolist()):
+                if not wps or max(abs(a - b) for a, b in zip(wp, wps[-1], strict=True)) > 0.05:
+                    wps.append(wp)
+
+    def _still_all(self, values: NDArray[np.float64]) -> bool:
+        """Whether the arm and the starfish stay where they were last sent at every one of these steps."""
+        if not self.has["arm"]:
+            return True
+        for key, idx in (("arm", self._i_arm), ("starfish", self._i_obj)):
+            old = self._last.get(key)
+            if old is None or float(np.abs(values[:, idx] - np.asarray(old)).max()) >= 1e-6:
+                return False
+        return True
+
+    def _still(self, v: list[float]) -> bool:
+        """Whether the arm and the starfish are where they were last sent (or there is no arm)."""
+        if not self.has["arm"]:
+            return True
+        for key, idx in (("arm", self._i_arm), ("starfish", self._i_obj)):
+            old = self._last.get(key)
+            if old is None or max(abs(a - v[j]) for a, j in zip(old, idx, strict=True)) >= 1e-6:
+                return False
+        return True
+
+    def _row(self, time: float, ns: int, v: list[float]) -> tuple[list[bytes], list[tuple[str, Any]]]:
+        """Return a step's transforms other than the vehicle's (encoded) and its other messages."""
         fixed = time >= self._next_fixed - 1e-9
         moving = time >= self._next_moving - 1e-9
         ix = self.index
         g = lambda n: v[ix[n]]  # noqa: E731
-        stamp = _timestamp(ns)
+        stamp = timestamp_field(ns)
         out: list[tuple[str, Any]] = []
         tfs: list[bytes] = []
 
         def tf(parent: bytes, child: bytes, t: tuple[float, ...], q: tuple[float, ...]) -> None:
-            tfs.append(_frame_transform(stamp, parent, child, t, q))
+            tfs.append(frame_transform(stamp, parent, child, t, q))
 
         if fixed:
             self._next_fixed = time + self.FIXED_EVERY
             tf(b"display", b"ned", (0.0, 0.0, 0.0), DISPLAY_TO_NED)
         if moving:
             self._next_moving = time + self.MOVING_EVERY
-        if self.has["hydrodynamics"]:
+        if self.has["hydrodynamics"]:  # the vehicle's own transform is made for every step in rows()
             eta = [v[ix[n]] for n in self._eta_names]
-            tf(b"ned", b"vehicle", (eta[0], eta[1], eta[2]), euler_quaternion(eta[3], eta[4], eta[5]))
             if self._site is None:
                 self._site = (eta[0], eta[1])
             if fixed:
                 tf(b"vehicle", b"camera", self.mount, (0, 0, 0, 1))
-        if self.has["ins"] and time >= self._next_ins - 1e-9:
-            self._next_ins = time + self.INS_EVERY
-            est = [v[i] for i in self._i_est]
-            tf(b"ned", b"vehicle_ins", tuple(est[:3]), euler_quaternion(*est[3:]))
         if self.has["arm"] and (moving or fixed):
             q = (g("arm.q[1]"), g("arm.q[2]"), g("arm.q[3]"))
             ee = (g("arm.ee_body.x"), g("arm.ee_body.y"), g("arm.ee_body.z"))
@@ -365,14 +401,12 @@ class MissionScene:
             obj = (g("arm.object.x"), g("arm.object.y"), g("arm.object.z"))
             if (moving and self._changed("starfish", obj)) or fixed:
                 tf(b"ned", b"starfish", obj, (0, 0, 0, 1))
-        if tfs:
-            out.append(("/tf", b"".join([b"\x0a" + _varint(len(x)) + x for x in tfs])))
         if self.has["mission"]:
             out += self._mission(time, g)
         out += self._scene(time, g)
         if self.frames is not None:
             out += self._images(time, _ts(time), g)
-        return out
+        return tfs, out
 
     def _changed(self, key: str, value: tuple[float, ...]) -> bool:
         old = self._last.get(key)
@@ -428,19 +462,7 @@ class MissionScene:
         if time >= self._next_static:
             self._next_static = time + self.STATIC_EVERY
             entities += self._bodies(_ts(time))
-        # tracks: a segment every TRACK_EVERY s, one point a second
-        if self.has["hydrodynamics"] and time >= self._track_t + self.TRACK_POINT_EVERY - 1e-9:
-            self._track_t = time
-            self._track["truth"].append(tuple(g(f"hydrodynamics.eta.{k}") for k in "xyz"))
-            if self.has["ins"]:
-                self._track["ins"].append(tuple(g(f"ins.eta_hat.{k}") for k in "xyz"))
-            if self.has["mission"]:
-                wp = tuple(g(f"mission.wp.{k}") for k in "xyz")
-                if (
-                    not self._track["wp"]
-                    or max(abs(a - b) for a, b in zip(wp, self._track["wp"][-1], strict=True)) > 0.05
-                ):
-                    self._track["wp"].append(wp)
+        # the tracks (their points are added in rows()): a segment every TRACK_EVERY s
         if time >= self._next_track:
             self._next_track = time + self.TRACK_EVERY
             entities += self._segments(_ts(time))
@@ -468,62 +490,18 @@ class MissionScene:
         return out
 
     def _bodies(self, ts: fm.Timestamp) -> list[fm.SceneEntity]:
-        ent = []
-        hull = fm.CubePrimitive(
-            pose=_pose(0.0, 0.0, 0.05), size=_v(1.6, 0.8, 0.5), color=_c(1.0, 0.8, 0.1, 0.9)
-        )
-        thr = []
-        for pos, d in DEFAULT_GEOMETRY:
-            thr.append(
-                fm.CylinderPrimitive(
-                    pose=_pose(*pos, q=_z_to(d)),
-                    size=_v(0.12, 0.12, 0.18),
-                    bottom_scale=1.0,
-                    top_scale=1.0,
-                    color=_c(0.2, 0.2, 0.2),
-                )
-            )
-        ent.append(fm.SceneEntity(timestamp=ts, frame_id="vehicle", id="hull", cubes=[hull], cylinders=thr))
+        """Return every body of the scene, stamped ``ts`` (the shapes are made once)."""
+        if self._shapes is None:
+            self._shapes = self._make_shapes()
+        ent = [
+            fm.SceneEntity(timestamp=ts, frame_id=frame, id=name, **prims)
+            for frame, name, prims in self._shapes
+        ]
         ent.append(self._label(ts))
         if self._weight and self.has["mission"]:
-            w = fm.SpherePrimitive(
-                pose=_pose(0.0, 0.0, 0.6), size=_v(0.3, 0.3, 0.3), color=_c(0.4, 0.4, 0.45)
-            )
-            ent.append(fm.SceneEntity(timestamp=ts, frame_id="vehicle", id="weight", spheres=[w]))
-        if self.has["arm"]:
-            geo = self.geometry
-            grey = _c(0.25, 0.35, 0.6)
-            up = fm.CylinderPrimitive(
-                pose=_pose(geo.l1 / 2, q=_z_to((1.0, 0.0, 0.0))),
-                size=_v(0.06, 0.06, geo.l1),
-                bottom_scale=1.0,
-                top_scale=1.0,
-                color=grey,
-            )
-            fore = fm.CylinderPrimitive(
-                pose=_pose(geo.l2 / 2, q=_z_to((1.0, 0.0, 0.0))),
-                size=_v(0.05, 0.05, geo.l2),
-                bottom_scale=1.0,
-                top_scale=1.0,
-                color=grey,
-            )
-            ent.append(fm.SceneEntity(timestamp=ts, frame_id="arm_upper", id="arm_upper", cylinders=[up]))
             ent.append(
-                fm.SceneEntity(timestamp=ts, frame_id="arm_forearm", id="arm_forearm", cylinders=[fore])
+                fm.SceneEntity(timestamp=ts, frame_id="vehicle", id="weight", spheres=[self._weight_shape])
             )
-            cup = fm.CylinderPrimitive(
-                pose=_pose(),
-                size=_v(0.06, 0.06, 0.04),
-                bottom_scale=1.0,
-                top_scale=0.6,
-                color=_c(0.1, 0.4, 0.9),
-            )
-            ent.append(fm.SceneEntity(timestamp=ts, frame_id="cup", id="cup", cylinders=[cup]))
-            ent.append(fm.SceneEntity(timestamp=ts, frame_id="starfish", id="starfish", triangles=[_star()]))
-            b = fm.CubePrimitive(
-                pose=_pose(*self.basket), size=_v(0.3, 0.3, 0.2), color=_c(0.6, 0.4, 0.2, 0.5)
-            )
-            ent.append(fm.SceneEntity(timestamp=ts, frame_id="vehicle", id="basket", cubes=[b]))
         if self._site is not None:
             x, y = self._site
             bed = fm.CubePrimitive(
@@ -532,9 +510,42 @@ class MissionScene:
                 color=_c(0.45, 0.38, 0.3, 1.0),
             )
             ent.append(fm.SceneEntity(timestamp=ts, frame_id="ned", id="seabed", cubes=[bed]))
-        if self.has["camera"]:
-            ent.append(fm.SceneEntity(timestamp=ts, frame_id="camera", id="camera_view", lines=self._view()))
         return ent
+
+    def _make_shapes(self) -> list[tuple[str, str, dict[str, Any]]]:
+        """Return the bodies that do not change: (frame, entity id, its primitives)."""
+        hull = fm.CubePrimitive(
+            pose=_pose(0.0, 0.0, 0.05), size=_v(1.6, 0.8, 0.5), color=_c(1.0, 0.8, 0.1, 0.9)
+        )
+        thr = [
+            _cylinder(_pose(*pos, q=_z_to(d)), 0.12, 0.18, _c(0.2, 0.2, 0.2)) for pos, d in DEFAULT_GEOMETRY
+        ]
+        out: list[tuple[str, str, dict[str, Any]]] = [
+            ("vehicle", "hull", {"cubes": [hull], "cylinders": thr})
+        ]
+        self._weight_shape = fm.SpherePrimitive(
+            pose=_pose(0.0, 0.0, 0.6), size=_v(0.3, 0.3, 0.3), color=_c(0.4, 0.4, 0.45)
+        )
+        if self.has["arm"]:
+            geo = self.geometry
+            grey = _c(0.25, 0.35, 0.6)
+            along_x = _z_to((1.0, 0.0, 0.0))  # a link lies along its frame's x axis
+            up = _cylinder(_pose(geo.l1 / 2, q=along_x), 0.06, geo.l1, grey)
+            fore = _cylinder(_pose(geo.l2 / 2, q=along_x), 0.05, geo.l2, grey)
+            cup = _cylinder(_pose(), 0.06, 0.04, _c(0.1, 0.4, 0.9), top_scale=0.6)
+            basket = fm.CubePrimitive(
+                pose=_pose(*self.basket), size=_v(0.3, 0.3, 0.2), color=_c(0.6, 0.4, 0.2, 0.5)
+            )
+            out += [
+                ("arm_upper", "arm_upper", {"cylinders": [up]}),
+                ("arm_forearm", "arm_forearm", {"cylinders": [fore]}),
+                ("cup", "cup", {"cylinders": [cup]}),
+                ("starfish", "starfish", {"triangles": [_star()]}),
+                ("vehicle", "basket", {"cubes": [basket]}),
+            ]
+        if self.has["camera"]:
+            out.append(("camera", "camera_view", {"lines": self._view()}))
+        return out
 
     def _label(self, ts: fm.Timestamp) -> fm.SceneEntity:
         """Label the hull with the mission phase (and failure)."""
@@ -611,6 +622,15 @@ class MissionScene:
         else:
             out.append(("/camera/annotations", fm.ImageAnnotations()))
         return out
+
+
+def _cylinder(
+    pose: fm.Pose, diameter: float, length: float, color: fm.Color, top_scale: float = 1.0
+) -> fm.CylinderPrimitive:
+    """Return a cylinder along its z axis."""
+    return fm.CylinderPrimitive(
+        pose=pose, size=_v(diameter, diameter, length), bottom_scale=1.0, top_scale=top_scale, color=color
+    )
 
 
 def _star(radius: float = 0.1, inner: float = 0.035, arms: int = 5) -> fm.TriangleListPrimitive:

@@ -385,6 +385,10 @@ def run_here(args: argparse.Namespace, reporter: Any = None) -> int:
                 summary["component"] = comp
             if res.notes:
                 summary["notes"] = res.notes
+            scene_obs = observers[0] if len(observers) > 1 else None
+            if scene_obs is not None and hasattr(scene_obs, "seconds"):
+                # the 3-D scene's own wall time: making and queueing its messages, writing their chunks
+                summary["scene_s"] = scene_obs.seconds + getattr(recorder, "foreign_seconds", 0.0)
             prof = getattr(ex, "profile", None)
             if prof:
                 summary["profile"] = _profile_table(prof, res.steps)

@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import json
 import re
-from collections.abc import Mapping, Sequence
+import struct
+import time as _time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -142,10 +144,14 @@ class McapRecorder(RecorderBase):
         self._stream: BinaryIO | None = None
         self._writer: BatchWriter | None = None
         #: messages of channels other than the components' (Foxglove's schemas), written
-        #: with the next flush: channel -> (log times, records)
-        self._foreign: dict[int, tuple[list[int], list[bytes]]] = {}
-        self._seq: dict[int, int] = {}
+        #: with the next flush: channel -> its queue
+        self._foreign: dict[int, _Queue] = {}
         self._foreign_due = 0.0
+        #: wall seconds spent writing those channels' chunks
+        self.foreign_seconds = 0.0
+        self._hooks: list[
+            Callable[[NDArray[np.int64], NDArray[np.float64], dict[str, NDArray[Any]]], None]
+        ] = []
 
     def start(self, execution) -> None:  # type: ignore[no-untyped-def]
         """Open the file, write metadata, schemas and channels."""
@@ -281,12 +287,29 @@ class McapRecorder(RecorderBase):
             self.flush()
             self._next_flush = time + self._every
 
+    def add_flush_hook(
+        self, hook: Callable[[NDArray[np.int64], NDArray[np.float64], dict[str, NDArray[Any]]], None]
+    ) -> None:
+        """Call ``hook(ticks, times, snapshot)`` with the buffered steps at each flush.
+
+        ``snapshot[signal type]`` holds the signal vectors after each step, one row per step
+        (columns as the algorithm's slots, :attr:`SignalTable.slots`). An observer that
+        derives messages from the signals (a 3-D scene) reads them from here instead of
+        copying its own row every step, and the messages it logs in the hook are written
+        with this flush.
+        """
+        self._hooks.append(hook)
+
     def flush(self) -> None:
         """Turn the buffered samples into one chunk per channel."""
         w, n = self._writer, self._k
         if w is None or n == 0:
             return
         ticks, times = self._ticks[:n], self._times[:n]
+        if self._hooks:
+            snap = {st: buf[:n] for st, buf in self._snap.items()}
+            for hook in self._hooks:
+                hook(ticks, times, snap)
         parts = []
         for p in self._plans:
             rows = np.flatnonzero(ticks % p.period == 0)
@@ -323,9 +346,11 @@ class McapRecorder(RecorderBase):
         # the other channels' messages (a 3-D scene: small protobuf messages, whose doubles
         # compress poorly) go in chunks of their own, larger and compressed harder: at most
         # FOREIGN_SECONDS of them are lost with a process that dies
-        pending = sum(len(t) for t, _ in self._foreign.values())
+        pending = sum(q.count for q in self._foreign.values())
         if pending >= 500 or (pending and times[-1] >= self._foreign_due):
+            t0 = _time.perf_counter()
             w.add_chunks(self._foreign_parts(), level=6)
+            self.foreign_seconds += _time.perf_counter() - t0
             self._foreign_due = float(times[-1]) + self.FOREIGN_SECONDS
         self._k = 0
 
@@ -341,32 +366,29 @@ class McapRecorder(RecorderBase):
             raise RuntimeError("the recorder has not started")
         sid = self._writer.add_schema(*schema)
         cid = self._writer.add_channel(topic, message_encoding, sid, dict(metadata))
-        self._foreign[cid] = ([], [])
-        self._seq[cid] = 0
+        self._foreign[cid] = _Queue(cid)
         return cid
 
     def log(self, channel: int, log_time_ns: int, data: bytes) -> None:
         """Queue one message of a channel made by :meth:`add_channel`."""
-        import struct
+        self._foreign[channel].log(log_time_ns, data)
 
-        times, recs = self._foreign[channel]
-        seq = self._seq[channel]
-        self._seq[channel] = seq + 1
-        head = struct.pack("<BQHIQQ", 0x05, 22 + len(data), channel, seq, log_time_ns, log_time_ns)
-        recs.append(head + data)
-        times.append(log_time_ns)
+    def log_many(
+        self,
+        channel: int,
+        log_times_ns: NDArray[np.int64],
+        data: bytes | NDArray[np.uint8],
+        sizes: NDArray[np.int64],
+    ) -> None:
+        """Queue messages of a channel made by :meth:`add_channel`, already encoded.
+
+        ``data`` is the messages one after the other, ``sizes`` their lengths and
+        ``log_times_ns`` their log times; their records are made with numpy, not one by one.
+        """
+        self._foreign[channel].log_many(log_times_ns, data, sizes)
 
     def _foreign_parts(self) -> list[tuple[int, bytes, NDArray[np.int64], Any]]:
-        out = []
-        for cid, (times, recs) in self._foreign.items():
-            if not recs:
-                continue
-            sizes = np.fromiter((len(r) for r in recs), dtype=np.int64, count=len(recs))
-            offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-            out.append((cid, b"".join(recs), np.array(times, dtype=np.int64), offsets))
-            times.clear()
-            recs.clear()
-        return out
+        return [part for q in self._foreign.values() if (part := q.take()) is not None]
 
     def _fault_parts(self) -> list[tuple[int, bytes, NDArray[np.int64], Any]]:
         """Return the fault events applied since the last flush, as JSON messages on ``/faults``."""
@@ -414,6 +436,89 @@ class McapRecorder(RecorderBase):
 
 
 _KIND_ORDER = {"Real": 0, "Integer": 1, "Boolean": 2}
+_HEAD = struct.Struct("<BQHIQQ")  # a Message record's opcode, length, channel, sequence, log and publish time
+_HEAD_DTYPE = np.dtype(
+    [("op", "u1"), ("len", "<u8"), ("chan", "<u2"), ("seq", "<u4"), ("log", "<u8"), ("pub", "<u8")]
+)
+
+
+class _Queue:
+    """The Message records of one channel waiting for the next chunk, in the order they came."""
+
+    def __init__(self, cid: int) -> None:
+        self.cid = cid
+        self.seq = 0
+        self.count = 0
+        self._times: list[int] = []  # the single messages since the last block
+        self._recs: list[bytes] = []
+        self._blocks: list[tuple[NDArray[np.int64], bytes, NDArray[np.int64]]] = []
+
+    def log(self, log_time_ns: int, data: bytes) -> None:
+        self._recs.append(
+            _HEAD.pack(0x05, 22 + len(data), self.cid, self.seq, log_time_ns, log_time_ns) + data
+        )
+        self._times.append(log_time_ns)
+        self.seq += 1
+        self.count += 1
+
+    def log_many(
+        self, times: NDArray[np.int64], data: bytes | NDArray[np.uint8], sizes: NDArray[np.int64]
+    ) -> None:
+        n = len(sizes)
+        if n == 0:
+            return
+        self._close_singles()
+        sizes = np.asarray(sizes, dtype=np.int64)
+        payload = np.frombuffer(data, dtype=np.uint8) if isinstance(data, bytes) else data.ravel()
+        if payload.size != int(sizes.sum()):
+            raise ValueError(f"{payload.size} bytes of data for messages of {int(sizes.sum())} bytes in all")
+        head = np.empty(n, dtype=_HEAD_DTYPE)
+        head["op"] = 0x05
+        head["len"] = 22 + sizes
+        head["chan"] = self.cid
+        head["seq"] = self.seq + np.arange(n)
+        head["log"] = times
+        head["pub"] = times
+        lengths = sizes + _HEAD.size
+        offsets = np.zeros(n, dtype=np.int64)
+        np.cumsum(lengths[:-1], out=offsets[1:])
+        out = np.empty(int(lengths.sum()), dtype=np.uint8)
+        is_head = np.zeros(out.size, dtype=bool)
+        at = (offsets[:, None] + np.arange(_HEAD.size)).ravel()
+        is_head[at] = True
+        out[at] = head.view(np.uint8)
+        out[~is_head] = payload
+        self._blocks.append((np.asarray(times, dtype=np.int64), out.tobytes(), offsets))
+        self.seq += n
+        self.count += n
+
+    def _close_singles(self) -> None:
+        if not self._recs:
+            return
+        sizes = np.fromiter((len(r) for r in self._recs), dtype=np.int64, count=len(self._recs))
+        offsets = np.zeros(len(sizes), dtype=np.int64)
+        np.cumsum(sizes[:-1], out=offsets[1:])
+        self._blocks.append((np.array(self._times, dtype=np.int64), b"".join(self._recs), offsets))
+        self._times.clear()
+        self._recs.clear()
+
+    def take(self) -> tuple[int, bytes, NDArray[np.int64], NDArray[np.int64]] | None:
+        """Return this channel's part of the next chunk (and empty the queue), or None."""
+        self._close_singles()
+        blocks, self._blocks = self._blocks, []
+        self.count = 0
+        if not blocks:
+            return None
+        if len(blocks) == 1:
+            t, data, off = blocks[0]
+            return (self.cid, data, t, off)
+        starts = np.cumsum([0] + [len(b[1]) for b in blocks[:-1]])
+        return (
+            self.cid,
+            b"".join(b[1] for b in blocks),
+            np.concatenate([b[0] for b in blocks]),
+            np.concatenate([b[2] + s for b, s in zip(blocks, starts, strict=True)]),
+        )
 
 
 @dataclass

@@ -318,7 +318,7 @@ def test_the_hand_encoded_transforms_decode_as_the_sdks():
     import foxglove.messages as fm
     from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
-    from scenarios.scene import _frame_transform, _timestamp, _varint
+    from cosim.observers.foxglove import frame_transform, frame_transforms, timestamp_field
 
     s = fm.FrameTransforms.get_schema()
     pool = descriptor_pool.DescriptorPool()
@@ -329,8 +329,9 @@ def test_the_hand_encoded_transforms_decode_as_the_sdks():
     for ns in (0, 1, 999_999_999, 1_000_000_000, 6_287_800_000_000, 2**40 + 12345):
         t = tuple(rng.normal(size=3) * 1e3) if ns % 2 else (0.0, -0.0, 5999.25)
         q = tuple(rng.normal(size=4)) if ns % 2 else (0.0, 0.0, 0.0, 1.0)
-        body = _frame_transform(_timestamp(ns), b"ned", b"vehicle", t, q)
-        mine = cls.FromString(b"\x0a" + _varint(len(body)) + body)
+        mine = cls.FromString(
+            frame_transforms([frame_transform(timestamp_field(ns), b"ned", b"vehicle", t, q)])
+        )
         sec, nsec = divmod(ns, 1_000_000_000)
         sdk = fm.FrameTransforms(
             transforms=[

@@ -3,14 +3,18 @@
 Runs scenarios/<scenario>.ssp (default: the recovery, surface to basket) with seed 1 as the
 user runs it, alternately with the scene (the default) and with ``--no-scene``, ``--repeat``
 times each, and prints the best wall time of each (the engine's own wall time, so process
-start-up is left out), the file sizes and the ratios. Target (issue 16): at most 1.10 on
-both. Also the grasp with ``--images`` (the camera's view in the recording), for its size.
+start-up is left out), the median of the ratios of the runs made one after the other, the
+scene's own time as the run measures it (``scene_s`` in the summary: making, encoding and
+queueing its messages and compressing their chunks), the file sizes and the ratios. Target
+(issue 16): at most 1.10 on both. Also the grasp with ``--images`` (the camera's view in the
+recording), for its size.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -21,7 +25,7 @@ REPO = Path(__file__).resolve().parents[2]
 TARGET = 1.10
 
 
-def run(ssp: Path, out: Path, *extra: str) -> tuple[float, int]:
+def run(ssp: Path, out: Path, *extra: str) -> tuple[float, int, float]:
     subprocess.run(
         [sys.executable, "-m", "cosim", "--quiet", "run", str(ssp), "--seed", "1", "-o", str(out), *extra],
         check=True,
@@ -29,7 +33,7 @@ def run(ssp: Path, out: Path, *extra: str) -> tuple[float, int]:
         cwd=REPO,
     )
     summary = json.loads(out.with_name(out.stem + ".summary.json").read_text())
-    return float(summary["wall_time_s"]), out.stat().st_size
+    return float(summary["wall_time_s"]), out.stat().st_size, float(summary.get("scene_s", 0.0))
 
 
 def main() -> int:
@@ -42,15 +46,18 @@ def main() -> int:
         t = Path(tmp)
         walls: dict[str, list[float]] = {"scene": [], "none": []}
         sizes: dict[str, int] = {}
+        own: list[float] = []
         # in the order ABBA ABBA ...: on this machine a run right after another is slower
         # (the cores' boost), which a fixed order would charge to one side
         pair = [("none", ("--no-scene",)), ("scene", ())]
         for r in range(args.repeat):
             for kind, extra in pair if r % 2 == 0 else pair[::-1]:
                 time.sleep(2.0)
-                w, size = run(ssp, t / f"{kind}.mcap", *extra)
+                w, size, scene_s = run(ssp, t / f"{kind}.mcap", *extra)
                 walls[kind].append(w)
                 sizes[kind] = size
+                if kind == "scene":
+                    own.append(scene_s / w)
         best = {k: min(v) for k, v in walls.items()}
         print(f"Foxglove scene, {args.scenario} (seed 1), best of {args.repeat}:")
         print(
@@ -61,11 +68,18 @@ def main() -> int:
             f"  size  without {sizes['none'] / 1e6:7.2f} MB  with {sizes['scene'] / 1e6:7.2f} MB  "
             f"ratio {sizes['scene'] / sizes['none']:.3f}  (target <= {TARGET})"
         )
-        print(f"  every wall time (s): without {walls['none']}, with {walls['scene']}")
+        paired = sorted(s / n for s, n in zip(walls["scene"], walls["none"], strict=True))
+        print(
+            f"  wall  median ratio of the {len(paired)} pairs {statistics.median(paired):.3f} "
+            f"(from {paired[0]:.3f} to {paired[-1]:.3f}); the scene's own time "
+            f"{100 * statistics.median(own):.1f} % of the run's wall time (median)"
+        )
+        print(f"  every wall time (s): without {[round(w, 2) for w in walls['none']]}, "
+              f"with {[round(w, 2) for w in walls['scene']]}")  # fmt: skip
         g = REPO / "scenarios" / "grasp.ssp"
-        _, plain = run(g, t / "g.mcap", "--no-scene")
-        _, scene = run(g, t / "gs.mcap")
-        _, images = run(g, t / "gi.mcap", "--images")
+        _, plain, _ = run(g, t / "g.mcap", "--no-scene")
+        _, scene, _ = run(g, t / "gs.mcap")
+        _, images, _ = run(g, t / "gi.mcap", "--images")
         print(
             f"  grasp: {plain / 1e6:.2f} MB without the scene, {scene / 1e6:.2f} MB with it "
             f"({scene / plain:.3f}), {images / 1e6:.2f} MB with the camera's images too"
