@@ -4,18 +4,22 @@ The scene of every mission scenario (``<cosim:Master scene="scenarios.scene:Miss
 run by :class:`cosim.observers.foxglove.SceneObserver` into the recording and to
 ``cosim run --live``. Topics:
 
-``/tf`` (``foxglove.FrameTransforms``), every base step
-    ``ned`` -> ``vehicle`` (the truth pose from the hydrodynamics) and ``ned`` ->
-    ``vehicle_ins`` (the INS estimate) in every message; ``vehicle`` -> ``cup`` (the arm
-    FMU's end effector), the arm's link frames and ``ned`` -> ``starfish`` whenever they
-    move; the fixed frames (``display`` -> ``ned``, ``vehicle`` -> ``arm_base``,
-    ``vehicle`` -> ``camera``) once a second. ``display`` is Foxglove's z-up root (a half
-    turn of NED about north), so the vehicle (FRD) is upright and north is +x.
+``/tf`` (``foxglove.FrameTransforms``), one message every base step
+    ``ned`` -> ``vehicle`` (the truth pose from the hydrodynamics) in every message (made
+    for a whole run of steps at once, :func:`cosim.observers.foxglove.frame_transforms_batch`);
+    ``ned`` -> ``vehicle_ins`` (the INS estimate, a ghost of the vehicle) once a second;
+    ``vehicle`` -> ``cup`` (the arm FMU's end effector), the arm's link frames and ``ned`` ->
+    ``starfish`` every half second while they move; the fixed frames (``display`` -> ``ned``,
+    ``vehicle`` -> ``arm_base``, ``vehicle`` -> ``camera``) every 10 s. Foxglove interpolates
+    between a frame's samples. ``display`` is Foxglove's z-up root (a half turn of NED about
+    north), so the vehicle (FRD) is upright and north is +x. (Every frame at every step would
+    make the recording a third larger: the rates keep the scene under a tenth of it.)
 ``/scene`` (``foxglove.SceneUpdate``)
     the hull and thrusters, the arm links and cup, the starfish, the basket, the seabed
     patch, the descent weight (deleted when it is dropped), the camera frustum and light
-    cone, a label with the mission phase: at the start, every 10 s and on a phase change;
-    the truth and INS tracks and the commanded waypoints as line-strip segments every 5 s.
+    cone, a label with the mission phase: at the start, every 60 s and on a phase change;
+    the truth and INS tracks (a point every 2 s) and the commanded waypoints as line-strip
+    segments every 30 s.
 ``/camera/image`` (``foxglove.CompressedImage``) and ``/camera/annotations``
     the camera FMU's frames (PNG) while it saves them (``camera.save_frames``, every
     ``camera.save_every``-th step), with the detection drawn as a circle.

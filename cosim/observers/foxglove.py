@@ -199,10 +199,11 @@ class LiveSink:
 class SceneObserver:
     """Run a scene and send its messages to the sinks.
 
-    Every step it buffers the scene's signals (one row); every ``batch`` steps (1 with a
-    live sink: the viewer sees each step as it happens) the scene turns the rows into
-    messages, which are encoded once and given to every sink. With the recording as its
-    only sink it reads nothing itself: the recorder's flush hands it the steps since the
+    Every step it buffers the scene's signals (one row); every ``batch`` steps the scene
+    turns the rows into messages, which are encoded once and given to every sink; with a
+    live sink, also every thirtieth of a second of wall time (a viewer sees each step at
+    ``--realtime`` pace, and about 30 updates a second when the run is faster). With the
+    recording as its only sink it reads nothing itself: the recorder's flush hands it the steps since the
     last flush (:meth:`~cosim.observers.mcap.McapRecorder.add_flush_hook`), taken from the
     snapshot the recorder makes anyway, and the scene runs on ``batch`` of them at a time
     (a process that dies loses at most that many steps of the scene besides what the
@@ -213,7 +214,11 @@ class SceneObserver:
     def __init__(self, scene: str | Callable[[Any], Scene], sinks: Sequence[Any], batch: int = 500) -> None:
         self.factory = load_scene(scene) if isinstance(scene, str) else scene
         self.sinks = list(sinks)
-        self.batch = 1 if any(isinstance(s, LiveSink) for s in self.sinks) else max(1, batch)
+        self.batch = max(1, batch)
+        #: with a live viewer, the rows go out at least this often (wall seconds): ~30 frames a
+        #: second, each step as it comes at --realtime pace, many steps a message run when faster
+        self.live_period = 1 / 30 if any(isinstance(s, LiveSink) for s in self.sinks) else None
+        self._due = 0.0
         self.scene: Scene | None = None
         self._handles: dict[str, list[Any]] = {}
         self.counts: dict[str, int] = {}
@@ -261,6 +266,9 @@ class SceneObserver:
         self._k = k + 1
         if self._k == self.batch:
             self._flush()
+        elif self.live_period is not None and time.perf_counter() >= self._due:
+            self._flush()
+            self._due = time.perf_counter() + self.live_period
 
     def _from_snapshot(self, ticks: Any, times: NDArray[np.float64], snap: dict[str, NDArray[Any]]) -> None:
         """Turn the steps the recorder holds into the scene's rows (its flush hook)."""
@@ -429,8 +437,14 @@ def frame_transforms_batch(
     """
     ns = np.asarray(log_times, dtype=np.int64)
     n = len(ns)
-    if n == 0:
-        return Encoded(ns, b"", np.zeros(0, dtype=np.int64))
+    if n < 16:  # a few rows (a live run sends each step as it comes): one by one is quicker
+        ts, qs, ex = translations.tolist(), rotations.tolist(), extra or {}
+        msgs = [
+            frame_transforms([frame_transform(timestamp_field(t), parent, child, ts[i], qs[i])])
+            + ex.get(i, b"")
+            for i, t in enumerate(ns.tolist())
+        ]
+        return Encoded(ns, b"".join(msgs), np.fromiter(map(len, msgs), dtype=np.int64, count=n))
     sec, nsec = np.divmod(ns, 1_000_000_000)
     sec_d, sec_u = _varints(sec)
     nsec_d, nsec_u = _varints(nsec)

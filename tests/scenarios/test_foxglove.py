@@ -353,3 +353,34 @@ def test_the_hand_encoded_transforms_decode_as_the_sdks():
             return ts, f.parent_frame_id, f.child_frame_id, (r.x, r.y, r.z), (q.x, q.y, q.z, q.w)
 
         assert fields(mine) == fields(theirs)  # (-0.0 == 0.0: the SDK leaves a negative zero out)
+
+
+@pytest.mark.parametrize("n", [3, 40])
+def test_the_batch_encoder_gives_the_one_by_one_bytes(n):
+    """frame_transforms_batch (numpy for many rows, one by one for a few) gives, row by row,
+    the FrameTransforms message frame_transform makes, with each row's extra transforms
+    after it; times on and off whole seconds, zero and negative values included."""
+    from cosim.observers.foxglove import (
+        frame_transform,
+        frame_transforms,
+        frame_transforms_batch,
+        timestamp_field,
+    )
+
+    rng = np.random.default_rng(n)
+    ns = np.sort(rng.integers(0, 2**41, size=n))
+    ns[:3] = (0, 10**9, 5 * 10**8)
+    tr, q = rng.normal(size=(n, 3)) * 1e3, rng.normal(size=(n, 4))
+    tr[1], q[2] = 0.0, (-0.0, 0.0, 0.0, 1.0)
+    arm = frame_transform(
+        timestamp_field(7), b"arm_base", b"arm_upper", (0.1, 0.0, 0.0), (0.0, 0.1, 0.0, 0.99)
+    )
+    extra = {0: frame_transforms([arm]), n - 1: frame_transforms([arm, arm])}
+    batch = frame_transforms_batch(ns, b"ned", b"vehicle", tr, q, extra)
+    got = batch.messages()
+    assert len(got) == len(batch) == n
+    for i, (t, data) in enumerate(got):
+        one = frame_transforms(
+            [frame_transform(timestamp_field(int(ns[i])), b"ned", b"vehicle", tr[i], q[i])]
+        )
+        assert t == ns[i] and data == one + extra.get(i, b"")
