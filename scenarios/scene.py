@@ -177,7 +177,6 @@ class MissionScene:
         self._i_est = [self.index.get(f"ins.eta_hat.{k}", 0) for k in six]
         self._i_eta = [self.index.get(f"hydrodynamics.eta.{k}", 0) for k in six]
         self._mission_prev: NDArray[np.float64] | None = None
-        self._next_any = -math.inf
         self._next_other = -math.inf
         arm = ("q[1]", "q[2]", "q[3]", "ee_body.x", "ee_body.y", "ee_body.z")
         self._i_arm = [self.index.get(f"arm.{k}", 0) for k in arm]
@@ -211,7 +210,6 @@ class MissionScene:
         self._next_static = -math.inf
         self._shapes: list[tuple[str, str, dict[str, Any]]] | None = None
         self._next_fixed = -math.inf
-        self._next_moving = -math.inf
         self._next_track = execution.start_time + self.TRACK_EVERY
         self._track: dict[str, list[tuple[float, ...]]] = {"truth": [], "ins": [], "wp": []}
         self._segment = 0
@@ -283,35 +281,44 @@ class MissionScene:
             else np.zeros(0, dtype=np.intp)
         )
         tracked = 0  # the track rows taken so far
-        # the arm's check (every MOVING_EVERY) is due only in a run of steps where it moves
-        still = self._still_all(values)
+        # the arm's check, every MOVING_EVERY on the grid, where it (or the starfish) may
+        # have moved: a check that finds them where they were sends nothing and changes
+        # nothing, so skipping the checks of a run of steps that holds still gives the same
+        # messages whatever the runs of steps are
+        moving = self._on_grid("moving", times, self.MOVING_EVERY)
+        if self._still_all(values):
+            moving[:] = False
+        checks = np.flatnonzero(moving)
         i = 0
         while i < n:
-            due = int(
-                np.searchsorted(times, (self._next_other if still else self._next_any) - 1e-9, side="left")
-            )
+            due = int(np.searchsorted(times, self._next_other - 1e-9, side="left"))
             k = int(np.searchsorted(specials, i, side="left"))
-            i = max(i, min(due, int(specials[k]) if k < len(specials) else n))
+            m = int(np.searchsorted(checks, i, side="left"))
+            i = max(
+                i,
+                min(
+                    due,
+                    int(specials[k]) if k < len(specials) else n,
+                    int(checks[m]) if m < len(checks) else n,
+                ),
+            )
             if i >= n:
                 break
             t = float(times[i])
             v = values[i].tolist()
             if not special[i] and t < self._next_other - 1e-9 and self._still(v):
-                self._next_moving = t + self.MOVING_EVERY  # only the arm's check was due: nothing moved
+                pass  # only the arm's check was due, and nothing moved
             else:
                 upto = int(np.searchsorted(track_rows, i, side="right"))
                 self._add_track_points(values[track_rows[tracked:upto]])
                 tracked = upto
                 ns = int(log_ns[i])
-                tfs, msgs = self._row(t, ns, v)
+                tfs, msgs = self._row(t, ns, v, bool(moving[i]))
                 out += [(topic, ns, msg) for topic, msg in msgs]
                 if tfs:
                     extra[i] = extra.get(i, b"") + frame_transforms(tfs)
                 self._next_other = min(self._next_fixed, self._next_static, self._next_track)
-            self._next_any = min(self._next_other, self._next_moving)
             i += 1
-        if still:  # nothing moved: the next check is at the next run's first step
-            self._next_moving = self._next_any = -math.inf
         self._add_track_points(values[track_rows[tracked:]])
         if self.has["hydrodynamics"]:
             e = values[:, self._i_eta]
@@ -367,10 +374,14 @@ class MissionScene:
                 return False
         return True
 
-    def _row(self, time: float, ns: int, v: list[float]) -> tuple[list[bytes], list[tuple[str, Any]]]:
-        """Return a step's transforms other than the vehicle's (encoded) and its other messages."""
+    def _row(
+        self, time: float, ns: int, v: list[float], moving: bool
+    ) -> tuple[list[bytes], list[tuple[str, Any]]]:
+        """Return a step's transforms other than the vehicle's (encoded) and its other messages.
+
+        ``moving``: the arm's check is due (send the arm's and the starfish's frames if they moved).
+        """
         fixed = time >= self._next_fixed - 1e-9
-        moving = time >= self._next_moving - 1e-9
         ix = self.index
         g = lambda n: v[ix[n]]  # noqa: E731
         stamp = timestamp_field(ns)
@@ -383,8 +394,6 @@ class MissionScene:
         if fixed:
             self._next_fixed = time + self.FIXED_EVERY
             tf(b"display", b"ned", (0.0, 0.0, 0.0), DISPLAY_TO_NED)
-        if moving:
-            self._next_moving = time + self.MOVING_EVERY
         if self.has["hydrodynamics"]:  # the vehicle's own transform is made for every step in rows()
             eta = [v[ix[n]] for n in self._eta_names]
             if self._site is None:

@@ -384,3 +384,61 @@ def test_the_batch_encoder_gives_the_one_by_one_bytes(n):
             [frame_transform(timestamp_field(int(ns[i])), b"ned", b"vehicle", tr[i], q[i])]
         )
         assert t == ns[i] and data == one + extra.get(i, b"")
+
+
+def _protobuf_messages(path):
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        return [
+            (ch.topic, m.log_time, m.data)
+            for _, ch, m in make_reader(f).iter_messages(log_time_order=False)
+            if ch.message_encoding == "protobuf"
+        ]
+
+
+def test_the_scene_is_the_same_however_the_steps_are_batched(grasp_ssp, tmp_path, monkeypatch):
+    """The scene's messages do not depend on how many steps it is given at a time: a run
+    that hands it 7 steps at a time (its own reader, as with a live viewer) records the
+    same bytes as one riding the recorder's flushes (500 at a time), and a second sink
+    receives exactly what the recording holds."""
+    import cosim.cli.run as run_mod
+
+    got: list[tuple[str, int, bytes]] = []
+
+    class ListSink:
+        def channel(self, topic, schema):
+            return topic
+
+        def log(self, handle, ns, data):
+            got.append((handle, ns, bytes(data)))
+
+        def log_many(self, handle, batch):
+            got.extend((handle, t, d) for t, d in batch.messages())
+
+        def close(self):
+            pass
+
+    a, b = tmp_path / "a.mcap", tmp_path / "b.mcap"
+    args = ["--quiet", "run", str(grasp_ssp), "--seed", "1", "--no-supervise"]
+    assert main([*args, "-o", str(a)]) == 0
+    made = run_mod._scene_observer
+
+    def by_seven(scene, recorder, live):
+        obs = made(scene, recorder, live)
+        obs.sinks.append(ListSink())
+        obs.batch = 7
+        return obs
+
+    monkeypatch.setattr(run_mod, "_scene_observer", by_seven)
+    assert main([*args, "-o", str(b)]) == 0
+
+    def by_topic(msgs):  # each topic's messages in their order (chunks may hold them differently)
+        out: dict[str, list] = {}
+        for topic, ns, data in msgs:
+            out.setdefault(topic, []).append((ns, data))
+        return out
+
+    ours, theirs = by_topic(_protobuf_messages(a)), by_topic(_protobuf_messages(b))
+    assert len(ours["/tf"]) > 900 and len(ours["/scene"]) > 5 and ours == theirs
+    assert by_topic(got) == theirs
