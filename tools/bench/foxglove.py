@@ -4,8 +4,10 @@ Runs scenarios/<scenario>.ssp (default: the recovery, surface to basket) with se
 user runs it, alternately with the scene (the default) and with ``--no-scene``, ``--repeat``
 times each, and prints the best wall time of each (the engine's own wall time, so process
 start-up is left out), the median of the ratios of the runs made one after the other, the
-scene's own time as the run measures it (``scene_s`` in the summary: making, encoding and
-queueing its messages and compressing their chunks), the file sizes and the ratios. Target
+median ratio of pairs run side by side (both at once, one core each, so that the machine's
+slow spells fall on both), the scene's own time as the run measures it (``scene_s`` in the
+summary: making, encoding and queueing its messages and compressing their chunks), the
+file sizes and the ratios. Target
 (issue 16): at most 1.10 on both. Also the grasp with ``--images`` (the camera's view in the
 recording), for its size.
 """
@@ -14,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -25,21 +28,43 @@ REPO = Path(__file__).resolve().parents[2]
 TARGET = 1.10
 
 
-def run(ssp: Path, out: Path, *extra: str) -> tuple[float, int, float]:
-    subprocess.run(
-        [sys.executable, "-m", "cosim", "--quiet", "run", str(ssp), "--seed", "1", "-o", str(out), *extra],
-        check=True,
-        stdout=subprocess.DEVNULL,
-        cwd=REPO,
-    )
+def start(ssp: Path, out: Path, *extra: str) -> subprocess.Popen[bytes]:
+    cmd = [sys.executable, "-m", "cosim", "--quiet", "run", str(ssp), "--seed", "1", "-o", str(out), *extra]
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, cwd=REPO)
+
+
+def result(p: subprocess.Popen[bytes], out: Path) -> tuple[float, int, float]:
+    if p.wait() != 0:
+        raise SystemExit(f"{p.args!r} failed")
     summary = json.loads(out.with_name(out.stem + ".summary.json").read_text())
     return float(summary["wall_time_s"]), out.stat().st_size, float(summary.get("scene_s", 0.0))
+
+
+def run(ssp: Path, out: Path, *extra: str) -> tuple[float, int, float]:
+    return result(start(ssp, out, *extra), out)
+
+
+def side_by_side(ssp: Path, t: Path, repeat: int) -> None:
+    """Run both at the same time, one per core: a slow spell of the machine slows both."""
+    ratios = []
+    for _ in range(repeat):
+        time.sleep(2.0)
+        a, b = t / "sa.mcap", t / "sb.mcap"
+        pa, pb = start(ssp, a, "--no-scene"), start(ssp, b)
+        (wa, _, _), (wb, _, _) = result(pa, a), result(pb, b)
+        ratios.append(wb / wa)
+    ratios.sort()
+    print(
+        f"  wall  side by side (both at once, one core each), {repeat} pairs: median ratio "
+        f"{statistics.median(ratios):.3f} (from {ratios[0]:.3f} to {ratios[-1]:.3f})"
+    )
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--scenario", default="recovery")
     ap.add_argument("--repeat", type=int, default=4)
+    ap.add_argument("--side-by-side", type=int, default=4, metavar="N", help="pairs run at once (0: none)")
     args = ap.parse_args()
     ssp = REPO / "scenarios" / f"{args.scenario}.ssp"
     with tempfile.TemporaryDirectory() as tmp:
@@ -58,8 +83,13 @@ def main() -> int:
                 sizes[kind] = size
                 if kind == "scene":
                     own.append(scene_s / w)
+        if not args.repeat:  # sizes and the scene's own time from one pair
+            for kind, extra in pair:
+                w, sizes[kind], scene_s = run(ssp, t / f"{kind}.mcap", *extra)
+                walls[kind].append(w)
+            own.append(scene_s / w)
         best = {k: min(v) for k, v in walls.items()}
-        print(f"Foxglove scene, {args.scenario} (seed 1), best of {args.repeat}:")
+        print(f"Foxglove scene, {args.scenario} (seed 1), best of {max(args.repeat, 1)}:")
         print(
             f"  wall  without {best['none']:7.2f} s   with {best['scene']:7.2f} s   "
             f"ratio {best['scene'] / best['none']:.3f}  (target <= {TARGET})"
@@ -76,6 +106,8 @@ def main() -> int:
         )
         print(f"  every wall time (s): without {[round(w, 2) for w in walls['none']]}, "
               f"with {[round(w, 2) for w in walls['scene']]}")  # fmt: skip
+        if args.side_by_side and (os.cpu_count() or 1) >= 2:
+            side_by_side(ssp, t, args.side_by_side)
         g = REPO / "scenarios" / "grasp.ssp"
         _, plain, _ = run(g, t / "g.mcap", "--no-scene")
         _, scene, _ = run(g, t / "gs.mcap")
