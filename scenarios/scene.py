@@ -21,8 +21,9 @@ run by :class:`cosim.observers.foxglove.SceneObserver` into the recording and to
     the truth and INS tracks (a point every 2 s) and the commanded waypoints as line-strip
     segments every 30 s.
 ``/camera/image`` (``foxglove.CompressedImage``) and ``/camera/annotations``
-    the camera FMU's frames (PNG) while it saves them (``camera.save_frames``, every
-    ``camera.save_every``-th step), with the detection drawn as a circle.
+    the camera FMU's frames (PNG) while it saves them (``camera.record_images``, which
+    ``cosim run --images`` sets: every camera step; or ``camera.save_frames``, every
+    ``camera.save_every``-th), with the detection drawn as a circle.
 ``/log`` (``foxglove.Log``)
     one line per phase transition and on a failure.
 """
@@ -226,9 +227,12 @@ class MissionScene:
             return None
         s = self.ex.structure
         try:
-            if not self.ex.reader([s.port("camera.save_frames")])()[0]:
+            record, save, every = self.ex.reader(
+                [s.port("camera.record_images"), s.port("camera.save_frames"), s.port("camera.save_every")]
+            )()
+            if not (record or save):
                 return None
-            every = int(self.ex.reader([s.port("camera.save_every")])()[0])
+            every = 1 if record else int(every)
             v = s.port("camera.frame_dir").variable
             folder = self.ex.slaves["camera"].get_values("String", [v.value_reference])[0]
         except Exception:

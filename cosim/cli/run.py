@@ -128,7 +128,8 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--images",
         action="store_true",
-        help="record the camera's view (every camera step) as foxglove.CompressedImage in the recording",
+        help="record the camera's view (every camera step) as foxglove.CompressedImage in the recording "
+        "(the same as --param camera.record_images=true)",
     )
     p.add_argument(
         "--no-scene",
@@ -281,15 +282,16 @@ def run_here(args: argparse.Namespace, reporter: Any = None) -> int:
     master = structure.ssd.master if structure.ssd is not None else None
     scene = master.scene if master is not None and not args.no_scene else None
     frames_dir = None
-    if args.images:
+    asked = params.get("camera.record_images", "").strip().lower() in ("1", "true", "yes", "on")
+    if args.images or asked:
+        what = "--images" if args.images else "--param camera.record_images=true"
         if "camera" not in structure.components or scene is None:
             raise UsageError(
-                f"--images records the view of a component named 'camera' through the system's scene; "
+                f"{what} records the view of a component named 'camera' through the system's scene; "
                 f"'{args.system}' has {'no camera' if 'camera' not in structure.components else 'no scene'}."
             )
-        frames_dir = out.with_name(out.stem + ".frames")
-        params.setdefault("camera.save_frames", "true")
-        params.setdefault("camera.save_every", "1")
+        frames_dir = out.with_name(out.stem + ".frames")  # a scratch folder, removed after the run
+        params["camera.record_images"] = "true"
         params.setdefault("camera.frame_dir", str(frames_dir))
     record = [
         prefix + r.strip() if single and not r.strip().startswith(prefix) else r.strip()

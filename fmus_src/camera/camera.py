@@ -21,7 +21,7 @@ class CameraFmu(ComponentFmu):
     The starfish pose is an input so the rendered starfish follows the arm once grasped.
     The detector places the starfish with the DVL altitude and the estimated roll and
     pitch, as the vehicle would. ``save_frames`` writes every ``save_every``-th frame as a
-    PNG into ``frame_dir``.
+    PNG into ``frame_dir``; ``record_images`` every frame (for the recording's camera view).
     """
 
     STEP_SIZE = 0.1
@@ -88,6 +88,13 @@ class CameraFmu(ComponentFmu):
             description="the seabed's depth (the ocean's), read at initialization",
         ),
         Var("seed", "parameter", type="Integer", start=0),
+        Var(
+            "record_images",
+            "parameter",
+            type="Boolean",
+            start=False,
+            description="save every frame into frame_dir (for the recording: cosim run --images)",
+        ),
         Var("save_frames", "parameter", type="Boolean", start=False),
         Var("save_every", "parameter", type="Integer", start=10, min=1),
         Var("frame_dir", "parameter", type="String", start="frames"),
@@ -121,7 +128,7 @@ class CameraFmu(ComponentFmu):
             return
         pose = np.array(pose)
         cam.set_target(np.array([v["target.x"], v["target.y"], v["target.z"]]), v["target_yaw"])
-        save = bool(v["save_frames"]) and self.frame % int(v["save_every"]) == 0
+        save = bool(v["record_images"]) or (bool(v["save_frames"]) and self.frame % int(v["save_every"]) == 0)
         image = cam.render(pose, need_image=save)
         # the DVL's altitude is ranged with its assumed sound speed; the true one rescales it
         altitude = v["altitude"] * v["c"] / v["dvl_sound_speed_assumed"]

@@ -48,3 +48,11 @@ def test_frames_are_saved_as_png(product_fmus, tmp_path):
     frames = sorted((tmp_path / "frames").glob("*.png"))
     assert len(frames) == 3  # frames 0, 2, 4 of 6
     assert np.asarray(Image.open(frames[0])).shape == (96, 128, 3)
+
+
+def test_record_images_saves_every_frame(product_fmus, tmp_path):
+    """``record_images`` (what ``cosim run --images`` sets) saves every frame, whatever ``save_every``."""
+    start = {**START, "record_images": True, "save_every": 4, "frame_dir": str(tmp_path / "rec")}
+    simulate_fmu(str(product_fmus["camera"]), stop_time=0.6, step_size=0.1, start_values=start, output=OUT)
+    frames = sorted((tmp_path / "rec").glob("*.png"))
+    assert [f.stem[-6:] for f in frames] == [f"{k:06d}" for k in range(6)]  # frames 0..5 of 6

@@ -3,6 +3,7 @@
 server reached by a WebSocket client on loopback."""
 
 import base64
+import io
 import json
 import math
 import os
@@ -442,3 +443,22 @@ def test_the_scene_is_the_same_however_the_steps_are_batched(grasp_ssp, tmp_path
     ours, theirs = by_topic(_protobuf_messages(a)), by_topic(_protobuf_messages(b))
     assert len(ours["/tf"]) > 900 and len(ours["/scene"]) > 5 and ours == theirs
     assert by_topic(got) == theirs
+
+
+def test_record_images_as_a_parameter_records_the_camera(grasp_ssp, tmp_path):
+    """``--param camera.record_images=true`` (the camera FMU's switch) does what ``--images``
+    does: every camera frame in the recording as a CompressedImage of the camera's size, and
+    the scratch folder of frames removed after the run."""
+    from mcap.reader import make_reader
+    from PIL import Image
+
+    out = tmp_path / "p.mcap"
+    args = ["--quiet", "run", str(grasp_ssp), "--seed", "1", "-o", str(out), "--stop-time", "30"]
+    assert main([*args, "--param", "camera.record_images=true"]) == 0
+    with open(out, "rb") as f:
+        reader = make_reader(f, decoder_factories=[mcap_protobuf.DecoderFactory()])
+        images = [m for _, _, _, m in reader.iter_decoded_messages(topics=["/camera/image"])]
+    assert len(images) > 100  # 10 Hz while it sees the seabed
+    with Image.open(io.BytesIO(images[-1].data)) as im:
+        assert im.size == (128, 96)
+    assert not out.with_name("p.frames").exists()
