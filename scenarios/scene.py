@@ -51,20 +51,7 @@ from cosim.observers.foxglove import (
     timestamp_field,
 )
 
-__all__ = ["MissionScene", "euler_quaternion"]
-
-
-def euler_quaternion(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
-    """Return the quaternion (x, y, z, w) of the ZYX Euler angles (body to NED)."""
-    cf, sf = math.cos(phi / 2), math.sin(phi / 2)
-    ct, st = math.cos(theta / 2), math.sin(theta / 2)
-    cp, sp = math.cos(psi / 2), math.sin(psi / 2)
-    return (
-        sf * ct * cp - cf * st * sp,
-        cf * st * cp + sf * ct * sp,
-        cf * ct * sp - sf * st * cp,
-        cf * ct * cp + sf * st * sp,
-    )
+__all__ = ["MissionScene", "euler_quaternion_array"]
 
 
 def euler_quaternion_array(phi: Any, theta: Any, psi: Any) -> NDArray[np.float64]:

@@ -394,15 +394,12 @@ class McapRecorder(RecorderBase):
         """Return the fault events applied since the last flush, as JSON messages on ``/faults``."""
         if self._faults_cid is None:
             return []
-        import struct
-
         events = self.execution.fault_log[self._faults_done :]
         out = []
         for k, e in enumerate(events):
             data = json.dumps(e).encode()
             log = round(e["time"] * 1e9)
-            head = struct.pack("<BQHIQQ", 0x05, 2 + 4 + 8 + 8 + len(data), self._faults_cid,
-                               self._faults_done + k, log, log)  # fmt: skip
+            head = _HEAD.pack(0x05, 22 + len(data), self._faults_cid, self._faults_done + k, log, log)
             out.append(
                 (self._faults_cid, head + data, np.array([log], dtype=np.int64), len(head) + len(data))
             )
@@ -597,8 +594,6 @@ def _all_in_chunks(summary: Any) -> bool:
 
 def _read_indexed_chunks(f: Any, chunk_indexes: list[Any], rows: dict[int, list[NDArray[np.uint8]]]) -> None:
     """Read the chunks the summary indexes, straight from their offsets (no record walk)."""
-    import struct
-
     import zstandard
 
     dctx = zstandard.ZstdDecompressor()
@@ -621,8 +616,6 @@ def _read_indexed_chunks(f: Any, chunk_indexes: list[Any], rows: dict[int, list[
 
 def _split_chunk(data: bytes, rows: dict[int, list[NDArray[np.uint8]]]) -> None:
     """Append one chunk's Message records to ``rows``, a run of same-channel records at a time."""
-    import struct
-
     head = struct.Struct("<BQ")
     view = memoryview(data)
     pos, end = 0, len(data)
