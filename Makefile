@@ -5,7 +5,7 @@ PY      = $(VENV)/bin/python
 COSIM   = $(VENV)/bin/cosim
 STAMP   = $(VENV)/.installed
 
-.PHONY: all venv fmus test lint demo bench robustness campaign hil clean
+.PHONY: all venv fmus check test lint demo bench robustness campaign hil clean
 
 all: fmus
 
@@ -21,15 +21,22 @@ venv: $(STAMP)
 fmus: $(STAMP)
 	$(COSIM) build
 
+# the tests run on every core (pytest-xdist); a test file's tests share one worker, so a
+# module's fixture (a scenario run) runs once
+PYTEST = $(PY) -m pytest -q -n auto --dist loadfile
+
 lint: $(STAMP)
 	$(VENV)/bin/ruff check cosim components fmus_src tests tools scenarios
 	$(VENV)/bin/mypy
 
-test: fmus
-	$(VENV)/bin/ruff check cosim components fmus_src tests tools scenarios
-	$(VENV)/bin/mypy
+# the fast loop: lint, types and the unit tests (no scenario of the mission, nothing slow)
+check: lint fmus
+	$(PYTEST) -m "not mission and not slow"
+
+# everything, from nothing: lint, types, every scenario's contracts, every test
+test: lint fmus
 	for s in scenarios/*.ssp; do $(COSIM) validate --strict "$$s" || exit 1; done
-	$(PY) -m pytest -q
+	$(PYTEST)
 
 demo: fmus
 	$(PY) tools/demo.py

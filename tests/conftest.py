@@ -1,9 +1,18 @@
-"""Shared fixtures: the test FMUs, built once per session from tests/fmus."""
+"""Shared fixtures: the test FMUs and the product's FMUs, built once per test session.
+
+The suite runs in parallel (pytest-xdist, ``make test``): every fixture that builds
+FMUs builds them once for all workers, under a file lock, into a folder the workers share.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import hashlib
+import json
 import os
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -20,25 +29,59 @@ os.environ.setdefault("COSIM_NO_SUPERVISE", "1")
 PY_MODELS = ["integrator", "counter", "thermal_source", "thermal_sink", "raiser", "ranged"]
 
 
+def shared_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The session's temporary folder that every pytest-xdist worker sees."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+@contextlib.contextmanager
+def locked(path: Path) -> Iterator[None]:
+    """Hold an exclusive lock on ``path`` (a lock file): one worker builds, the others wait."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def built_once(tmp_path_factory: pytest.TempPathFactory, name: str, build) -> dict[str, Path]:  # type: ignore[no-untyped-def]
+    """Run ``build(folder) -> {name: path}`` once per session for every worker; return its result."""
+    root = shared_dir(tmp_path_factory)
+    done = root / f"{name}.json"
+    with locked(root / f"{name}.lock"):
+        if not done.exists():
+            folder = root / name
+            folder.mkdir(exist_ok=True)
+            paths = build(folder)
+            done.write_text(json.dumps({k: str(v) for k, v in paths.items()}))
+    return {k: Path(v) for k, v in json.loads(done.read_text()).items()}
+
+
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """Build every test FMU (pythonfmu ones and C ones, compiled here) into a temp folder."""
-    from fmus_src.common.c_fmu import build_c_fmu, compile_shared, pack
-    from fmus_src.common.python_fmu import build
 
-    out = tmp_path_factory.mktemp("fmus")
-    paths = {}
-    for name in PY_MODELS:
-        paths[name] = build(REPO / "tests/fmus/models" / name / f"{name}.py", out, packages=())
-    lin = REPO / "fmus_src/linear"
-    paths["linear"] = build_c_fmu(lin, "linear", [lin / "linear.c"], out)
-    c = REPO / "tests/fmus/c"
-    stubs = REPO / "fmus_src/common/fmi3_stubs.c"
-    lib = compile_shared([c / "linear3.c", stubs], out / "linear3.so")
-    paths["linear3"] = pack(out / "linear3.fmu", (c / "linear3.xml").read_bytes(), lib, "linear3", 3)
-    lib1 = compile_shared([c / "linear1.c"], out / "linear1.so")
-    paths["linear1"] = pack(out / "linear1.fmu", (c / "linear1.xml").read_bytes(), lib1, "linear1", 1)
-    return paths
+    def build_all(out: Path) -> dict[str, Path]:
+        from fmus_src.common.c_fmu import build_c_fmu, compile_shared, pack
+        from fmus_src.common.python_fmu import build
+
+        paths = {}
+        for name in PY_MODELS:
+            paths[name] = build(REPO / "tests/fmus/models" / name / f"{name}.py", out, packages=())
+        lin = REPO / "fmus_src/linear"
+        paths["linear"] = build_c_fmu(lin, "linear", [lin / "linear.c"], out)
+        c = REPO / "tests/fmus/c"
+        stubs = REPO / "fmus_src/common/fmi3_stubs.c"
+        lib = compile_shared([c / "linear3.c", stubs], out / "linear3.so")
+        paths["linear3"] = pack(out / "linear3.fmu", (c / "linear3.xml").read_bytes(), lib, "linear3", 3)
+        lib1 = compile_shared([c / "linear1.c"], out / "linear1.so")
+        paths["linear1"] = pack(out / "linear1.fmu", (c / "linear1.xml").read_bytes(), lib1, "linear1", 1)
+        return paths
+
+    return built_once(tmp_path_factory, "fmus", build_all)
 
 
 #: the Python FMUs of the mission
@@ -76,29 +119,28 @@ def build_module(name: str):  # type: ignore[no-untyped-def]
 @pytest.fixture(scope="session")
 def python_twins(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """The Python FMUs the C FMUs were generated beside (fmus_src/<name>/<name>.py), for comparison."""
-    from fmus_src.common.python_fmu import build
 
-    out = tmp_path_factory.mktemp("python_twins")
-    return {n: build(REPO / "fmus_src" / n / f"{n}.py", out) for n in C_FMUS}
+    def build_all(out: Path) -> dict[str, Path]:
+        from fmus_src.common.python_fmu import build
+
+        return {n: build(REPO / "fmus_src" / n / f"{n}.py", out) for n in C_FMUS}
+
+    return built_once(tmp_path_factory, "python_twins", build_all)
 
 
 @pytest.fixture(scope="session")
-def product_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    """The mission's FMUs, built from fmus_src into a temp folder."""
-    from fmus_src.common.python_fmu import build
+def product_fmus() -> dict[str, Path]:
+    """The product's FMUs, as ``cosim build`` makes them into build/fmus (from the current sources).
 
-    out = tmp_path_factory.mktemp("product_fmus")
-    fmus = {n: build(REPO / "fmus_src" / n / f"{n}.py", out) for n in PRODUCT_FMUS}
-    for name in ("allocation", "supplier_thrusters", *C_FMUS):
-        module = build_module(name)
-        fmus[name] = module.core().build(out) if name in C_FMUS else module.build(out)
-    from fmus_src.common.c_fmu import build_c_fmu
+    The build is incremental (a folder is rebuilt when one of its sources is newer than its
+    FMU), so after ``make fmus`` this costs nothing; it is locked against the other workers.
+    """
+    from cosim.cli.build import build_fmus
 
-    g = REPO / "fmus_src/pressure_gauge"
-    fmus["pressure_gauge"] = build_c_fmu(
-        g, "pressure_gauge", [g / "pressure_gauge.c", REPO / "fmus_src/common/fmi3_stubs.c"], out, 3
-    )
-    return fmus
+    out = REPO / "build" / "fmus"
+    with locked(REPO / "build" / ".fmus.lock"):
+        built = build_fmus(REPO / "fmus_src", out, [REPO / "components", REPO / "fmus_src" / "common"])
+    return {p.stem: p for p in built}
 
 
 @pytest.fixture(scope="session")
@@ -106,17 +148,28 @@ def cfmu(tmp_path_factory: pytest.TempPathFactory):
     """Build (once) a C test model of tests/fmus/c/models: ``cfmu("bouncing_ball", 3, cs=False)``."""
     from fmus.cmodels import build
 
-    out = tmp_path_factory.mktemp("cfmus")
-    built: dict[tuple[str, int, bool, bool, str], Path] = {}
+    out = shared_dir(tmp_path_factory) / "cfmus"
 
     def get(name: str, version: int = 2, *, me: bool = True, cs: bool = True, **kw: object) -> Path:
-        key = (name, version, me, cs, repr(sorted(kw.items())))
-        if key not in built:
-            tag = f"_{version}{'me' if me else ''}{'cs' if cs else ''}_{len(built)}"
-            built[key] = build(name, out, version, me=me, cs=cs, tag=tag, **kw)  # type: ignore[arg-type]
-        return built[key]
+        key = repr((name, version, me, cs, sorted(kw.items())))
+        digest = hashlib.sha256(key.encode()).hexdigest()[:10]
+        tag = f"_{version}{'me' if me else ''}{'cs' if cs else ''}_{digest}"
+        target = out / f"{name}{tag}.fmu"
+        with locked(out / f"{name}{tag}.lock"):
+            if not target.exists():
+                built = build(name, out, version, me=me, cs=cs, tag=tag, **kw)  # type: ignore[arg-type]
+                assert built == target, (built, target)
+        return target
 
     return get
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Mark every test under tests/scenarios as ``mission`` (a whole scenario runs)."""
+    scenarios = REPO / "tests" / "scenarios"
+    for item in items:
+        if scenarios in Path(str(item.path)).parents:
+            item.add_marker(pytest.mark.mission)
 
 
 # -- ending the test process ----------------------------------------------------------------

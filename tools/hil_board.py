@@ -26,14 +26,21 @@ N = N_THRUSTERS
 
 
 def serve(
-    port: int, host: str = "127.0.0.1", delay: float = 0.0, ready: bool = True, watchdog: float = 0.5
+    port: int,
+    host: str = "127.0.0.1",
+    delay: float = 0.0,
+    ready: bool = True,
+    watchdog: float = 0.5,
+    answer: int | None = None,
 ) -> None:
     """Run the emulated thruster controller board until killed.
 
     Each request advances the rotor model of :class:`components.thrusters.Thrusters` by
     the request's ``dt`` with its setpoints, density and velocity, and answers with the
     thrust, rotor speeds and power (after ``delay`` seconds, to emulate processing time).
-    A stop request, or no request for ``watchdog`` seconds, stops every thruster.
+    A stop request, or no request for ``watchdog`` seconds, stops every thruster. With
+    ``answer``, the board dies (the process ends without a word) once it has answered that
+    many setpoint requests: a failure that happens at a known step, not at a wall-clock time.
     """
     from components.thrusters import Thrusters
 
@@ -45,6 +52,7 @@ def serve(
         print(f"thruster board emulator listening on {host}:{sock.getsockname()[1]}", flush=True)
     last_t = None
     running = False
+    answered = 0
     while True:
         try:
             data, addr = sock.recvfrom(REQUEST.size + 16)
@@ -80,6 +88,11 @@ def serve(
             b"CSR1", seq, t, *out["thrust"].tolist(), *out["n"].tolist(), float(out["power"].sum())
         )
         sock.sendto(reply, addr)
+        answered += 1
+        if answer is not None and answered >= answer:
+            print(f"answered {answered} requests: the board dies (--answer)", flush=True)
+            sock.close()
+            return
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -89,9 +102,12 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--host", default="127.0.0.1")
     ap.add_argument("--delay", type=float, default=0.0, help="processing time per request (s)")
     ap.add_argument("--watchdog", type=float, default=0.5, help="stop the thrusters after this silence (s)")
+    ap.add_argument(
+        "--answer", type=int, metavar="N", help="die after answering N setpoint requests (a board failure)"
+    )
     a = ap.parse_args(argv)
     try:
-        serve(a.port, a.host, a.delay, watchdog=a.watchdog)
+        serve(a.port, a.host, a.delay, watchdog=a.watchdog, answer=a.answer)
     except KeyboardInterrupt:
         sys.exit(0)
 

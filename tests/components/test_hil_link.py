@@ -3,7 +3,6 @@ rotor model's numbers; silence gives stale steps, then a failure naming the boar
 
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -53,11 +52,13 @@ def test_silence_is_stale_then_a_failure_naming_the_board():
     try:
         c.exchange(0.0, 0.1, [1.0] * 8, 1025.0, [0.0] * 6)
         assert c.stale and c.misses == 1 and c.thrust == [0.0] * 8  # last values kept
-        t0 = time.monotonic()
+        tries = 0
         with pytest.raises(BoardTimeout, match=f"127.0.0.1:{port} stopped answering"):
             for k in range(100):
+                tries += 1
                 c.exchange(0.1 * k, 0.1, [1.0] * 8, 1025.0, [0.0] * 6)
-        assert time.monotonic() - t0 < 1.0
+        # 0.2 s of silence is at most 10 waits of 0.02 s (fewer when the machine is slow)
+        assert tries <= 11
     finally:
         c.close()
 

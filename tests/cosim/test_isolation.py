@@ -133,9 +133,14 @@ def test_no_orphans_when_cosim_is_killed(chain, tmp_path):
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
-    time.sleep(4)  # the worker hangs in its step by now
-    workers = _children(proc.pid)
-    assert workers, "the run should have a simulating child and a worker"
+    # wait for the event, not for a time: the worker process exists (started, then hanging in
+    # its step); a slow machine takes longer to get there
+    deadline = time.monotonic() + 120
+    workers = []
+    while time.monotonic() < deadline and not any(_is_worker(p) for p in workers):
+        time.sleep(0.1)
+        workers = _children(proc.pid)
+    assert any(_is_worker(p) for p in workers), "the run should have a simulating child and a worker"
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     deadline = time.time() + 10
@@ -157,6 +162,14 @@ def _children(pid):
                 out.append(int(d))
                 out += _children(int(d))
     return out
+
+
+def _is_worker(pid):
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            return b"cosim.fmi.worker" in f.read()
+    except OSError:
+        return False
 
 
 def _alive(pid):
