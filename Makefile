@@ -21,9 +21,9 @@ venv: $(STAMP)
 fmus: $(STAMP)
 	$(COSIM) build
 
-# the tests run on every core (pytest-xdist); a test file's tests share one worker, so a
-# module's fixture (a scenario run) runs once
-PYTEST = $(PY) -m pytest -q -n auto --dist loadfile
+# the tests run on every core (pytest-xdist); the tests that share a module's fixture (a
+# scenario run) share a worker, so that run happens once (tests/conftest.py)
+PYTEST = $(PY) -m pytest -q -n auto --dist loadgroup
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check cosim components fmus_src tests tools scenarios

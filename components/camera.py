@@ -60,7 +60,7 @@ class CameraParams:
     attenuation: tuple[float, float, float] = (0.45, 0.12, 0.09)  # c for R, G, B (1/m)
     backscatter: tuple[float, float, float] = (0.01, 0.04, 0.06)  # beta for R, G, B
     reference_range: float = 2.0
-    read_noise: float = 0.01
+    read_noise: float = 0.01  # standard deviation, a fraction of full scale
     exposure_target: float = 0.7  # auto exposure: the frame's 90th percentile, of full scale
     min_gain: float = 1e-3  # exposure spans 1/10000 s to 1/10 s
     max_gain: float = 4.0

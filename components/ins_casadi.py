@@ -16,7 +16,8 @@ import math
 from typing import Any
 
 import casadi as ca
-import numpy as np
+
+from .depth import DEPTH_METHODS, P_ATM, profile_interpolant
 
 __all__ = ["N", "NX", "PARAMS", "param_vector", "functions", "depth_expression", "profile_interpolant"]
 
@@ -52,8 +53,6 @@ PARAMS = (
 
 def param_vector(params: Any) -> list[float]:
     """Return the numbers of an InsParams in the order of :data:`PARAMS`."""
-    from .ins import DEPTH_METHODS
-
     out = []
     for name in PARAMS:
         v = getattr(params, name)
@@ -118,8 +117,6 @@ def _flat(pc: Any) -> Any:
 
 def depth_expression(p_abs: Any, method: Any, latitude: Any) -> Any:
     """Depth (m) from absolute pressure (Pa) by ``method`` (0..3), as components.ins.depth_from_pressure."""
-    from .ins import P_ATM
-
     p = p_abs - P_ATM
     naive = p / (1025.0 * 9.81)
     # UNESCO 1983 (Fofonoff & Millard eq. 25)
@@ -156,19 +153,6 @@ def _z_from_p(p_dbar: Any, lat: Any) -> Any:
     b = 9.780327 * (1.0 + (5.2792e-3 + (2.32e-5 * sin2)) * sin2)
     a = -0.5 * 2.26e-7 * b
     return -2.0 * enthalpy / (b + ca.sqrt(b * b - 4.0 * a * enthalpy))
-
-
-_PROFILE: dict[str, Any] = {}
-
-
-def profile_interpolant() -> Any:
-    """Return the 'profile' depth as a CasADi interpolant of (latitude, sea pressure) (built once)."""
-    if "f" not in _PROFILE:
-        from .ins import profile_grid
-
-        lat, p, z = profile_grid()
-        _PROFILE["f"] = ca.interpolant("ins_profile", "linear", [lat, p], np.asarray(z).ravel(order="F"))
-    return _PROFILE["f"]
 
 
 def _sym(name: str, n: int = 1) -> Any:

@@ -25,92 +25,16 @@ from numpy.typing import NDArray
 from .errors import FmiError, SignalError, SimulationError
 from .fmi import IoGroup, Slave, StepOutcome, Variable
 from .graph import feedthrough_loops, step_order, strongly_connected
+from .signals import DTYPE as _DTYPE
+from .signals import SignalTable, element_names, element_ports, n_elements
 from .system import Port, ResolvedConnection, SystemStructure
 from .time import TimeGrid
 
-__all__ = ["SignalTable", "ComponentPlan", "FixedStepAlgorithm"]
+__all__ = ["ComponentPlan", "FixedStepAlgorithm", "element_names", "element_ports", "n_elements"]
 
 log = logging.getLogger(__name__)
 
-_DTYPE = {"Real": np.float64, "Integer": np.int64, "Boolean": np.bool_}
 _OUTPUT_LIKE = {"output", "calculatedParameter"}
-
-
-def element_names(v: Variable) -> list[str]:
-    """Names of an FMI 3.0 array variable's elements (row-major, 1-based): ``x[1]``, ``A[1,2]``."""
-    if not v.shape:
-        return [v.name]
-    import itertools
-
-    return [
-        f"{v.name}[{','.join(str(i + 1) for i in idx)}]"
-        for idx in itertools.product(*(range(d) for d in v.shape))
-    ]
-
-
-def element_ports(port: Port) -> list[Port]:
-    """Return a port, or for an FMI 3.0 array one port per element (named ``x[1]``...)."""
-    v = port.variable
-    if not v.shape:
-        return [port]
-    import dataclasses
-
-    return [
-        Port(port.component, dataclasses.replace(v, name=n, shape=(), array=v.name, index=i))
-        for i, n in enumerate(element_names(v))
-    ]
-
-
-def n_elements(v: Variable) -> int:
-    """Return the number of values of a variable (1 for a scalar; -1 if an array's size is not fixed)."""
-    n = 1
-    for d in v.shape:
-        if d < 0:
-            return -1
-        n *= d
-    return n
-
-
-@dataclass
-class SignalTable:
-    """Where each source variable's current value lives: (signal type, first slot).
-
-    An FMI 3.0 array variable takes ``width[name]`` consecutive slots, row-major.
-    """
-
-    slots: dict[str, tuple[str, int]] = field(default_factory=dict)
-    width: dict[str, int] = field(default_factory=dict)
-    sizes: dict[str, int] = field(default_factory=lambda: {"Real": 0, "Integer": 0, "Boolean": 0})
-    names: dict[str, list[str]] = field(default_factory=lambda: {"Real": [], "Integer": [], "Boolean": []})
-    owners: dict[str, list[tuple[str, str]]] = field(
-        default_factory=lambda: {"Real": [], "Integer": [], "Boolean": []}
-    )
-    by_component: dict[str, list[tuple[Variable, str, int]]] = field(default_factory=dict)
-
-    def add(self, port: Port) -> tuple[str, int]:
-        """Give ``port`` its slots (once) and return (signal type, first slot)."""
-        key = port.name
-        if key not in self.slots:
-            st = port.variable.signal_type
-            n = n_elements(port.variable)
-            if st not in _DTYPE or n < 0:
-                kind = port.variable.type + (" array sized by a structural parameter" if n < 0 else "")
-                raise SimulationError(
-                    f"Variable '{key}' is of type {kind}; "
-                    "cosim exchanges Real, Integer and Boolean signals (scalars and fixed-size arrays). "
-                    "Leave it unconnected or convert it in the FMU."
-                )
-            start = self.sizes[st]
-            self.slots[key] = (st, start)
-            self.width[key] = n
-            self.sizes[st] += n
-            for i, e in enumerate(element_names(port.variable)):
-                self.names[st].append(f"{port.component}.{e}")
-                self.owners[st].append((port.component, e))
-                if port.variable.shape:
-                    self.slots[f"{port.component}.{e}"] = (st, start + i)
-            self.by_component.setdefault(port.component, []).append((port.variable, st, start))
-        return self.slots[key]
 
 
 class _InputGroup:

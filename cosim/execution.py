@@ -22,9 +22,12 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from .algorithm import FixedStepAlgorithm, n_elements
-from .errors import CosimError, InputError, RangeError, UsageError
+from .algorithm import FixedStepAlgorithm
+from .errors import CosimError, UsageError
 from .fmi import Slave
+from .inputs import install_inputs
+from .monitors import RangeMonitor, contract_rate_violations, contracts
+from .signals import Signals, n_elements
 from .ssp.annotations import Contract
 from .system import Port, SystemStructure
 from .time import TimeGrid, common_base_step, decimation
@@ -204,7 +207,10 @@ class Execution:
         self.slaves: dict[str, Slave] = {}
         self._tolerance_params: set[str] = set()
         self.algorithm: FixedStepAlgorithm | None = None
-        self._contract_table: dict[tuple[str, str], Contract] | None = None
+        self._contracts: dict[tuple[str, str], Contract] = {}
+        self.range_monitor: RangeMonitor | None = None
+        self.range_violations: dict[str, tuple[float, float, int]] = {}
+        self.tick = 0
         self._resolve_times()
 
     # -- settings --------------------------------------------------------------------------
@@ -287,6 +293,18 @@ class Execution:
                 except (TypeError, ValueError):
                     raise UsageError(f"--param {key}={self.options.params[key]}: not a number.") from None
         return None
+
+    @property
+    def signals(self) -> Signals:
+        """The signal vectors and their slots, for observers (known once initialized)."""
+        if self.algorithm is None:
+            raise UsageError("Execution.signals: the execution is not initialized yet.")
+        return Signals(self.algorithm.values, self.algorithm.table)
+
+    @property
+    def step_order(self) -> list[str]:
+        """The steps in the order they run: each component and the fault hooks beside it."""
+        return [p.name for p in self.algorithm.plans] if self.algorithm is not None else []
 
     def isolated(self, name: str) -> bool:
         """Whether component ``name`` runs in a worker process of its own."""
@@ -423,9 +441,9 @@ class Execution:
         )
         for port, value in self._system_values:
             self.algorithm.set_system_value(port, value)
-        self._install_inputs()
+        install_inputs(self.structure, self.algorithm, self.slaves, self.options.inputs, self.start_time)
         for m in self.manipulators:
-            m.install(self)
+            m.install(self.structure, self.algorithm, self.slaves)
         for name, s in self.slaves.items():
             if beacon is not None:
                 beacon.at("initializing", names.index(name))
@@ -442,46 +460,10 @@ class Execution:
             self.algorithm.watch(beacon.where)
         self.algorithm.refresh_outputs()
         self._stop_slot = self._stop_signal()
-        self.contract_violations = self._check_contract_rates()
+        self._contracts = contracts(self.structure)
+        self.contract_violations = contract_rate_violations(self._contracts, self.grid, self.decimations)
         if self.options.profile:
             self._install_profiler()
-
-    def _contracts(self) -> dict[tuple[str, str], Contract]:
-        """Return the connectors' cosim:Contract annotations by (component, connector), read once."""
-        if self._contract_table is None:
-            from .ssp.annotations import connector_contract
-
-            table: dict[tuple[str, str], Contract] = {}
-            for name, info in self.structure.components.items():
-                for k in info.connectors.values():
-                    try:
-                        c = connector_contract(k.annotations, f"{name}.{k.name}")
-                    except CosimError:
-                        continue  # `cosim validate` reports an unreadable contract
-                    if c is not None:
-                        table[(name, k.name)] = c
-            self._contract_table = table
-        return self._contract_table
-
-    def _check_contract_rates(self) -> list[dict[str, Any]]:
-        """List the connectors whose contract rate this run does not keep.
-
-        A safety net: the master steps each component at its SSD step, which `cosim
-        validate` checks against the contracts.
-        """
-        out: list[dict[str, Any]] = []
-        for (name, conn), c in self._contracts().items():
-            step = self.grid.h0 * self.decimations[name]
-            if c.rate is None or abs(step * c.rate - 1.0) < 1e-9:
-                continue
-            out.append({"connector": f"{name}.{conn}", "contract_hz": c.rate, "actual_hz": 1.0 / step})
-        if out:
-            log.warning(
-                "%d connector(s) run at another rate than their contract says, e.g. %s at %g Hz "
-                "(contract %g Hz); see the summary's contract_violations",
-                len(out), out[0]["connector"], out[0]["actual_hz"], out[0]["contract_hz"],
-            )  # fmt: skip
-        return out
 
     def _install_profiler(self) -> None:
         """Wrap every component's do_step with a wall-clock timer."""
@@ -502,53 +484,6 @@ class Execution:
 
             slave.do_step = timed  # type: ignore[method-assign]
 
-    def _install_inputs(self) -> None:
-        """Drive inputs from tables: linear interpolation for continuous Reals, else hold.
-
-        At a time that appears twice in the table (a step), the later row applies from
-        that time on, as in the FMI cross-check input files. An input no connection
-        feeds is set before each base step (the native kernel keeps running); one that a
-        connection also feeds is overridden after the connection's transfer.
-        """
-        assert self.algorithm is not None
-        connected = {c.target.name for c in self.structure.connections}
-        for key, (times, values) in self.options.inputs.items():
-            try:
-                port = self.structure.port(key)
-            except InputError as e:
-                log.warning("--input column '%s' is left out: %s", key, e)
-                continue
-            if port.variable.causality not in ("input", "parameter"):
-                log.warning("--input column '%s': %s is not an input (causality %s); ignored",
-                            key, port.name, port.variable.causality)  # fmt: skip
-                continue
-            t_arr = np.asarray(times, dtype=float)
-            v_arr = np.asarray(values, dtype=float)
-            continuous = port.variable.signal_type == "Real" and port.variable.variability == "continuous"
-            value_at = _table(t_arr, v_arr, continuous)
-            if port.component not in self.slaves:
-
-                def drive(
-                    t: float, p: Port = port, f: Any = value_at, alg: FixedStepAlgorithm = self.algorithm
-                ) -> None:
-                    alg.set_system_value(p, f(t))
-
-                self.algorithm.pre_tick.append(drive)
-                drive(self.start_time)
-                continue
-            plan = self.algorithm.plan(port.component)
-            io = plan.slave.io(port.variable.type, [port.variable.value_reference])
-
-            def apply(t: float, io: Any = io, f: Any = value_at) -> None:
-                io.values[0] = f(t)
-                io.set()
-
-            if port.name in connected:
-                plan.overrides.append(apply)
-            else:
-                self.algorithm.pre_tick.append(apply)
-                apply(self.start_time)
-
     def _stop_signal(self) -> tuple[str, int] | None:
         if not self.stop_when:
             return None
@@ -565,68 +500,6 @@ class Execution:
         return slot
 
     # -- values ----------------------------------------------------------------------------
-
-    def _range_monitor(self) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]] | None:
-        """Slots of the Real outputs that declare a min or max, with their bounds."""
-        policy = self.options.range_policy
-        if policy not in ("off", "warn", "stop"):
-            raise UsageError(f"--range-policy {policy}: use off, warn or stop.")
-        if policy == "off":
-            return None
-        assert self.algorithm is not None
-        idx, lo, hi = [], [], []
-        contracts = self._contracts()
-        for slot, (comp, var) in enumerate(self.algorithm.table.owners["Real"]):
-            info = self.structure.components.get(comp)
-            v = info.model.by_name.get(var) if info is not None else None
-            if info is None or v is None:
-                continue  # a system connector, or an element of an array
-            a = v.min if v.min is not None else -math.inf
-            b = v.max if v.max is not None else math.inf
-            k = info.connectors.get(var)
-            contract = contracts.get((comp, var))
-            if contract is not None and (contract.min is not None or contract.max is not None):
-                # the contract's range is in the connector's unit: into the FMU's
-                c_lo = contract.min if contract.min is not None else -math.inf
-                c_hi = contract.max if contract.max is not None else math.inf
-                if k is not None and k.unit and v.unit and k.unit != v.unit:
-                    conv = info.units.conversion(k.unit, v.unit)
-                    if conv is not None:
-                        c_lo, c_hi = sorted((conv(c_lo), conv(c_hi)))
-                a, b = max(a, c_lo), min(b, c_hi)
-            if not (math.isfinite(a) or math.isfinite(b)):
-                continue
-            idx.append(slot)
-            lo.append(a)
-            hi.append(b)
-        if not idx:
-            return None
-        return np.array(idx, dtype=np.int64), np.array(lo), np.array(hi)
-
-    def _check_ranges(
-        self, ranges: tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]], t: float
-    ) -> None:
-        idx, lo, hi = ranges
-        assert self.algorithm is not None
-        x = self.algorithm.values["Real"][idx]
-        bad = (x < lo) | (x > hi)
-        if not bad.any():
-            return
-        owners = self.algorithm.table.owners["Real"]
-        for k in np.flatnonzero(bad):
-            comp, var = owners[int(idx[k])]
-            if self.options.range_policy == "stop":
-                raise RangeError(comp, var, float(x[k]), t, float(lo[k]), float(hi[k]))
-            key = f"{comp}.{var}"
-            first = self.range_violations.get(key)
-            if first is None:
-                log.warning(
-                    "%s = %r at t = %g s is outside its declared range [%g, %g] (reported once)",
-                    key, float(x[k]), t, lo[k], hi[k],
-                )  # fmt: skip
-                self.range_violations[key] = (t, float(x[k]), 1)
-            else:
-                self.range_violations[key] = (first[0], first[1], first[2] + 1)
 
     def reader(self, ports: Sequence[Port]) -> Callable[[], NDArray[np.float64]]:
         """Return a function giving the current values of ``ports`` as floats.
@@ -682,43 +555,77 @@ class Execution:
     def run(self) -> RunResult:
         """Initialize (if not done), step to the stop condition and return the result."""
         t_wall = _time.perf_counter()
-        tick = 0
+        self.tick = getattr(self, "tick", 0)
         result: RunResult | None = None
         started: list[Observer] = []
         try:
             if self.algorithm is None:
                 self.initialize()
-            alg = self.algorithm
-            assert alg is not None
+            assert self.algorithm is not None
             for ob in self.observers:
                 ob.start(self)
                 started.append(ob)
+            t = self.grid.time(self.tick)
             for ob in self.observers:
-                ob.sample(0, self.start_time)
+                ob.sample(self.tick, t)
+            if self.options.check_finite:
+                self.algorithm.check_finite(t)
+            self.range_monitor = RangeMonitor.build(
+                self.structure, self.signals, self._contracts, self.options.range_policy
+            )
+            self.range_violations = self.range_monitor.violations if self.range_monitor else {}
+            pacer = _Pacer(self.options.realtime, self.grid.time(self.tick))
+            if self.options.beacon is not None:
+                self.options.beacon.at("stepping")
             n_end = self.grid.ticks(self.stop_time - self.start_time)
-            stop_vec = alg.values[self._stop_slot[0]] if self._stop_slot else None
-            stop_idx = self._stop_slot[1] if self._stop_slot else 0
-            check = self.options.check_finite
-            progress = self.options.progress
-            observers = self.observers
-            reason = "stop time"
-            grid = self.grid
-            every = max(1, n_end // 200)
-            if check:
-                alg.check_finite(self.start_time)
-            ranges = self._range_monitor()
-            self.range_violations: dict[str, tuple[float, float, int]] = {}
-            pace = self.options.realtime
-            overruns, worst, t_pace = 0, 0.0, _time.perf_counter()
-            # near the end, a component whose period would run past the stop time waits for
-            # the last, shorter step; before that the (native) loop runs undisturbed
-            n_safe = max(0, n_end - alg.max_decimation + 1)
-            end_time = self.start_time
-            beacon = self.options.beacon
-            if beacon is not None:
-                beacon.at("stepping")
+            reason = self._step_loop(n_end, pacer)
             notes: list[str] = []
-            stopped = False
+            end_time = self.grid.time(self.tick)
+            if reason is None:
+                reason, end_time = self._last_step(notes)
+            wall = _time.perf_counter() - t_wall
+            result = RunResult(True, reason, self.start_time, end_time, self.tick, wall)
+            result.notes = notes
+            result.range_violations = self.range_violations
+            result.realtime = pacer.report(self.tick)
+            return result
+        except CosimError as e:
+            result = self._failed(t_wall, "error", str(e), e)
+            raise
+        finally:
+            if result is None:
+                result = self._failed(t_wall, "interrupted", "interrupted")
+                self._final_time = self.grid.time(self.tick)
+            for ob in started:
+                try:
+                    ob.finish(result)
+                except Exception:
+                    log.exception("observer %r failed to finish", ob)
+            self.result = result
+
+    def _failed(self, t_wall: float, reason: str, failure: str, error: CosimError | None = None) -> RunResult:
+        t = self.grid.time(self.tick)
+        wall = _time.perf_counter() - t_wall
+        return RunResult(False, reason, self.start_time, t, self.tick, wall, failure, error)
+
+    def _step_loop(self, n_end: int, pacer: _Pacer) -> str | None:
+        """Step from :attr:`tick` to ``n_end``; return why it stopped early (None: it did not)."""
+        alg = self.algorithm
+        assert alg is not None
+        stop_vec = alg.values[self._stop_slot[0]] if self._stop_slot else None
+        stop_idx = self._stop_slot[1] if self._stop_slot else 0
+        check = self.options.check_finite
+        progress = self.options.progress
+        observers = self.observers
+        grid = self.grid
+        beacon = self.options.beacon
+        ranges = self.range_monitor
+        every = max(1, n_end // 200)
+        # near the end, a component whose period would run past the stop time waits for the
+        # last, shorter step; before that the (native) loop runs undisturbed
+        n_safe = max(0, n_end - alg.max_decimation + 1)
+        tick = self.tick
+        try:
             while tick < n_end:
                 if tick < n_safe:
                     terminated = alg.step(tick)
@@ -727,119 +634,85 @@ class Execution:
                         alg.sync_done(tick)
                     terminated = alg.step_near_end(tick, n_end)
                 tick += 1
+                self.tick = tick
                 t = grid.time(tick)
-                end_time = t
                 if beacon is not None:
                     beacon.tick = tick
                     beacon.time = t
                 if check:
                     alg.check_finite(t)
                 if ranges is not None:
-                    self._check_ranges(ranges, t)
+                    ranges.check(t)
                 for ob in observers:  # a stopping violation leaves the last good sample last
                     ob.sample(tick, t)
-                if pace:
-                    late = _time.perf_counter() - (t_pace + (t - self.start_time) / pace)
-                    if late > 0:
-                        overruns += 1
-                        worst = max(worst, late)
-                    else:
-                        _time.sleep(-late)
+                if pacer.factor:
+                    pacer.wait(t)
                 if progress is not None and tick % every == 0:
                     progress(t, self.stop_time)
                 if terminated:
-                    reason = f"terminated by component '{alg.terminated_by}'"
-                    stopped = True
-                    break
+                    return f"terminated by component '{alg.terminated_by}'"
                 if stop_vec is not None and stop_vec[stop_idx]:
-                    reason = f"stop-when {self.stop_when}"
-                    stopped = True
-                    break
-            if not stopped:
-                if n_safe >= n_end:
-                    alg.sync_done(tick)  # the native loop ran to the end: where each step ended
-                terminated, short = alg.step_final(tick, self.stop_time)
-                if abs(self.stop_time - grid.time(tick)) > 1e-9 * max(1.0, abs(self.stop_time)) and not short:
-                    end_time = self.stop_time
-                    if check:
-                        alg.check_finite(end_time)
-                    for ob in observers:
-                        _sample_final(ob, tick + 1, end_time)
-                if terminated:
-                    reason = f"terminated by component '{alg.terminated_by}'"
-                if short:
-                    notes.append(
-                        f"the stop time {self.stop_time:g} s is not a multiple of the communication step of "
-                        f"{', '.join(short)}, whose FMU cannot take a shorter last step "
-                        "(canHandleVariableCommunicationStepSize is false): the run ends at "
-                        f"{grid.time(tick):g} s. Choose a step that divides the stop time to reach it."
-                    )
-                    log.warning("%s", notes[-1])
-            result = RunResult(True, reason, self.start_time, end_time, tick, _time.perf_counter() - t_wall)
-            result.notes = notes
-            result.range_violations = self.range_violations
-            if pace:
-                result.realtime = {
-                    "factor": pace,
-                    "steps": tick,
-                    "overruns": overruns,
-                    "overrun_fraction": overruns / tick if tick else 0.0,
-                    "worst_lateness_s": worst,
-                }
-            return result
-        except CosimError as e:
-            result = RunResult(
-                False,
-                "error",
-                self.start_time,
-                self.grid.time(tick),
-                tick,
-                _time.perf_counter() - t_wall,
-                str(e),
-                e,
-            )
-            raise
+                    return f"stop-when {self.stop_when}"
         finally:
-            if result is None:
-                result = RunResult(
-                    False,
-                    "interrupted",
-                    self.start_time,
-                    self.grid.time(tick),
-                    tick,
-                    _time.perf_counter() - t_wall,
-                    "interrupted",
-                )
-                self._final_time = self.grid.time(tick)
-            for ob in started:
-                try:
-                    ob.finish(result)
-                except Exception:
-                    log.exception("observer %r failed to finish", ob)
-            self.result = result
+            self.tick = tick
+        if n_safe >= n_end:
+            alg.sync_done(tick)  # the native loop ran to the end: where each step ended
+        return None
+
+    def _last_step(self, notes: list[str]) -> tuple[str, float]:
+        """Take every component to the stop time in one shorter step; return (reason, end time)."""
+        alg, grid, tick = self.algorithm, self.grid, self.tick
+        assert alg is not None
+        reason = "stop time"
+        end_time = grid.time(tick)
+        terminated, short = alg.step_final(tick, self.stop_time)
+        if abs(self.stop_time - grid.time(tick)) > 1e-9 * max(1.0, abs(self.stop_time)) and not short:
+            end_time = self.stop_time
+            if self.options.check_finite:
+                alg.check_finite(end_time)
+            for ob in self.observers:
+                _sample_final(ob, tick + 1, end_time)
+        if terminated:
+            reason = f"terminated by component '{alg.terminated_by}'"
+        if short:
+            notes.append(
+                f"the stop time {self.stop_time:g} s is not a multiple of the communication step of "
+                f"{', '.join(short)}, whose FMU cannot take a shorter last step "
+                "(canHandleVariableCommunicationStepSize is false): the run ends at "
+                f"{grid.time(tick):g} s. Choose a step that divides the stop time to reach it."
+            )
+            log.warning("%s", notes[-1])
+        return reason, end_time
 
 
-def _table(
-    times: NDArray[np.float64], values: NDArray[np.float64], continuous: bool
-) -> Callable[[float], float]:
-    """Return a function of time from a table: linear between rows (continuous) or held.
+class _Pacer:
+    """Paces the steps to the wall clock (``--realtime``), counting the steps finished late."""
 
-    A repeated time is a step, whose later row holds from that time on.
-    """
-    n = len(times)
+    def __init__(self, factor: float | None, t0: float) -> None:
+        self.factor = factor
+        self.t0 = t0
+        self.wall0 = _time.perf_counter()
+        self.overruns = 0
+        self.worst = 0.0
 
-    def at(t: float) -> float:
-        i = int(np.searchsorted(times, t + 1e-12 * max(1.0, abs(t)), side="right")) - 1
-        if i < 0:
-            return float(values[0])
-        if i >= n - 1 or not continuous:
-            return float(values[min(i, n - 1)])
-        t0, t1 = times[i], times[i + 1]
-        if t1 <= t0:
-            return float(values[i + 1])
-        return float(values[i] + (values[i + 1] - values[i]) * (t - t0) / (t1 - t0))
+    def wait(self, t: float) -> None:
+        """Sleep until the wall clock reaches simulated time ``t`` (or count it late)."""
+        assert self.factor
+        late = _time.perf_counter() - (self.wall0 + (t - self.t0) / self.factor)
+        if late > 0:
+            self.overruns += 1
+            self.worst = max(self.worst, late)
+        else:
+            _time.sleep(-late)
 
-    return at
-
-
-_ = InputError
+    def report(self, steps: int) -> dict[str, float] | None:
+        """Return the summary's ``realtime`` entry (None without pacing)."""
+        if not self.factor:
+            return None
+        return {
+            "factor": self.factor,
+            "steps": steps,
+            "overruns": self.overruns,
+            "overrun_fraction": self.overruns / steps if steps else 0.0,
+            "worst_lateness_s": self.worst,
+        }

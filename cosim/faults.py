@@ -59,8 +59,9 @@ import numpy as np
 from .errors import InputError
 
 if TYPE_CHECKING:
-    from .execution import Execution
-    from .system import Port
+    from .algorithm import FixedStepAlgorithm
+    from .fmi import Slave
+    from .system import Port, SystemStructure
 
 __all__ = ["FaultEvent", "FaultScenario", "load_faults", "Manipulator", "ACTIONS"]
 
@@ -253,9 +254,8 @@ class Manipulator:
         self.conditions: dict[int, bool] = {}
         self.ended = False
 
-    def check(self, execution: Execution) -> None:
+    def check(self, s: SystemStructure) -> None:
         """Refuse events on unknown components or variables, or of the wrong kind, naming them."""
-        s = execution.structure
         for e in self.scenario.events:
             where = f"The fault scenario '{self.scenario.file}', event {e.index}"
             info = s.components.get(e.model)
@@ -295,12 +295,13 @@ class Manipulator:
 
     # -- installation ------------------------------------------------------------------------
 
-    def install(self, execution: Execution) -> None:
-        """Install the modifiers into the stepping loop, before the first step."""
-        self.check(execution)
-        alg = execution.algorithm
-        assert alg is not None
-        s = execution.structure
+    def install(self, s: SystemStructure, alg: FixedStepAlgorithm, slaves: dict[str, Slave]) -> None:
+        """Install the modifiers into the stepping loop, before the first step.
+
+        The manipulator sees what the execution hands it: the system, its algorithm (signal
+        slots and the hooks between steps) and the slaves (an FMU's own inputs).
+        """
+        self.check(s)
         connected = {c.target.name: c for c in s.connections}
         after: dict[str, list[_Target]] = {}
         before: dict[str, list[_Target]] = {}
@@ -324,7 +325,7 @@ class Manipulator:
                 target = _Target(port, "input", _source(svec, src, a, b), _writer(alg.values[st], slot, st))
                 (every_tick if jacobi else before.setdefault(e.model, [])).append(target)
             else:
-                io = execution.slaves[e.model].io(v.type, [v.value_reference])
+                io = slaves[e.model].io(v.type, [v.value_reference])
                 target = _Target(port, "fmu", _fmu_reader(io), _fmu_writer(io))
             target.true = target.read()
             if target.kind == "input":

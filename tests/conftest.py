@@ -165,11 +165,18 @@ def cfmu(tmp_path_factory: pytest.TempPathFactory):
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Mark every test under tests/scenarios as ``mission`` (a whole scenario runs)."""
+    """Mark every test under tests/scenarios as ``mission`` (a whole scenario runs), and group
+    the tests that share a module's fixture (a scenario run) on one pytest-xdist worker
+    (``--dist loadgroup``): the run happens once, and every other test goes where there is room.
+    """
     scenarios = REPO / "tests" / "scenarios"
     for item in items:
         if scenarios in Path(str(item.path)).parents:
             item.add_marker(pytest.mark.mission)
+        info = getattr(item, "_fixtureinfo", None)
+        defs = info.name2fixturedefs.values() if info is not None else []
+        if any(d.scope in ("module", "class", "package") for fd in defs for d in fd):
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0]))
 
 
 # -- ending the test process ----------------------------------------------------------------

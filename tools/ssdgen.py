@@ -403,9 +403,9 @@ def mission(name: str, description: str, stop_time: float, stop_when: str = "mis
         dict(MISSION_FMUS),
         stop_time=stop_time,
         stop_when=stop_when,
-        summary="scenarios.report:summarize",
-        plot="scenarios.report:plot",
-        scene="scenarios.scene:MissionScene",
+        summary="scenarios.observers.summary:summarize",
+        plot="scenarios.observers.figures:plot",
+        scene="scenarios.observers.scene:MissionScene",
     )
     vehicle(s)
     navigation(s)

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from .. import __version__
-from ..errors import CosimError
+from .exits import execute
 
 __all__ = ["main"]
 
@@ -61,35 +61,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.debug:
         logging.getLogger("cosim.fmu").setLevel(logging.ERROR)
     return execute(lambda: args.func(args), args)
-
-
-def execute(fn: Any, args: argparse.Namespace) -> int:
-    """Run a subcommand, turning cosim's errors into one paragraph and an exit code."""
-    try:
-        code: int = fn()
-        return code
-    except CosimError as e:
-        if args.debug:
-            raise
-        print(f"cosim: error: {e}", file=sys.stderr)
-        return e.exit_code
-    except KeyboardInterrupt:
-        print("cosim: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:  # the reader of our output went away (`cosim inspect X | head`)
-        import os
-
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
-    except Exception as e:  # an internal error: say so, and how to see more
-        if args.debug:
-            raise
-        print(
-            f"cosim: internal error: {type(e).__name__}: {e}. This is a bug in cosim; rerun "
-            "with --debug for the traceback and report it.",
-            file=sys.stderr,
-        )
-        return 1
 
 
 if __name__ == "__main__":

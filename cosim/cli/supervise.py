@@ -222,7 +222,16 @@ def _report_crash(info: dict[str, Any], beacon: Any, status: int | None, hung: f
         )
     elif rec:
         failure += f" The recording is {rec}."
-    failure += " Isolate the component (--isolate) to keep the run and its recording whole."
+    if comp is not None and comp in set(info.get("isolated", [])):
+        # its FMU ran in a worker of its own: the run process was ended from outside (a signal,
+        # e.g. from that worker, or the kernel's OOM killer); isolating it again changes nothing
+        failure += (
+            f" Component '{comp}' is isolated (its FMU runs in a worker process of its own), so the "
+            "run process was ended from outside it: by a signal (its worker can send one to its "
+            "parent) or by the kernel (out of memory)."
+        )
+    else:
+        failure += " Isolate the component (--isolate) to keep the run and its recording whole."
     summary = info.get("summary")
     if summary:
         data = {

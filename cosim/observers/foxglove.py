@@ -237,7 +237,7 @@ class SceneObserver:
         s = execution.structure
         self._k = 0
         self.scene = scene
-        slots = execution.algorithm.table.slots if execution.algorithm is not None else {}
+        slots = execution.signals.table.slots
         if (
             len(self.sinks) == 1
             and isinstance(self.sinks[0], McapSink)

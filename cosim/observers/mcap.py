@@ -54,7 +54,7 @@ def field_names(names: Sequence[str]) -> list[str]:
 class _ChannelPlan:
     """How one component's samples become Message records."""
 
-    def __init__(self, cid: int, ports: list, alg, readers_extra, period: int) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, cid: int, ports: list, signals, readers_extra, period: int) -> None:  # type: ignore[no-untyped-def]
         self.cid = cid
         self.period = period
         kinds = [p.variable.signal_type for p in ports]
@@ -83,7 +83,7 @@ class _ChannelPlan:
         cols_slots: dict[str, tuple[list[int], list[int]]] = {k: ([], []) for k in self.n}
         for p in ports:
             k = p.variable.signal_type
-            slot = alg.table.slots.get(p.name)
+            slot = signals.slot(p.name)
             if slot is not None:
                 cols_slots[k][0].append(col[k])
                 cols_slots[k][1].append(slot[1])
@@ -204,7 +204,7 @@ class McapRecorder(RecorderBase):
         if ports:
             values = execution.reader(ports)()
             w.add_metadata("parameters", {p.name: repr(float(x)) for p, x in zip(ports, values, strict=True)})
-        alg = execution.algorithm
+        signals = execution.signals
         self._plans: list[_ChannelPlan] = []
         for name, ports in self.ports.items():
             if not ports:
@@ -236,8 +236,8 @@ class McapRecorder(RecorderBase):
             )
             dec = execution.decimations[name]
             period = max(dec, -(-k // dec) * dec)
-            self._plans.append(_ChannelPlan(cid, ordered, alg, execution.reader, period))
-        self._vectors = {st: alg.values[st] for st in ("Real", "Integer", "Boolean")}
+            self._plans.append(_ChannelPlan(cid, ordered, signals, execution.reader, period))
+        self._vectors = {st: signals.values[st] for st in ("Real", "Integer", "Boolean")}
         cap = self.capacity
         self._snap = {st: np.empty((cap, v.size), dtype=v.dtype) for st, v in self._vectors.items() if v.size}
         self._ticks = np.empty(cap, dtype=np.int64)
@@ -293,7 +293,7 @@ class McapRecorder(RecorderBase):
         """Call ``hook(ticks, times, snapshot)`` with the buffered steps at each flush.
 
         ``snapshot[signal type]`` holds the signal vectors after each step, one row per step
-        (columns as the algorithm's slots, :attr:`SignalTable.slots`). An observer that
+        (columns as the algorithm's slots, :attr:`cosim.signals.SignalTable.slots`). An observer that
         derives messages from the signals (a 3-D scene) reads them from here instead of
         copying its own row every step, and the messages it logs in the hook are written
         with this flush.

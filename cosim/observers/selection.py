@@ -6,8 +6,8 @@ import fnmatch
 import re
 from collections.abc import Callable, Sequence
 
-from ..algorithm import element_ports, n_elements
 from ..errors import UsageError
+from ..signals import element_ports, n_elements
 from ..system import Port, SystemStructure
 
 __all__ = ["select_ports", "RecorderBase"]

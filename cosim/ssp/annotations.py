@@ -7,7 +7,8 @@ cosim's namespace is ``urn:cosim:ssp:1`` under annotation type ``org.cosim``::
         <ssc:Annotation type="org.cosim">
           <cosim:Master xmlns:cosim="urn:cosim:ssp:1"
                         baseStepSize="0.01" algorithm="gauss-seidel" stopWhen="mission.done"
-                        summary="scenarios.report:summarize" plot="scenarios.report:plot"/>
+                        summary="scenarios.observers.summary:summarize"
+                        plot="scenarios.observers.figures:plot"/>
         </ssc:Annotation>
       </ssd:Annotations>
     </ssd:DefaultExperiment>

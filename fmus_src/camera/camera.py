@@ -78,7 +78,14 @@ class CameraFmu(ComponentFmu):
             Var(f"c.{k}", "parameter", start=c, unit="1/m", min=0.0, description="Beer-Lambert attenuation")
             for k, c in zip("rgb", _P.attenuation, strict=True)
         ),
-        Var("read_noise", "parameter", start=_P.read_noise, min=0.0),
+        Var(
+            "read_noise",
+            "parameter",
+            start=_P.read_noise,
+            unit="1",
+            min=0.0,
+            description="the sensor's read noise: standard deviation, a fraction of full scale",
+        ),
         Var(
             "seafloor_depth",
             "input",

@@ -224,10 +224,9 @@ def test_with_a_site_it_transits_there_and_surveys_an_area_sized_by_the_uncertai
 
 def test_the_survey_area_grows_with_the_ins_uncertainty():
     m = Mission(MissionParams(site=(0.0, 0.0), site_sigma=1.0, lane_spacing=2.0))
-    out = m.out
-    m._start_survey(np.array([0.0, 0.0]), out, 0.0, centred=True, sigma=0.0)
+    m.survey.start(m, np.array([0.0, 0.0]), 0.0, centred=True, sigma=0.0)
     small = len(m.lane_points)
-    m._start_survey(np.array([0.0, 0.0]), out, 0.0, centred=True, sigma=5.0)
+    m.survey.start(m, np.array([0.0, 0.0]), 0.0, centred=True, sigma=5.0)
     big = m.lane_points
     half = 3.0 * math.hypot(5.0, 1.0)
     assert len(big) > small and max(p[0] for p in big) == pytest.approx(half)

@@ -75,11 +75,11 @@ def test_build_packs_scenario_with_its_fmus(tmp_path, fmus):
 def test_the_progress_line_is_redrawn_at_one_width(monkeypatch):
     import io
 
-    from cosim.cli.run import _Progress
+    from cosim.cli.run_setup import Progress
 
     err = io.StringIO()
     monkeypatch.setattr("sys.stderr", err)
-    p = _Progress()
+    p = Progress()
     for t in (0.0, 99.5, 625.0, 640.0, 1000.0, 1234.5):
         p(t, 1300.0)
     frames = err.getvalue().split("\r")[1:]

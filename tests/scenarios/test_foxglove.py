@@ -403,7 +403,7 @@ def test_the_scene_is_the_same_however_the_steps_are_batched(grasp_ssp, tmp_path
     that hands it 7 steps at a time (its own reader, as with a live viewer) records the
     same bytes as one riding the recorder's flushes (500 at a time), and a second sink
     receives exactly what the recording holds."""
-    import cosim.cli.run as run_mod
+    import cosim.cli.run_setup as run_mod
 
     got: list[tuple[str, int, bytes]] = []
 
@@ -423,7 +423,7 @@ def test_the_scene_is_the_same_however_the_steps_are_batched(grasp_ssp, tmp_path
     a, b = tmp_path / "a.mcap", tmp_path / "b.mcap"
     args = ["--quiet", "run", str(grasp_ssp), "--seed", "1", "--no-supervise"]
     assert main([*args, "-o", str(a)]) == 0
-    made = run_mod._scene_observer
+    made = run_mod.scene_observer
 
     def by_seven(scene, recorder, live):
         obs = made(scene, recorder, live)
@@ -431,7 +431,7 @@ def test_the_scene_is_the_same_however_the_steps_are_batched(grasp_ssp, tmp_path
         obs.batch = 7
         return obs
 
-    monkeypatch.setattr(run_mod, "_scene_observer", by_seven)
+    monkeypatch.setattr(run_mod, "scene_observer", by_seven)
     assert main([*args, "-o", str(b)]) == 0
 
     def by_topic(msgs):  # each topic's messages in their order (chunks may hold them differently)

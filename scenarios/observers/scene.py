@@ -1,6 +1,6 @@
 """The mission in Foxglove's 3-D panel: frames, bodies, tracks, the camera's view and phase log.
 
-The scene of every mission scenario (``<cosim:Master scene="scenarios.scene:MissionScene"/>``),
+The scene of every mission scenario (``<cosim:Master scene="scenarios.observers.scene:MissionScene"/>``),
 run by :class:`cosim.observers.foxglove.SceneObserver` into the recording and to
 ``cosim run --live``. Topics:
 

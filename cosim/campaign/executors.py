@@ -1,0 +1,217 @@
+"""Executors: where the cases run. Local worker processes, or a Dask cluster.
+
+Both take an iterator of cases, the arguments of :func:`~cosim.campaign.case.run_case` and
+a callback for each finished row. A worker that dies costs its case one retry, then a crash
+row; the others are not disturbed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import os
+import threading
+import time
+from collections.abc import Callable, Iterator
+from typing import Any
+
+from .case import base_row, run_case
+from .results import METRICS
+
+__all__ = ["run_pool", "run_dask", "crash_row"]
+
+
+def crash_row(case: dict[str, Any], why: str) -> dict[str, Any]:
+    """Return the row of a case whose worker died on it (or on which cosim itself failed)."""
+    row = base_row(case)
+    row.update(success=False, failure=f"crash: {why}", failure_code=None, phase_reached=None)
+    row.update(sim_time_s=None, wall_time_s=None)
+    row.update(dict.fromkeys(METRICS))
+    return row
+
+
+def _worker(conn: Any, parent: int) -> None:
+    """Run, as a pool worker, the cases the driver sends, until it says stop or goes away."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the driver decides what an interrupt stops
+
+    def watch() -> None:  # the driver killed (SIGKILL): do not run on as an orphan
+        while True:
+            time.sleep(1.0)
+            if os.getppid() != parent:
+                os._exit(3)
+
+    threading.Thread(target=watch, daemon=True).start()
+    while True:
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError):
+            return
+        if msg is None:
+            return
+        try:
+            row = run_case(*msg)
+        except Exception as e:  # run_case turns a failed run into a row; this is cosim's own bug
+            row = {"__error__": f"{type(e).__name__}: {e}"}
+        try:
+            conn.send(row)
+        except (BrokenPipeError, OSError):
+            return
+
+
+def _exit_text(code: int | None) -> str:
+    import signal
+
+    if code is not None and code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit status {code}"
+
+
+def run_pool(todo: Iterator[dict], args: tuple, finished: Callable, workers: int) -> None:
+    """Run on local worker processes (spawned), one case each at a time.
+
+    Each worker has its own pipe, so a worker that dies (a segfault in an FMU, the OOM
+    killer) is known to have died on its case: that case runs once more on a fresh worker,
+    and if it kills that one too it is recorded as a crash. The others are not disturbed.
+    """
+    import multiprocessing as mp
+    from multiprocessing.connection import wait
+
+    ctx = mp.get_context("spawn")
+    attempts: dict[str, int] = {}
+    retry: list[dict] = []
+    idle: list[tuple[Any, Any]] = []
+    busy: dict[Any, tuple[Any, dict]] = {}  # connection -> (process, case)
+
+    def spawn() -> tuple[Any, Any]:
+        mine, theirs = ctx.Pipe()
+        proc = ctx.Process(target=_worker, args=(theirs, os.getpid()), daemon=True, name="cosim-campaign")
+        proc.start()
+        theirs.close()
+        return proc, mine
+
+    procs = [spawn() for _ in range(workers)]
+    idle.extend(procs)
+    try:
+        exhausted = False
+        while True:
+            while idle and not exhausted:
+                case = retry.pop() if retry else next(todo, None)
+                if case is None:
+                    exhausted = True
+                    break
+                proc, conn = idle.pop()
+                conn.send((args[0], case, *args[1:]))
+                busy[conn] = (proc, case)
+            if not busy:
+                break
+            ready = wait([*busy, *(p.sentinel for p, _ in busy.values())])
+            for conn in list(busy):
+                proc, case = busy[conn]
+                row = None
+                if conn in ready or proc.sentinel in ready:
+                    try:
+                        if conn.poll():
+                            row = conn.recv()
+                    except (EOFError, OSError):
+                        row = None
+                    if row is None and proc.is_alive():
+                        continue  # woken by another worker
+                else:
+                    continue
+                del busy[conn]
+                if row is not None:
+                    idle.append((proc, conn))
+                    if "__error__" in row:
+                        finished(crash_row(case, f"cosim failed in the worker: {row['__error__']}"))
+                    else:
+                        finished(row)
+                    continue
+                proc.join(1.0)
+                why = _exit_text(proc.exitcode)
+                conn.close()
+                idle.append(spawn())
+                attempts[case["case"]] = attempts.get(case["case"], 0) + 1
+                if attempts[case["case"]] >= 2:
+                    finished(crash_row(case, f"the worker process died twice on this case ({why})"))
+                else:
+                    retry.append(case)
+                    exhausted = False
+    finally:
+        for proc, conn in [*idle, *((p, c) for c, (p, _) in busy.items())]:
+            if conn in busy or not proc.is_alive():
+                proc.terminate()  # an interrupted case: it runs again on --resume
+            else:
+                try:
+                    conn.send(None)
+                except OSError:
+                    proc.terminate()
+        for proc, conn in [*idle, *((p, c) for c, (p, _) in busy.items())]:
+            proc.join(2.0)
+            if proc.is_alive():
+                proc.kill()
+            conn.close()
+
+
+def run_dask(
+    todo: Iterator[dict], args: tuple, finished: Callable, scheduler: str | None, workers: int | None
+) -> None:
+    """Dask distributed: an existing scheduler (any deployment), or a LocalCluster."""
+    from distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler:
+        client = Client(scheduler)
+    else:
+        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True)
+        client = Client(cluster)
+    paused: dict[str, list[str]] = {}
+    try:
+        # Dask's statistical profiler samples every task's stack every 10 ms from the worker's
+        # event loop; on a simulation that costs about a tenth of its time. Paused for the
+        # campaign, resumed after it (the workers may be shared)
+        with contextlib.suppress(Exception):
+            paused = client.run(_profiler, False)
+        n = max(1, len(client.scheduler_info().get("workers", {})) or (workers or 1))
+        pending = as_completed()
+        futures: dict[Any, dict] = {}
+
+        def submit(case: dict) -> None:
+            fut = client.submit(
+                run_case, args[0], case, *args[1:], key=f"case-{case['case']}", retries=1, pure=False
+            )
+            futures[fut] = case
+            pending.add(fut)
+
+        for case in itertools.islice(todo, 2 * n):
+            submit(case)
+        for fut in pending:
+            case = futures.pop(fut)
+            try:
+                finished(fut.result())
+            except Exception as e:  # a worker killed twice on it (KilledWorker) or lost
+                finished(crash_row(case, f"{type(e).__name__}: {e}"))
+            nxt = next(todo, None)
+            if nxt is not None:
+                submit(nxt)
+    finally:
+        if paused:
+            with contextlib.suppress(Exception):
+                client.run(_profiler, True)
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _profiler(on: bool, dask_worker: Any = None) -> list[str]:
+    """Stop (or restart) a Dask worker's profiling callbacks; return their names."""
+    names = []
+    for name, cb in getattr(dask_worker, "periodic_callbacks", {}).items():
+        if name.startswith("profile"):
+            cb.start() if on else cb.stop()
+            names.append(name)
+    return names
