@@ -24,7 +24,9 @@ positions, rotated with the vehicle's attitude.
 from __future__ import annotations
 
 import math
+import tempfile
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -107,6 +109,10 @@ class ArmPhysics:
         c = self.cid
         pb.setGravity(0, 0, 9.81, physicsClientId=c)
         pb.setTimeStep(p.time_step, physicsClientId=c)
+        # the overlapping pairs sorted: the contacts are solved in an order that depends on the
+        # world as it is, not on its history, so a world restored from a checkpoint goes on as
+        # the one it was saved from
+        pb.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=c)
         self._build_arm()
         self._build_scene()
         self.rho = 1025.0
@@ -123,6 +129,43 @@ class ArmPhysics:
         self._quiet_pose: tuple[float, ...] | None = None
         self.wrench = np.zeros(6)
         self.place(np.zeros(6))
+
+    # -- its state: a checkpoint of the world ------------------------------------------------
+
+    #: the physics server's handles: made again by building the world again
+    _HANDLES = ("cid", "arm", "seabed", "target", "basket", "lid", "constraint")
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Return the arm's state: its Python side and the pybullet world, as Bullet's file bytes.
+
+        Bullet's snapshot (``saveBullet``) holds the bodies' poses and velocities, the joints
+        and the contact manifolds (with their warm-starting data); the suction constraint
+        is not in it, and is made again on restore.
+        """
+        state = {k: v for k, v in vars(self).items() if k not in self._HANDLES}
+        state["_held"] = self.constraint is not None
+        with tempfile.TemporaryDirectory(prefix="cosim-arm-") as tmp:
+            path = Path(tmp) / "world.bullet"
+            pb.saveBullet(str(path), physicsClientId=self.cid)
+            state["_world"] = path.read_bytes()
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Build the world again as it was first built, then load the snapshot into it."""
+        state = dict(state)
+        world, held = state.pop("_world"), state.pop("_held")
+        self.params, self.q0 = state["params"], state["q0"]
+        self.__post_init__()
+        vars(self).update(state)
+        with tempfile.TemporaryDirectory(prefix="cosim-arm-") as tmp:
+            path = Path(tmp) / "world.bullet"
+            path.write_bytes(world)
+            pb.restoreState(fileName=str(path), physicsClientId=self.cid)
+        c = self.cid
+        if self.lid_closed:
+            pb.setCollisionFilterPair(self.lid, self.target, -1, -1, 1, physicsClientId=c)
+        if held:
+            self._glue()
 
     # -- scene ----------------------------------------------------------------------------
     def _build_arm(self) -> None:
@@ -409,23 +452,28 @@ class ArmPhysics:
         slow = speed <= p.max_approach_speed
         self.last_check = {"touching": touching, "aligned": aligned, "slow": slow, "speed": speed}
         if touching and aligned and slow:
-            # the suction draws the starfish onto the face: its top on the cup face, its
-            # normal along the cup axis (the parent frame is the cup's centre of mass)
-            self.constraint = pb.createConstraint(
-                self.arm,
-                3,
-                self.target,
-                -1,
-                pb.JOINT_FIXED,
-                [0, 0, 0],
-                [0, 0, (p.cup_length + p.target_thickness) / 2],
-                [0, 0, 0],
-                physicsClientId=c,
-            )
-            pb.changeConstraint(self.constraint, maxForce=2 * p.holding_force, physicsClientId=c)
-            # held, the starfish and cup are one body: their contact would fight the constraint
-            pb.setCollisionFilterPair(self.arm, self.target, 3, -1, 0, physicsClientId=c)
-            self.grasped = True
+            self._glue()
+
+    def _glue(self) -> None:
+        """Hold the starfish: the suction's fixed constraint, the cup and starfish one body."""
+        p, c = self.params, self.cid
+        # the suction draws the starfish onto the face: its top on the cup face, its normal
+        # along the cup axis (the parent frame is the cup's centre of mass)
+        self.constraint = pb.createConstraint(
+            self.arm,
+            3,
+            self.target,
+            -1,
+            pb.JOINT_FIXED,
+            [0, 0, 0],
+            [0, 0, (p.cup_length + p.target_thickness) / 2],
+            [0, 0, 0],
+            physicsClientId=c,
+        )
+        pb.changeConstraint(self.constraint, maxForce=2 * p.holding_force, physicsClientId=c)
+        # held, the starfish and cup are one body: their contact would fight the constraint
+        pb.setCollisionFilterPair(self.arm, self.target, 3, -1, 0, physicsClientId=c)
+        self.grasped = True
 
     def _load(self) -> float:
         """Tensile load on the cup (N).

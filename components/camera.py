@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -170,6 +171,41 @@ class Camera:
             physicsClientId=c,
         )
         return pb.createMultiBody(0, -1, shape, physicsClientId=c)
+
+    # -- its state: what changes while it runs (a checkpoint; a change of its optics) ------
+
+    #: what changes while the camera runs; the rest follows from its parameters
+    DYNAMIC = ("rng", "gain", "in_view", "image", "_tile", "_bed_centre")
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Return the camera's state: its parameters, what changes, and where its bodies are."""
+        state = {k: getattr(self, k) for k in self.DYNAMIC if hasattr(self, k)}
+        state["params"] = self.params
+        state["target_pose"] = pb.getBasePositionAndOrientation(self.target, physicsClientId=self.cid)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Build the scene again from the parameters, then put back what had changed."""
+        Camera.__init__(self, state["params"])
+        self._load(state)
+
+    def _load(self, state: dict[str, Any]) -> None:
+        for k in self.DYNAMIC:
+            if k in state:
+                setattr(self, k, state[k])
+        pos, orn = state["target_pose"]
+        pb.resetBasePositionAndOrientation(self.target, list(pos), list(orn), physicsClientId=self.cid)
+        bed = [*map(float, self._bed_centre), self.params.seafloor_depth + 0.5]
+        pb.resetBasePositionAndOrientation(self.seabed, bed, [0, 0, 0, 1], physicsClientId=self.cid)
+
+    def with_params(self, params: CameraParams) -> Camera:
+        """Return this camera with other optics (light, water), going on from its state; close this one."""
+        state = self.__getstate__()
+        state["params"] = params
+        new = Camera.__new__(Camera)
+        new.__setstate__(state)
+        self.close()
+        return new
 
     def close(self) -> None:
         """Disconnect the renderer's client."""

@@ -122,6 +122,11 @@ class OceanState:
             self._normals = self.rng.standard_normal((1024, 3)).tolist()[::-1]
         return self._normals.pop()
 
+    def reseed(self, seed: int) -> None:
+        """Drive the turbulence from here on by a new stream (its present value is kept)."""
+        self.rng = np.random.default_rng(np.random.SeedSequence([seed, 1]))
+        self._normals = []
+
 
 @dataclass
 class Ocean:
@@ -197,6 +202,16 @@ class Ocean:
         """Return a fresh turbulence state drawn from the seeded generator."""
         rng = np.random.default_rng(self.params.seed)
         return OceanState(rng.normal(0.0, self.params.turbulence_sigma, 3) * np.array([1, 1, 0.3]), rng)
+
+    def retune_current(self, surface: float, deep: float, direction_deg: float) -> None:
+        """Change the current's profile (m/s at the surface and the seabed, its direction)."""
+        import dataclasses
+
+        self.params = dataclasses.replace(
+            self.params, current_surface=surface, current_deep=deep, current_direction_deg=direction_deg
+        )
+        a, b = math.radians(direction_deg), math.radians(self.params.tide_direction_deg)
+        self._dir = (math.cos(a), math.sin(a), math.cos(b), math.sin(b))
 
     def mean_current(self, depth: float, t: float) -> NDArray[np.float64]:
         """Profile plus tide, NED, m/s (no turbulence)."""

@@ -13,7 +13,6 @@ import ctypes
 import logging
 import math
 import time as _time
-import zlib
 from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,7 +22,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .algorithm import FixedStepAlgorithm
+from .checkpoint import Checkpoint, read_checkpoint
+from .checkpointing import Checkpointing, checkpoint_name
 from .errors import CosimError, UsageError
+from .faults import FaultScenario, Manipulator, load_faults, parse_faults
 from .fmi import Slave
 from .inputs import install_inputs
 from .monitors import RangeMonitor, contract_rate_violations, contracts
@@ -31,8 +33,9 @@ from .signals import Signals, n_elements
 from .ssp.annotations import Contract
 from .system import Port, SystemStructure
 from .time import TimeGrid, common_base_step, decimation
+from .values import component_seed, parse_value
 
-__all__ = ["RunOptions", "RunResult", "Observer", "Execution", "parse_value", "Beacon"]
+__all__ = ["RunOptions", "RunResult", "Observer", "Execution", "parse_value", "component_seed", "Beacon"]
 
 log = logging.getLogger(__name__)
 
@@ -100,6 +103,19 @@ class RunOptions:
     beacon: Beacon | None = None
     #: fault scenario files (OSP's format, and cosim's extensions: :mod:`cosim.faults`)
     faults: Sequence[str | Path] = ()
+    #: simulated times at which to write a checkpoint into ``checkpoint_dir`` (:mod:`cosim.checkpoint`)
+    checkpoint_at: Sequence[float] = ()
+    checkpoint_dir: Path | None = None
+    #: the name the checkpoints' files start with (default: the system's name)
+    checkpoint_stem: str | None = None
+    #: a rolling checkpoint every so many simulated seconds, overwriting ``checkpoint_file``
+    checkpoint_every: float | None = None
+    checkpoint_file: Path | None = None
+    #: go on from this checkpoint (a :class:`~cosim.checkpoint.Checkpoint` or its file)
+    start_from: Any = None
+    #: the recording this run writes, named in its checkpoints (so that a run that goes on from
+    #: one continues it)
+    recording: Path | None = None
 
 
 @dataclass
@@ -149,50 +165,7 @@ def _sample_final(ob: Observer, tick: int, time: float) -> None:
         ob.sample(tick, time)
 
 
-def parse_value(port: Port, text: Any) -> Any:
-    """Convert ``text`` (a string from the command line, or a value) to ``port``'s type.
-
-    An FMI 3.0 array takes a sequence, or a string of values separated by spaces or
-    commas (row-major), of exactly its size.
-    """
-    st = port.variable.signal_type
-    if port.variable.shape:
-        items = list(text) if isinstance(text, list | tuple) else str(text).replace(",", " ").split()
-        n = n_elements(port.variable)
-        if len(items) != n:
-            raise UsageError(
-                f"Value '{text}' for {port.name}: the array has {n} element(s) (shape "
-                f"{'x'.join(map(str, port.variable.shape))}), {len(items)} given."
-            )
-        import dataclasses
-
-        scalar = Port(port.component, dataclasses.replace(port.variable, shape=()))
-        return tuple(parse_value(scalar, x) for x in items)
-    try:
-        if st == "Real":
-            return float(text)
-        if st == "Integer":
-            if isinstance(text, str) and not text.lstrip("-").isdigit():
-                raise ValueError(text)
-            return int(text)
-        if st == "Boolean":
-            if isinstance(text, bool):
-                return text
-            t = str(text).lower()
-            if t not in ("true", "false", "1", "0"):
-                raise ValueError(text)
-            return t in ("true", "1")
-        return str(text)
-    except (TypeError, ValueError):
-        raise UsageError(f"Value '{text}' for {port.name} is not a valid {port.variable.type}.") from None
-
-
-def component_seed(seed: int, component: str) -> int:
-    """Derive a component's seed from the run seed: stable, distinct per component."""
-    return (zlib.crc32(component.encode()) ^ (seed * 2654435761)) % 2_147_483_647
-
-
-class Execution:
+class Execution(Checkpointing):
     """One run of a :class:`~cosim.system.SystemStructure`."""
 
     def __init__(
@@ -211,6 +184,13 @@ class Execution:
         self.range_monitor: RangeMonitor | None = None
         self.range_violations: dict[str, tuple[float, float, int]] = {}
         self.tick = 0
+        self.manipulators: list[Manipulator] = []
+        self.checkpoints_written: list[tuple[float, Path]] = []
+        self.start_from: Checkpoint | None = None
+        if self.options.start_from is not None:
+            cp = self.options.start_from
+            self.start_from = cp if isinstance(cp, Checkpoint) else read_checkpoint(cp)
+            self._adopt(self.start_from)
         self._resolve_times()
 
     # -- settings --------------------------------------------------------------------------
@@ -348,6 +328,7 @@ class Execution:
 
     def __enter__(self) -> Execution:
         beacon = self.options.beacon
+        self._check_state_support()
         try:
             for i, name in enumerate(self.structure.components):
                 if beacon is not None:
@@ -378,13 +359,21 @@ class Execution:
     # -- initialization --------------------------------------------------------------------
 
     def _assignments(self) -> list[tuple[Port, Any, str]]:
+        """Return the start values and parameters to set, in order (later ones win).
+
+        Going on from a checkpoint, the FMUs are initialized as the checkpoint's run was
+        (its parameters and seed); what the branch changes comes after the restore.
+        """
         out: list[tuple[Port, Any, str]] = [(a.port, a.value, a.origin) for a in self.structure.parameters]
-        if self.options.seed is not None:
+        cp = self.start_from
+        seed = cp.run["seed"] if cp is not None else self.options.seed
+        params = cp.run["params"] if cp is not None else self.options.params
+        if seed is not None:
             for name, c in self.structure.components.items():
                 v = c.model.by_name.get("seed")
                 if v is not None and v.causality == "parameter" and v.signal_type == "Integer":
-                    out.append((Port(name, v), component_seed(self.options.seed, name), "--seed"))
-        for key, value in self.options.params.items():
+                    out.append((Port(name, v), component_seed(seed, name), "--seed"))
+        for key, value in params.items():
             if key in self._tolerance_params:
                 continue
             port = self.structure.port(key)
@@ -432,9 +421,7 @@ class Execution:
                 beacon.at("initializing", names.index(name))
             s.setup(self.start_time, self.stop_time)
         self._apply(self._assignments())
-        from .faults import Manipulator, load_faults
-
-        self.manipulators = [Manipulator(load_faults(f), self.options.seed) for f in self.options.faults]
+        self.manipulators = [Manipulator(sc, self._trunk_seed()) for sc in self._fault_scenarios()]
         spare = sum(len(m.scenario.events) for m in self.manipulators)
         self.algorithm = FixedStepAlgorithm(
             self.structure, self.slaves, self.grid, self.decimations, self.algorithm_name, spare
@@ -464,6 +451,20 @@ class Execution:
         self.contract_violations = contract_rate_violations(self._contracts, self.grid, self.decimations)
         if self.options.profile:
             self._install_profiler()
+        if self.start_from is not None:
+            self._restore(self.start_from)
+
+    def _fault_scenarios(self) -> list[FaultScenario]:
+        """Return the run's fault scenarios: a checkpoint's (as it read them), then the run's own."""
+        out = []
+        if self.start_from is not None:
+            out = [parse_faults(text, Path(name)) for name, text in self.start_from.faults]
+        seen = {sc.text for sc in out}
+        for f in self.options.faults:
+            sc = load_faults(f)
+            if sc.text not in seen:  # the trunk's own file given again: it is already there
+                out.append(sc)
+        return out
 
     def _install_profiler(self) -> None:
         """Wrap every component's do_step with a wall-clock timer."""
@@ -565,6 +566,8 @@ class Execution:
             for ob in self.observers:
                 ob.start(self)
                 started.append(ob)
+                if self.start_from is not None:
+                    self._restore_observer(ob, self.start_from)
             t = self.grid.time(self.tick)
             for ob in self.observers:
                 ob.sample(self.tick, t)
@@ -574,6 +577,9 @@ class Execution:
                 self.structure, self.signals, self._contracts, self.options.range_policy
             )
             self.range_violations = self.range_monitor.violations if self.range_monitor else {}
+            if self.start_from is not None:
+                saved = self.start_from.master.get("range_violations", {})
+                self.range_violations.update({k: (v[0], v[1], int(v[2])) for k, v in saved.items()})
             pacer = _Pacer(self.options.realtime, self.grid.time(self.tick))
             if self.options.beacon is not None:
                 self.options.beacon.at("stepping")
@@ -621,6 +627,8 @@ class Execution:
         beacon = self.options.beacon
         ranges = self.range_monitor
         every = max(1, n_end // 200)
+        at, rolling = self._checkpoint_ticks(n_end)
+        due = set(at)
         # near the end, a component whose period would run past the stop time waits for the
         # last, shorter step; before that the (native) loop runs undisturbed
         n_safe = max(0, n_end - alg.max_decimation + 1)
@@ -643,6 +651,8 @@ class Execution:
                     alg.check_finite(t)
                 if ranges is not None:
                     ranges.check(t)
+                if tick in due or (rolling and tick % rolling == 0):  # after the step, before the observers
+                    self._checkpoint_due(t, tick in due, bool(rolling and tick % rolling == 0))
                 for ob in observers:  # a stopping violation leaves the last good sample last
                     ob.sample(tick, t)
                 if pacer.factor:
@@ -658,6 +668,16 @@ class Execution:
         if n_safe >= n_end:
             alg.sync_done(tick)  # the native loop ran to the end: where each step ended
         return None
+
+    def _checkpoint_due(self, t: float, asked: bool, rolling: bool) -> None:
+        """Write the checkpoint(s) due at ``t``: one asked for at this time, the rolling one."""
+        o = self.options
+        stem = o.checkpoint_stem or self.structure.name
+        if asked:
+            folder = Path(o.checkpoint_dir) if o.checkpoint_dir is not None else Path.cwd()
+            self._write_checkpoint(folder / checkpoint_name(stem, t))
+        if rolling:
+            self._write_checkpoint(Path(o.checkpoint_file or f"{stem}.checkpoint"))
 
     def _last_step(self, notes: list[str]) -> tuple[str, float]:
         """Take every component to the stop time in one shorter step; return (reason, end time)."""

@@ -63,7 +63,7 @@ if TYPE_CHECKING:
     from .fmi import Slave
     from .system import Port, SystemStructure
 
-__all__ = ["FaultEvent", "FaultScenario", "load_faults", "Manipulator", "ACTIONS"]
+__all__ = ["FaultEvent", "FaultScenario", "load_faults", "parse_faults", "Manipulator", "ACTIONS"]
 
 ACTIONS = {"override", "bias", "reset", "stuck", "scale", "noise", "dropout", "delay", "drift"}
 _REAL_ONLY = {"scale", "noise", "drift"}
@@ -96,12 +96,13 @@ class FaultEvent:
 
 @dataclass
 class FaultScenario:
-    """A scenario file: its events and optional end time."""
+    """A scenario file: its events and optional end time (``text``: the file as read)."""
 
     file: str
     events: list[FaultEvent]
     end: float | None = None
     description: str = ""
+    text: str = ""
 
 
 def load_faults(path: str | Path) -> FaultScenario:
@@ -111,6 +112,11 @@ def load_faults(path: str | Path) -> FaultScenario:
         text = p.read_text()
     except OSError as e:
         raise InputError(f"The fault scenario '{p}' cannot be read ({e.strerror}).") from e
+    return parse_faults(text, p)
+
+
+def parse_faults(text: str, p: Path) -> FaultScenario:
+    """Read a scenario file's ``text`` (``p`` names it, and its suffix says JSON or YAML)."""
     data: Any
     try:
         if p.suffix.lower() == ".json":
@@ -176,7 +182,7 @@ def load_faults(path: str | Path) -> FaultScenario:
         )
     end = data.get("end")
     return FaultScenario(
-        str(p), events, None if end is None else float(end), str(data.get("description", ""))
+        str(p), events, None if end is None else float(end), str(data.get("description", "")), text
     )
 
 
@@ -292,6 +298,58 @@ class Manipulator:
                     raise InputError(
                         f"{where}: the condition '{e.when}' names an unknown signal: {err}"
                     ) from err
+
+    # -- its state (a checkpoint) --------------------------------------------------------------
+
+    def state(self) -> dict[str, Any]:
+        """Return what the manipulator holds at a checkpoint, as JSON-able values."""
+        targets = {}
+        for name, tg in self.targets.items():
+            m = tg.modifier
+            targets[name] = {
+                "true": tg.true,
+                "modifier": None
+                if m is None
+                else {
+                    "event": m.event.index,
+                    "since": m.since,
+                    "until": m.until,
+                    "held": m.held,
+                    "original": m.original,
+                    "rng": m.rng.bit_generator.state if m.rng is not None else None,
+                    "history": list(m.history),
+                },
+            }
+        return {
+            "pending": [e.index for e in self.pending],
+            "conditions": {str(k): v for k, v in self.conditions.items()},
+            "ended": self.ended,
+            "log": self.log,
+            "targets": targets,
+        }
+
+    def load_state(self, state: dict[str, Any], reseed: int | None = None) -> None:
+        """Go on from :meth:`state` (after :meth:`install`); ``reseed``: new noise for its modifiers."""
+        events = {e.index: e for e in self.scenario.events}
+        self.pending = [events[i] for i in state["pending"]]
+        self.conditions = {int(k): bool(v) for k, v in state["conditions"].items()}
+        self.ended = bool(state["ended"])
+        self.log = list(state["log"])
+        for name, st in state["targets"].items():
+            tg = self.targets[name]
+            tg.true = st["true"]
+            ms = st["modifier"]
+            if ms is None:
+                tg.modifier = None
+                continue
+            m = _Modifier(events[ms["event"]], ms["since"], ms["until"], ms["held"], ms["original"])
+            m.history.extend(ms["history"])
+            if ms["rng"] is not None:
+                m.rng = np.random.default_rng()
+                m.rng.bit_generator.state = ms["rng"]
+                if reseed is not None:
+                    m.rng = np.random.default_rng(np.random.SeedSequence([reseed, m.event.index]))
+            tg.modifier = m
 
     # -- installation ------------------------------------------------------------------------
 

@@ -118,7 +118,8 @@ def test_the_fmus_run_without_cosim():
 
 def test_observers_see_the_execution_through_its_interface_only():
     internals = {"cosim.algorithm", "cosim.native", "cosim.fmi.slave", "cosim.fmi.remote"}
-    bad = [(m, d) for m, deps in GRAPH.items() if m.startswith("cosim.observers") for d in deps if d in internals]
+    observers = {m: deps for m, deps in GRAPH.items() if m.startswith("cosim.observers")}
+    bad = [(m, d) for m, deps in observers.items() for d in deps if d in internals]
     assert bad == []
 
 

@@ -32,6 +32,7 @@ def register(sub: Any) -> None:
     _recording_arguments(p)
     _substitution_arguments(p)
     _scene_arguments(p)
+    _checkpoint_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -166,6 +167,42 @@ def _scene_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="leave the system's Foxglove scene (3-D frames, bodies, images) out of the recording",
     )
+
+
+def _checkpoint_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the arguments of checkpoints: saving the run, and going on from a saved one."""
+    p.add_argument(
+        "--checkpoint-at",
+        type=_times,
+        default=[],
+        metavar="T[,T...]",
+        help="write a checkpoint of the whole run at these simulated times (after the step that ends "
+        "there): RUN.t<T>.checkpoint beside the recording, or in --checkpoint-dir",
+    )
+    p.add_argument("--checkpoint-dir", type=Path, metavar="DIR", help="where --checkpoint-at writes")
+    p.add_argument(
+        "--checkpoint-every",
+        type=_positive,
+        metavar="S",
+        help="keep a rolling checkpoint every S simulated seconds (RUN.checkpoint beside the recording): "
+        "after a crash, a hang or a kill, --from RUN.checkpoint goes on from it",
+    )
+    p.add_argument(
+        "--from",
+        dest="start_from",
+        type=Path,
+        metavar="CHECKPOINT",
+        help="go on from a checkpoint of this system (in this or any process): bit for bit the run it "
+        "was taken from, unless --param (tunable parameters, inputs), --seed or --faults change it; "
+        "into the checkpoint's own recording if it is the output (one file), else recording from there",
+    )
+
+
+def _times(text: str) -> list[float]:
+    try:
+        return [_finite(x) for x in text.split(",") if x.strip()]
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a comma-separated list of times") from None
 
 
 def _positive(text: str) -> float:

@@ -74,6 +74,10 @@ def _engine_summary(res: RunResult, ex: Execution, plan: RunPlan) -> dict[str, A
     if plan.options.faults:
         summary["faults"] = ex.fault_log
     summary["contract_violations"] = getattr(ex, "contract_violations", [])
+    if ex.start_from is not None:
+        summary["resumed_from"] = {"checkpoint": str(ex.start_from.path), "time_s": ex.start_from.time}
+    if ex.checkpoints_written:
+        summary["checkpoints"] = [{"time_s": t, "file": str(f)} for t, f in ex.checkpoints_written]
     return summary
 
 

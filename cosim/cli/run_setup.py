@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from ..checkpoint import Checkpoint, read_checkpoint
 from ..contracts import validate
 from ..errors import InputError, UsageError
 from ..execution import Execution, Observer, RunOptions
@@ -222,14 +223,23 @@ def plan_run(
         beacon=reporter.beacon if reporter is not None else None,
         faults=args.faults,
     )
+    cp = _checkpoints(args, options, out)
     recorder: Observer
     if out.suffix.lower() == ".csv":
         recorder = CsvRecorder(out, record, args.interval)
     else:
-        meta = {"seed": "" if args.seed is None else str(args.seed)}
+        seed = args.seed if args.seed is not None else (cp.run["seed"] if cp is not None else None)
+        meta = {"seed": "" if seed is None else str(seed)}
         if master is not None and master.plot:
             meta["plot"] = master.plot
-        recorder = McapRecorder(out, record, args.interval, meta)
+        continues = None
+        if cp is not None:
+            meta["checkpoint"] = str(cp.path)
+            meta["checkpoint_time"] = repr(cp.time)
+            was = cp.manifest.get("recording", {}).get("path")
+            if was and Path(was).resolve() == out.resolve() and out.exists():
+                continues = (out, round(cp.time * 1e9))  # the same run going on: one recording
+        recorder = McapRecorder(out, record, args.interval, meta, continues=continues)
     plan = RunPlan(options, recorder, out, summary_path, [recorder], progress=progress, frames_dir=frames_dir)
     if scene_name is not None or args.live is not None:  # before the recorder: its last rows go in
         plan.scene = scene_observer(scene_name, recorder, args.live)
@@ -237,6 +247,21 @@ def plan_run(
     if reporter is not None:
         plan.observers.append(Announce(reporter))
     return plan
+
+
+def _checkpoints(args: argparse.Namespace, options: RunOptions, out: Path) -> Checkpoint | None:
+    """Set the options of checkpoints (taken beside the recording); return the one gone on from."""
+    options.checkpoint_at = list(args.checkpoint_at)
+    options.checkpoint_dir = args.checkpoint_dir or out.parent
+    options.checkpoint_stem = out.stem
+    options.checkpoint_every = args.checkpoint_every
+    options.checkpoint_file = out.with_suffix(".checkpoint")
+    options.recording = out.resolve()
+    if args.start_from is None:
+        return None
+    cp = read_checkpoint(args.start_from)
+    options.start_from = cp
+    return cp
 
 
 def scene_observer(scene: str | None, recorder: Any, live: int | None) -> Observer:

@@ -117,6 +117,8 @@ class FmuModel:
     n_event_indicators: int = 0
     #: model exchange: whether completedIntegratorStep must be called after each step
     needs_completed_integrator_step: bool = True
+    #: whether its state can be serialized (canSerializeFMUstate; with can_get_set_state)
+    can_serialize_state: bool = False
 
     def __post_init__(self) -> None:
         self.by_name = {v.name: v for v in self.variables}
@@ -461,6 +463,7 @@ def load_model(path: str | Path) -> FmuModel:
             bool(getattr(cs, "canHandleVariableCommunicationStepSize", False)) if cs is not None else True
         ),
         can_get_set_state=bool(getattr(iface, "canGetAndSetFMUstate", False)),
+        can_serialize_state=bool(getattr(iface, "canSerializeFMUstate", False)),
         generation_tool=md.generationTool,
         description=md,
         validation_problems=problems,

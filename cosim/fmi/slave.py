@@ -28,7 +28,22 @@ from ..errors import FmiError, FmuLoadError
 from . import logbridge
 from .model import FmuModel
 
-__all__ = ["Slave", "StepOutcome", "IoGroup"]
+__all__ = ["Slave", "StepOutcome", "IoGroup", "state_support"]
+
+
+def state_support(model: FmuModel) -> str | None:
+    """Return why an FMU's state cannot be saved to bytes and restored, or None if it can.
+
+    FMI 2.0 and 3.0 declare it with ``canGetAndSetFMUstate`` and ``canSerializeFMUstate``
+    (FMI 3.0: ``...FMUState``); FMI 1.0 has no state functions.
+    """
+    if model.major < 2:
+        return "it is an FMI 1.0 FMU, which has no state functions"
+    if not model.can_get_set_state:
+        return "its modelDescription does not declare canGetAndSetFMUstate"
+    if not model.can_serialize_state:
+        return "its modelDescription declares canGetAndSetFMUstate but not canSerializeFMUstate"
+    return None
 
 log = logging.getLogger(__name__)
 
@@ -421,6 +436,45 @@ class Slave:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+    # -- state ---------------------------------------------------------------------------
+
+    def state_support(self) -> str | None:
+        """Return why this FMU's state cannot be saved to bytes and restored, or None if it can."""
+        return state_support(self.model)
+
+    def get_state(self) -> Any:
+        """Return a copy of the FMU's state, in memory (free it with :meth:`free_state`)."""
+        return self._call(f"fmi{self.major}GetFMUState", self._fmu.getFMUState)
+
+    def set_state(self, state: Any) -> None:
+        """Make a copy from :meth:`get_state` the FMU's state (the copy stays valid)."""
+        self._call(f"fmi{self.major}SetFMUState", lambda: self._fmu.setFMUState(state))
+
+    def free_state(self, state: Any) -> None:
+        """Free a copy from :meth:`get_state`."""
+        self._call(f"fmi{self.major}FreeFMUState", lambda: self._fmu.freeFMUState(state))
+
+    def save_state(self) -> bytes:
+        """Return the FMU's state serialized: bytes that :meth:`load_state` restores, in any process."""
+        state = self.get_state()
+        try:
+            name = "fmi2SerializeFMUstate" if self.major == 2 else "fmi3SerializeFMUState"
+            data: bytes = self._call(name, lambda: self._fmu.serializeFMUState(state))
+        finally:
+            self.free_state(state)
+        return data
+
+    def load_state(self, data: bytes) -> None:
+        """Restore a state from :meth:`save_state` (of this FMU; the instance must be initialized)."""
+        if self.major == 2:
+            state = self._call("fmi2DeSerializeFMUstate", lambda: self._fmu.deSerializeFMUstate(data))
+        else:
+            state = self._call("fmi3DeserializeFMUState", lambda: self._fmu.deserializeFMUState(data))
+        try:
+            self.set_state(state)
+        finally:
+            self.free_state(state)
 
     # -- values ----------------------------------------------------------------------------
 

@@ -322,6 +322,30 @@ class SceneObserver:
                 sink.log(handle, ns, data)
             self.counts[topic] += 1
 
+    def checkpoint(self) -> dict[str, Any]:
+        """Send every row so far (the steps before the checkpoint's); return the scene's state."""
+        if self._recorder is not None:
+            self._recorder.flush()  # the steps it holds, through the hook
+            self._send_held()
+        else:
+            self._flush()
+        take = getattr(self.scene, "checkpoint", None)
+        return {
+            "counts": dict(self.counts),
+            "failed": self.scene is None,
+            "scene": take() if take is not None else None,
+        }
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Go on from a checkpoint's state (after :meth:`start`)."""
+        self.counts.update(state["counts"])
+        if state["failed"]:
+            self.scene = None
+            return
+        restore = getattr(self.scene, "restore", None)
+        if restore is not None and state["scene"] is not None:
+            restore(state["scene"])
+
     def finish(self, result: Any) -> None:
         """Send the last rows, then close the sinks."""
         try:

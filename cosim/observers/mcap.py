@@ -14,6 +14,7 @@ record ``fmu:<component>`` per component holds its FMU name, GUID and SHA-256.
 from __future__ import annotations
 
 import json
+import os
 import re
 import struct
 import time as _time
@@ -134,8 +135,14 @@ class McapRecorder(RecorderBase):
         metadata: Mapping[str, str] | None = None,
         buffer_steps: int = 4096,
         flush_seconds: float = 5.0,
+        continues: tuple[Path, int] | None = None,
     ) -> None:
         super().__init__(patterns, interval)
+        #: (an earlier recording of this run, a time in ns): its messages before that time open
+        #: this recording, which goes on from there (a run gone on from a checkpoint: one file)
+        self.continues = continues
+        #: the foreign channels' sequence numbers to go on from, by topic (a restored run)
+        self._seq_start: dict[str, int] = {}
         self.path = Path(path)
         self.metadata = dict(metadata or {})
         self.capacity = buffer_steps
@@ -162,6 +169,12 @@ class McapRecorder(RecorderBase):
         grid = execution.grid
         k = 1 if not self.interval else max(1, grid.ticks(self.interval))
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        earlier = None
+        if self.continues is not None:  # the earlier file is read as this one is written
+            earlier = self.continues[0]
+            if Path(earlier).resolve() == self.path.resolve():
+                earlier = self.path.with_name(self.path.name + ".part")
+                os.replace(self.path, earlier)
         self._stream = open(self.path, "wb")  # noqa: SIM115 (closed in finish)
         w = BatchWriter(self._stream)
         self._writer = w
@@ -268,7 +281,47 @@ class McapRecorder(RecorderBase):
         span = max(execution.stop_time - execution.start_time, 0.0)
         self._every = min(self.flush_seconds, span / 20) if span > 0 else self.flush_seconds
         self._next_flush = execution.start_time + self._every
+        if self.continues is not None:
+            assert earlier is not None
+            self._copy_before(Path(earlier), self.continues[1])
+            self._stream.flush()
+            if Path(earlier).name.endswith(".part"):
+                Path(earlier).unlink()
         self._stream.flush()  # the header, schemas and channels reach the file before any step
+
+    def _copy_before(self, old: Path, before_ns: int) -> None:
+        """Write the messages of ``old`` logged before ``before_ns`` (its fault events: up to it)."""
+        from mcap.reader import make_reader
+
+        from .recover import recover_mcap
+
+        recover_mcap(old)  # a recording cut by a crash: every chunk it had flushed
+        w = self._writer
+        assert w is not None
+        ids = {c.topic: c.id for c in w.channels}
+        parts: dict[int, tuple[list[bytes], list[int]]] = {}
+        with open(old, "rb") as f:
+            for schema, channel, m in make_reader(f).iter_messages(log_time_order=False):
+                limit = before_ns + 1 if channel.topic == "/faults" else before_ns
+                if m.log_time >= limit:
+                    continue
+                cid = ids.get(channel.topic)
+                if cid is None:  # a channel made while the run went (the scene's): the same here
+                    s = (schema.name, schema.encoding, bytes(schema.data)) if schema else ("", "", b"")
+                    cid = ids[channel.topic] = self.add_channel(
+                        channel.topic, s, channel.message_encoding, dict(channel.metadata)
+                    )
+                recs, times = parts.setdefault(cid, ([], []))
+                head = _HEAD.pack(0x05, 22 + len(m.data), cid, m.sequence, m.log_time, m.publish_time)
+                recs.append(head + m.data)
+                times.append(m.log_time)
+        out = []
+        for cid, (recs, times) in parts.items():
+            sizes = np.fromiter((len(r) for r in recs), dtype=np.int64, count=len(recs))
+            offsets = np.zeros(len(sizes), dtype=np.int64)
+            np.cumsum(sizes[:-1], out=offsets[1:])
+            out.append((cid, b"".join(recs), np.array(times, dtype=np.int64), offsets))
+        w.add_chunks(out, level=6)
 
     def sample(self, tick: int, time: float) -> None:
         """Buffer the state after this step."""
@@ -364,10 +417,45 @@ class McapRecorder(RecorderBase):
         """
         if self._writer is None:
             raise RuntimeError("the recorder has not started")
+        for c in self._writer.channels:  # already made (a recording that goes on): the same channel
+            if c.topic == topic:
+                if c.id not in self._foreign:
+                    self._foreign[c.id] = _Queue(c.id)
+                    self._foreign[c.id].seq = self._seq_start.get(topic, 0)
+                return c.id
         sid = self._writer.add_schema(*schema)
         cid = self._writer.add_channel(topic, message_encoding, sid, dict(metadata))
         self._foreign[cid] = _Queue(cid)
+        self._foreign[cid].seq = self._seq_start.get(topic, 0)
         return cid
+
+    # -- checkpoints -------------------------------------------------------------------------
+
+    def checkpoint(self) -> dict[str, Any]:
+        """Write everything so far to the file (a crash now loses nothing); return the position."""
+        assert self._writer is not None and self._stream is not None
+        self.flush()
+        self._writer.add_chunks(self._foreign_parts(), level=6)
+        self._stream.flush()
+        topics = {c.id: c.topic for c in self._writer.channels}
+        return {
+            "next_flush": self._next_flush,
+            "foreign_due": self._foreign_due,
+            "faults_done": self._faults_done,
+            "seq": {topics[cid]: q.seq for cid, q in self._foreign.items()},
+        }
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Go on from a checkpoint's position (after :meth:`start`)."""
+        self._next_flush = float(state["next_flush"])
+        self._foreign_due = float(state["foreign_due"])
+        self._faults_done = int(state["faults_done"])
+        self._seq_start = dict(state["seq"])
+        assert self._writer is not None
+        for c in self._writer.channels:
+            q = self._foreign.get(c.id)
+            if q is not None:
+                q.seq = self._seq_start.get(c.topic, q.seq)
 
     def log(self, channel: int, log_time_ns: int, data: bytes) -> None:
         """Queue one message of a channel made by :meth:`add_channel`."""

@@ -19,6 +19,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "fmi2Functions.h"
+#include "fmu_state.h"
 #include "allocation_qp.h"
 #include "allocation_geometry.h"
 
@@ -200,12 +201,29 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean np) {
     if (m->dirty) solve(m);
     return fmi2OK;
 }
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate* s) { (void)c; (void)s; return fmi2Error; }
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { (void)c; (void)s; return fmi2Error; }
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate* s) { (void)c; (void)s; return fmi2Error; }
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t* n) { (void)c; (void)s; (void)n; return fmi2Error; }
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) { (void)c; (void)s; (void)b; (void)n; return fmi2Error; }
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate* s) { (void)c; (void)b; (void)n; (void)s; return fmi2Error; }
+/* the state: the variables, the last solution (the QP's warm start) and the counters */
+typedef struct {
+    double r[NR], f[NT];
+    int32_t status, dirty;
+    int64_t qp_calls, unc_hits;
+} Saved;
+static void save(const Model* m, Saved* s) {
+    memcpy(s->r, m->r, sizeof s->r);
+    memcpy(s->f, m->f, sizeof s->f);
+    s->status = m->status;
+    s->dirty = m->dirty;
+    s->qp_calls = m->qp_calls;
+    s->unc_hits = m->unc_hits;
+}
+static void load(Model* m, const Saved* s) {
+    memcpy(m->r, s->r, sizeof s->r);
+    memcpy(m->f, s->f, sizeof s->f);
+    m->status = s->status;
+    m->dirty = s->dirty;
+    m->qp_calls = s->qp_calls;
+    m->unc_hits = s->unc_hits;
+}
+FMI2_STATE_FUNCTIONS(Model, Saved, save, load, "cosim allocation 1")
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[], size_t nz, const fmi2Real dz[], fmi2Real du[]) {
     (void)c; (void)u; (void)nu; (void)z; (void)nz; (void)dz; (void)du; return fmi2Error;
 }

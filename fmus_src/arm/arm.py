@@ -5,7 +5,7 @@ import numpy as np
 
 from components.arm_control import STOW
 from components.arm_physics import ArmPhysics, ArmPhysicsParams
-from fmus_src.common.runtime import ComponentFmu, Var
+from fmus_src.common.runtime import ComponentFmu, FmuInputError, Var
 
 _P = ArmPhysicsParams()
 _J = (1, 2, 3)
@@ -72,8 +72,33 @@ class ArmFmu(ComponentFmu):
             Var(f"q0[{j}]", "parameter", start=STOW[j - 1], unit="rad", description="initial joint angle")
             for j in _J
         ),
-        Var("target.n", "parameter", start=_P.target[0], unit="m", description="starfish on the seabed"),
-        Var("target.e", "parameter", start=_P.target[1], unit="m"),
+        Var(
+            "target.n",
+            "parameter",
+            start=_P.target[0],
+            unit="m",
+            variability="tunable",
+            description="starfish on the seabed (world north; set while stepping: moved there, if not held)",
+        ),
+        Var("target.e", "parameter", start=_P.target[1], unit="m", variability="tunable"),
+        Var(
+            "site_error",
+            "parameter",
+            start=0.0,
+            unit="m",
+            min=0.0,
+            variability="tunable",
+            description="how far the starfish lies from target.n/e: standard deviation of each axis, "
+            "drawn from the seed (a ship's survey of the seabed is off by metres)",
+        ),
+        Var(
+            "seed",
+            "parameter",
+            type="Integer",
+            start=0,
+            variability="tunable",
+            description="seed of the site error (set while stepping: drawn again, if not yet held)",
+        ),
         Var(
             "target_from_landing",
             "parameter",
@@ -131,9 +156,29 @@ class ArmFmu(ComponentFmu):
         self.arm.place(self._pose())
         self._target_placed = not v["target_from_landing"]
         if self._target_placed:  # a fixed site: the seabed's square goes under it now
-            self.arm.place_target(v["target.n"], v["target.e"])
+            self.arm.place_target(*self._site())
         self._asleep = False
         self._publish()
+
+    RESOURCES = ("arm",)
+
+    def _site(self):
+        """Where the starfish lies: target.n/e, off by the site error drawn from the seed."""
+        v = self.v
+        n, e = v["target.n"], v["target.e"]
+        if v["site_error"] > 0.0:
+            rng = np.random.default_rng(np.random.SeedSequence([int(v["seed"]), 2]))
+            dn, de = rng.normal(0.0, v["site_error"], 2)
+            n, e = n + float(dn), e + float(de)
+        return n, e
+
+    def retune(self, names):
+        # the starfish's site may change while stepping (a branch of a study), until it is held
+        if names & {"target.n", "target.e", "site_error", "seed"} and not self.v["target_from_landing"]:
+            if self.arm.grasped:
+                raise FmuInputError("the starfish is held by the cup: its site cannot change now")
+            self.arm.place_target(*self._site())
+            self._asleep = False
 
     def _pose(self):
         return np.array([self.v[f"eta.{n}"] for n, _ in _ETA])

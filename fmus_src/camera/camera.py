@@ -73,9 +73,25 @@ class CameraFmu(ComponentFmu):
             Var(f"mount.{a}", "parameter", start=m, unit="m", description="camera, vehicle frame")
             for a, m in zip("xyz", _P.mount, strict=True)
         ),
-        Var("light_half_angle", "parameter", start=_P.light_half_angle_deg, unit="deg", min=1.0, max=89.0),
+        Var(
+            "light_half_angle",
+            "parameter",
+            start=_P.light_half_angle_deg,
+            unit="deg",
+            min=1.0,
+            max=89.0,
+            variability="tunable",
+        ),
         *(
-            Var(f"c.{k}", "parameter", start=c, unit="1/m", min=0.0, description="Beer-Lambert attenuation")
+            Var(
+                f"c.{k}",
+                "parameter",
+                start=c,
+                unit="1/m",
+                min=0.0,
+                variability="tunable",
+                description="Beer-Lambert attenuation",
+            )
             for k, c in zip("rgb", _P.attenuation, strict=True)
         ),
         Var(
@@ -94,7 +110,14 @@ class CameraFmu(ComponentFmu):
             min=0.0,
             description="the seabed's depth (the ocean's), read at initialization",
         ),
-        Var("seed", "parameter", type="Integer", start=0),
+        Var(
+            "seed",
+            "parameter",
+            type="Integer",
+            start=0,
+            variability="tunable",
+            description="seed of the noise (set while stepping: new noise from here on)",
+        ),
         Var(
             "record_images",
             "parameter",
@@ -107,9 +130,28 @@ class CameraFmu(ComponentFmu):
         Var("frame_dir", "parameter", type="String", start="frames"),
     )
 
+    RESOURCES = ("camera",)
+
     def initialize(self):
         v = self.v
-        params = CameraParams(
+        old = getattr(self, "camera", None)
+        if old is not None:  # initialize is idempotent: a fresh scene from the latest parameters
+            old.close()
+        self.camera = Camera(self._params(), seed=int(v["seed"]))
+        self.frame = 0
+
+    def retune(self, names):
+        # the lamp and the water may change while stepping (a branch of a study)
+        if names & {"light_half_angle", "c.r", "c.g", "c.b"}:
+            self.camera = self.camera.with_params(self._params())
+        super().retune(names)
+
+    def generators(self):
+        return [self.camera.rng]
+
+    def _params(self):
+        v = self.v
+        return CameraParams(
             width=int(v["width"]),
             height=int(v["height"]),
             hfov_deg=v["hfov"],
@@ -119,11 +161,6 @@ class CameraFmu(ComponentFmu):
             read_noise=v["read_noise"],
             seafloor_depth=v["seafloor_depth"],
         )
-        old = getattr(self, "camera", None)
-        if old is not None:  # initialize is idempotent: a fresh scene from the latest parameters
-            old.close()
-        self.camera = Camera(params, seed=int(v["seed"]))
-        self.frame = 0
 
     def step(self, t, dt):
         v, cam = self.v, self.camera

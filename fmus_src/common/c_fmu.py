@@ -39,7 +39,8 @@ def compile_shared(
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         raise SystemExit("No C compiler found: install gcc (Debian: apt-get install gcc).")
-    inc = [f"-I{p}" for p in [fmi_headers(), *(include or [])]]
+    # fmus_src/common: the shared headers of cosim's own C FMUs (fmu_state.h)
+    inc = [f"-I{p}" for p in [fmi_headers(), REPO / "fmus_src" / "common", *(include or [])]]
     dfs = [f"-D{k}={v}" for k, v in (defines or {}).items()]
     cmd = [
         cc,

@@ -259,7 +259,7 @@ class Core:
             f'  <CoSimulation modelIdentifier="{self.identifier}" '
             'canHandleVariableCommunicationStepSize="true"\n'
             '    canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true"\n'
-            '    canGetAndSetFMUstate="false" canSerializeFMUstate="false"/>'
+            '    canGetAndSetFMUstate="true" canSerializeFMUstate="true"/>'
         )
         return describe(
             self.variables,

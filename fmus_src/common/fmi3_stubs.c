@@ -2,7 +2,8 @@
    the CS life cycle, Float64, Int32 and Boolean access), present so that the library links
    and loads; each returns fmi3Error (3) if ever called. Shared by fmus_src/pressure_gauge
    and the test FMU tests/fmus/c/linear3.c. */
-#define STUB(name) int name(void) { return 3; }
+/* weak: a model file's own definition of one of them (its state functions) takes precedence */
+#define STUB(name) __attribute__((weak)) int name(void) { return 3; }
 STUB(fmi3ActivateModelPartition) STUB(fmi3CompletedIntegratorStep) STUB(fmi3DeserializeFMUState)
 STUB(fmi3EnterConfigurationMode) STUB(fmi3EnterContinuousTimeMode) STUB(fmi3EnterEventMode)
 STUB(fmi3EnterStepMode) STUB(fmi3EvaluateDiscreteStates) STUB(fmi3ExitConfigurationMode)

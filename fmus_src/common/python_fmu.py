@@ -73,6 +73,9 @@ def _unit_xml(unit: Unit) -> str:
 def model_description(cls: type[ComponentFmu], model_identifier: str, guid: str, note: str = "") -> str:
     """Return the modelDescription.xml text of ``cls`` (``note`` is appended to its description)."""
     desc = (cls.DESCRIPTION or (inspect.getdoc(cls) or "").split("\n")[0]) + note
+    state = "false" if cls.NO_STATE else "true"
+    if cls.NO_STATE:
+        desc += f" [no saved state: {cls.NO_STATE}]"
     return describe(
         cls.VARIABLES,
         model_identifier,
@@ -83,8 +86,8 @@ def model_description(cls: type[ComponentFmu], model_identifier: str, guid: str,
         co_simulation=(
             f'  <CoSimulation modelIdentifier="{model_identifier}" needsExecutionTool="true"\n'
             '    canHandleVariableCommunicationStepSize="true" canBeInstantiatedOnlyOncePerProcess="false"\n'
-            '    canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="false"\n'
-            '    canSerializeFMUstate="false"/>'
+            f'    canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="{state}"\n'
+            f'    canSerializeFMUstate="{state}"/>'
         ),
     )
 

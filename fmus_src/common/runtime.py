@@ -8,13 +8,40 @@ FMI 2.0 master that can load pythonfmu FMUs.
 
 from __future__ import annotations
 
+import io
 import math
+import pickle
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 
-__all__ = ["Var", "ComponentFmu", "FmuInputError"]
+__all__ = ["Var", "ComponentFmu", "FmuInputError", "loads_state"]
+
+#: what a Python FMU's state may be made of: the models of components/ and the adapters of
+#: fmus_src/, numpy's arrays and generators, and Python's plain containers. A state is
+#: unpickled with nothing else allowed, so a checkpoint file from elsewhere cannot run code.
+_STATE_MODULES = ("components.", "fmus_src.", "numpy.", "numpy", "collections", "pathlib")
+_STATE_BUILTINS = frozenset(
+    {"set", "frozenset", "list", "dict", "tuple", "complex", "slice", "range", "bytearray", "bytes", "str",
+     "int", "float", "bool", "object"}
+)  # fmt: skip
+
+
+class _StateUnpickler(pickle.Unpickler):
+    def find_class(self, module: str, name: str) -> Any:
+        if module == "builtins" and name in _STATE_BUILTINS:
+            return super().find_class(module, name)
+        if module == "copyreg" and name == "_reconstructor":
+            return super().find_class(module, name)
+        if module.startswith(_STATE_MODULES) or module in ("numpy", "collections", "pathlib"):
+            return super().find_class(module, name)
+        raise pickle.UnpicklingError(f"a saved FMU state may not hold {module}.{name}")
+
+
+def loads_state(data: bytes) -> Any:
+    """Unpickle a saved state, allowing only the classes a state is made of."""
+    return _StateUnpickler(io.BytesIO(data)).load()
 
 
 @dataclass(frozen=True)
@@ -76,6 +103,12 @@ class ComponentFmu(Fmi2Slave):
     DESCRIPTION: ClassVar[str] = ""
     #: Default communication step in seconds (DefaultExperiment stepSize).
     STEP_SIZE: ClassVar[float | None] = None
+    #: why this FMU's state cannot be saved (None: it can; the modelDescription says which)
+    NO_STATE: ClassVar[str | None] = None
+    #: attributes holding what is not state (a socket, a cache), left out of a saved state
+    STATE_EXCLUDE: ClassVar[frozenset[str]] = frozenset()
+    #: attributes holding a resource (a physics client): closed when a restored state replaces them
+    RESOURCES: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
@@ -89,6 +122,16 @@ class ComponentFmu(Fmi2Slave):
         self._names = {t: {i: v.name for i, v in enumerate(self.VARIABLES) if v.type == t} for t in _TYPES}
         self._real_inputs = [v.name for v in self.VARIABLES if v.causality == "input" and v.type == "Real"]
         self._name_cache: dict[tuple[str, tuple[int, ...]], tuple[str, ...]] = {}
+        self._tunable = frozenset(
+            v.name
+            for v in self.VARIABLES
+            if v.causality == "parameter" and v.resolved_variability == "tunable"
+        )
+        self._stepping = False
+        #: tunable parameters set while stepping, for :meth:`retune` before the next step
+        self._retuned: set[str] = set()
+        # what the exporter and this base class keep is not the model's state
+        self._not_state = frozenset(vars(self)) - {"v", "_initializing", "_dirty", "_retuned", "_stepping"}
 
     def _register(self, var: Var) -> None:
         name = var.name
@@ -143,6 +186,68 @@ class ComponentFmu(Fmi2Slave):
             raise ValueError(f"{len(vrs)} value references but {len(values)} values")
         self.v.update(zip(names, values, strict=True))
         self._dirty = True
+        if self._stepping and self._tunable:
+            self._retuned.update(n for n in names if n in self._tunable)
+
+    # -- the FMU state (fmi2GetFMUstate ... fmi2DeSerializeFMUstate) ------------------------
+
+    def checkpoint(self) -> dict[str, Any]:
+        """Return the model's state: every attribute but the exporter's and :attr:`STATE_EXCLUDE`.
+
+        A model object with a resource of its own (a pybullet world) pickles itself
+        (``__getstate__``/``__setstate__``); the rest are plain values, arrays and generators.
+        """
+        skip = self._not_state | self.STATE_EXCLUDE
+        return {k: x for k, x in vars(self).items() if k not in skip}
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Make ``state`` (from :meth:`checkpoint`, unpickled afresh) the model's state."""
+        for name in self.RESOURCES:
+            old = getattr(self, name, None)
+            if old is not None and name in state and state[name] is not old:
+                old.close()
+        vars(self).update(state)
+
+    def _get_fmu_state(self) -> dict[str, Any]:  # type: ignore[override]
+        if self.NO_STATE:
+            raise RuntimeError(f"this FMU's state cannot be saved: {self.NO_STATE}")
+        return {"cosim": pickle.dumps(self.checkpoint(), protocol=pickle.HIGHEST_PROTOCOL)}
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:  # type: ignore[override]
+        if self.NO_STATE:
+            raise RuntimeError(f"this FMU's state cannot be set: {self.NO_STATE}")
+        self.restore(loads_state(state["cosim"]))
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:  # type: ignore[override]
+        return bytes(state["cosim"])
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:  # type: ignore[override]
+        return {"cosim": bytes(state)}
+
+    # -- tunable parameters -------------------------------------------------------------
+
+    def retune(self, names: set[str]) -> None:
+        """React to tunable parameters set while stepping (called before the next step).
+
+        The default re-seeds the model's generators when ``seed`` changed (a branch of a
+        study continues with other noise); an adapter with other tunable parameters
+        overrides this and calls it for the seed.
+        """
+        if "seed" in names:
+            self.reseed(int(self.v["seed"]))
+
+    def generators(self) -> list[Any]:
+        """Return the model's random generators (``numpy.random.Generator``), in a fixed order."""
+        return []
+
+    def reseed(self, seed: int) -> None:
+        """Give every generator of :meth:`generators` a new stream, derived from ``seed``."""
+        import numpy as np
+
+        for k, g in enumerate(self.generators()):
+            g.bit_generator.state = np.random.PCG64(np.random.SeedSequence([seed, k])).state
 
     def get_real(self, vrs: list[int]) -> list[float]:  # type: ignore[override]
         return self._get("Real", vrs, float)
@@ -167,6 +272,7 @@ class ComponentFmu(Fmi2Slave):
         self._check_values()
         self.initialize()
         self._initializing = False
+        self._stepping = True
         self._dirty = False
 
     def _check_values(self) -> None:
@@ -200,6 +306,9 @@ class ComponentFmu(Fmi2Slave):
             for name in self._real_inputs:
                 if not math.isfinite(vals[name]):
                     raise FmuInputError(f"input '{name}' is {vals[name]!r} at t = {current_time:g} s")
+        if self._retuned:
+            names, self._retuned = set(self._retuned), set()
+            self.retune(names)
         self.step(current_time, step_size)
         return True
 

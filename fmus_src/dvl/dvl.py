@@ -43,7 +43,14 @@ class DvlFmu(ComponentFmu):
             min=0.0,
             description="bound of the instrument's scale-factor error, drawn once",
         ),
-        Var("seed", "parameter", type="Integer", start=0),
+        Var(
+            "seed",
+            "parameter",
+            type="Integer",
+            start=0,
+            variability="tunable",
+            description="seed of the noise (set while stepping: new noise from here on)",
+        ),
     )
 
     def initialize(self):
@@ -60,6 +67,9 @@ class DvlFmu(ComponentFmu):
             )
         )
         self._measure()
+
+    def generators(self):
+        return [self.model.rng]
 
     def _measure(self):
         v = self.v

@@ -19,6 +19,14 @@ _NU = (("u", "m/s"), ("v", "m/s"), ("w", "m/s"), ("p", "rad/s"), ("q", "rad/s"),
 class HilThrustersFmu(ComponentFmu):
     """Thrust setpoints out to the board, measured thrust in."""
 
+    #: the thrusters are on a board at the other end of a link: a state of this FMU would not
+    #: be the board's, and the board cannot be rewound
+    NO_STATE = (
+        "it bridges to a hardware board (the thrusters' controller) over UDP, and a board cannot be "
+        "rewound: its rotors keep their own state"
+    )
+    STATE_EXCLUDE = frozenset({"client"})
+
     STEP_SIZE = 0.1
     VARIABLES = (
         *(

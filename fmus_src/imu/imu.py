@@ -78,7 +78,14 @@ class ImuFmu(ComponentFmu):
         Var("t_cal", "parameter", start=_P.t_cal, unit="degC", description="calibration temperature"),
         Var("ahrs_roll_pitch_sigma", "parameter", start=0.01 * DEG, unit="rad", min=0.0),
         Var("ahrs_heading_sigma", "parameter", start=0.05 * DEG, unit="rad", min=0.0),
-        Var("seed", "parameter", type="Integer", start=0),
+        Var(
+            "seed",
+            "parameter",
+            type="Integer",
+            start=0,
+            variability="tunable",
+            description="seed of the noise (set while stepping: new noise from here on)",
+        ),
         Var(
             "rate_range",
             "parameter",
@@ -120,6 +127,9 @@ class ImuFmu(ComponentFmu):
         )
         self.ahrs_rng = np.random.default_rng(int(v["seed"]) + 7919)
         self._sample(0.1)
+
+    def generators(self):
+        return [self.model.rng, self.ahrs_rng]
 
     def _sample(self, dt):
         v = self.v

@@ -12,6 +12,7 @@
 #include <string.h>
 #include <stdio.h>
 #include "fmi2Functions.h"
+#include "fmu_state.h"
 
 #define NVARS 5
 
@@ -87,12 +88,12 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK;
 }
 
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate* s) { (void)c; (void)s; return fmi2Error; }
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { (void)c; (void)s; return fmi2Error; }
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate* s) { (void)c; (void)s; return fmi2Error; }
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t* n) { (void)c; (void)s; (void)n; return fmi2Error; }
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) { (void)c; (void)s; (void)b; (void)n; return fmi2Error; }
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate* s) { (void)c; (void)b; (void)n; (void)s; return fmi2Error; }
+typedef struct {
+    double r[NVARS];
+} Saved;
+static void save(const Model* m, Saved* s) { memcpy(s->r, m->r, sizeof s->r); }
+static void load(Model* m, const Saved* s) { memcpy(m->r, s->r, sizeof s->r); }
+FMI2_STATE_FUNCTIONS(Model, Saved, save, load, "cosim linear 1")
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
                                         const fmi2ValueReference z[], size_t nz,
                                         const fmi2Real dz[], fmi2Real du[]) {

@@ -3,7 +3,8 @@
   description="y = k*u + b" generationTool="cosim fmus_src/linear (hand-written C)"
   variableNamingConvention="structured">
   <CoSimulation modelIdentifier="linear" canHandleVariableCommunicationStepSize="true"
-    canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true"/>
+    canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true"
+    canGetAndSetFMUstate="true" canSerializeFMUstate="true"/>
   <LogCategories><Category name="logStatusError"/></LogCategories>
   <DefaultExperiment startTime="0" stopTime="1" stepSize="0.01"/>
   <ModelVariables>

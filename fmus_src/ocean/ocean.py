@@ -46,16 +46,36 @@ class OceanFmu(ComponentFmu):
         Var("latitude", "parameter", start=_P.latitude_deg, unit="deg", min=-90.0, max=90.0),
         Var("longitude", "parameter", start=_P.longitude_deg, unit="deg", min=-180.0, max=360.0),
         Var("seafloor_depth", "parameter", start=_P.seafloor_depth, unit="m", min=1.0, max=11000.0),
-        Var("current_surface", "parameter", start=_P.current_surface, unit="m/s", min=0.0),
-        Var("current_deep", "parameter", start=_P.current_deep, unit="m/s", min=0.0),
+        Var(
+            "current_surface",
+            "parameter",
+            start=_P.current_surface,
+            unit="m/s",
+            min=0.0,
+            variability="tunable",
+        ),
+        Var("current_deep", "parameter", start=_P.current_deep, unit="m/s", min=0.0, variability="tunable"),
         Var("current_decay_depth", "parameter", start=_P.current_decay_depth, unit="m", min=1.0),
-        Var("current_direction", "parameter", start=_P.current_direction_deg, unit="deg"),
+        Var(
+            "current_direction",
+            "parameter",
+            start=_P.current_direction_deg,
+            unit="deg",
+            variability="tunable",
+        ),
         Var("tide_amplitude", "parameter", start=_P.tide_amplitude, unit="m/s", min=0.0),
         Var("tide_direction", "parameter", start=_P.tide_direction_deg, unit="deg"),
         Var("tide_phase", "parameter", start=_P.tide_phase_deg, unit="deg"),
         Var("turbulence_sigma", "parameter", start=_P.turbulence_sigma, unit="m/s", min=0.0),
         Var("turbulence_tau", "parameter", start=_P.turbulence_tau, unit="s", min=1e-3),
-        Var("seed", "parameter", type="Integer", start=0, description="seed of the turbulence"),
+        Var(
+            "seed",
+            "parameter",
+            type="Integer",
+            start=0,
+            variability="tunable",
+            description="seed of the turbulence (set while stepping: new turbulence from here on)",
+        ),
     )
 
     def initialize(self):
@@ -79,6 +99,15 @@ class OceanFmu(ComponentFmu):
         )
         self.state = self.ocean.new_state()
         self._publish(0.0)
+
+    def retune(self, names):
+        # the current's profile may change while stepping (a branch of a study): the rest of
+        # the ocean (its tables) is fixed at initialization
+        v = self.v
+        if names & {"current_surface", "current_deep", "current_direction"}:
+            self.ocean.retune_current(v["current_surface"], v["current_deep"], v["current_direction"])
+        if "seed" in names:
+            self.state.reseed(int(v["seed"]))
 
     def _publish(self, t):
         v = self.v

@@ -2,7 +2,8 @@
 <fmiModelDescription fmiVersion="3.0" modelName="pressure_gauge" instantiationToken="{pressure-gauge-fmi3-0001}"
   description="Quartz depth gauge (supplier model, FMI 3.0): reading in bar"
   generationTool="hand-written C (cosim examples)" variableNamingConvention="structured">
-  <CoSimulation modelIdentifier="pressure_gauge" canHandleVariableCommunicationStepSize="true"/>
+  <CoSimulation modelIdentifier="pressure_gauge" canHandleVariableCommunicationStepSize="true"
+    canGetAndSetFMUState="true" canSerializeFMUState="true"/>
   <UnitDefinitions>
     <Unit name="bar"><BaseUnit kg="1" m="-1" s="-2" factor="100000"/></Unit>
     <Unit name="1"><BaseUnit/></Unit>

@@ -16,6 +16,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "fmi3Functions.h"
+#include "fmu_state.h"
 
 typedef struct {
     double p, reading, fs, accuracy, noise, resolution, offset;
@@ -41,6 +42,22 @@ static void measure(G* g, int draw) {
     if (x > 1.5 * g->fs) x = 1.5 * g->fs;
     g->reading = x;
 }
+
+/* the state: the reading, the calibration offset and the generator (the rest is parameters) */
+typedef struct {
+    double p, reading, fs, accuracy, noise, resolution, offset;
+    int32_t seed;
+    uint64_t rng;
+} Saved;
+static void save(const G* g, Saved* s) {
+    s->p = g->p; s->reading = g->reading; s->fs = g->fs; s->accuracy = g->accuracy; s->noise = g->noise;
+    s->resolution = g->resolution; s->offset = g->offset; s->seed = g->seed; s->rng = g->rng;
+}
+static void load(G* g, const Saved* s) {
+    g->p = s->p; g->reading = s->reading; g->fs = s->fs; g->accuracy = s->accuracy; g->noise = s->noise;
+    g->resolution = s->resolution; g->offset = s->offset; g->seed = s->seed; g->rng = s->rng;
+}
+FMI3_STATE_FUNCTIONS(G, Saved, save, load, "pressure gauge 1")
 
 const char* fmi3GetVersion(void) { return fmi3Version; }
 fmi3Status fmi3SetDebugLogging(fmi3Instance i, fmi3Boolean on, size_t n, const fmi3String c[]) { (void)i; (void)on; (void)n; (void)c; return fmi3OK; }

@@ -34,7 +34,14 @@ class PressureSensorFmu(ComponentFmu):
         Var("resolution", "parameter", start=_P.resolution, unit="1", min=0.0, description="fraction of FS"),
         Var("noise", "parameter", start=_P.noise, unit="1", min=0.0, description="sigma per sample, of FS"),
         Var("drift_per_year", "parameter", start=_P.drift_per_year, unit="1", description="fraction of FS"),
-        Var("seed", "parameter", type="Integer", start=0),
+        Var(
+            "seed",
+            "parameter",
+            type="Integer",
+            start=0,
+            variability="tunable",
+            description="seed of the noise (set while stepping: new noise from here on)",
+        ),
     )
 
     def initialize(self):
@@ -51,6 +58,9 @@ class PressureSensorFmu(ComponentFmu):
         )
         v["p_meas"] = self.model.measure(v["p_abs"], 0.0)
         v["valid"] = self.model.in_range(v["p_abs"])
+
+    def generators(self):
+        return [self.model.rng]
 
     def step(self, t, dt):
         v = self.v

@@ -73,7 +73,8 @@ def model_description(guid: str) -> str:
         '  generationTool="hand-written C (cosim examples)" variableNamingConvention="structured"\n'
         '  numberOfEventIndicators="0">\n'
         '  <CoSimulation modelIdentifier="supplier_thrusters" canHandleVariableCommunicationStepSize="true"\n'
-        '    canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true"/>\n'
+        '    canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true"\n'
+        '    canGetAndSetFMUstate="true" canSerializeFMUstate="true"/>\n'
         + UNITS
         + '  <DefaultExperiment stepSize="0.1"/>\n'
         "  <ModelVariables>\n" + "\n".join(v) + "\n  </ModelVariables>\n"

@@ -28,7 +28,14 @@ class UsblFmu(ComponentFmu):
         Var("floor", "parameter", start=_P.floor, unit="m", min=1e-3),
         Var("sound_speed", "parameter", start=_P.sound_speed, unit="m/s", min=100.0),
         Var("min_interval", "parameter", start=_P.min_interval, unit="s", min=1e-3),
-        Var("seed", "parameter", type="Integer", start=0),
+        Var(
+            "seed",
+            "parameter",
+            type="Integer",
+            start=0,
+            variability="tunable",
+            description="seed of the noise (set while stepping: new noise from here on)",
+        ),
         Var("max_range", "parameter", start=_P.max_range, unit="m", min=1.0, description="rated slant range"),
         Var("dropout", "parameter", start=_P.dropout, unit="1", min=0.0, max=1.0, description="lost pings"),
         Var(
@@ -56,6 +63,9 @@ class UsblFmu(ComponentFmu):
         )
         v["fix.valid"] = False
         v["in_range"] = True
+
+    def generators(self):
+        return [self.model.rng]
 
     def step(self, t, dt):
         v = self.v

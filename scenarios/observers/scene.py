@@ -206,6 +206,19 @@ class MissionScene:
         self._weight = True
         self._site: tuple[float, float] | None = None
 
+    # -- checkpoints ----------------------------------------------------------------------
+
+    #: made again from the parameters by a scene that goes on (the static shapes: SDK objects)
+    _REMADE = frozenset({"ex", "_shapes", "_weight_shape"})
+
+    def checkpoint(self) -> dict[str, Any]:
+        """Return what the scene has kept of the run so far (tracks, what was last sent)."""
+        return {k: v for k, v in vars(self).items() if k not in self._REMADE}
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Go on from :meth:`checkpoint`'s state (the execution is this run's)."""
+        vars(self).update(state)
+
     # -- where the camera's frames are --------------------------------------------------
 
     def _frame_source(self) -> tuple[Path, str, int] | None:

@@ -22,11 +22,15 @@
  * the internal step (n = ceil(h / bound), the same rule as the Python models).
  */
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <string.h>
 
 #include "casadi_model.h"
 
+/* the model's memory: its state (x, and the last inputs, parameters and outputs it computed
+ * with) first, then CasADi's scratch, which no call keeps anything in (not part of the FMU
+ * state: MODEL_DATA_STATE_BYTES) */
 typedef struct {
     double x[CX_SIZE];
     double x1[CX_SIZE];
@@ -41,6 +45,7 @@ typedef struct {
 } CoreData;
 
 #define MODEL_DATA CoreData
+#define MODEL_DATA_STATE_BYTES offsetof(CoreData, w)
 #include "model.h"
 
 static double slot_value(const Model *m, int type, int slot) {

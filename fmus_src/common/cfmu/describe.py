@@ -54,6 +54,8 @@ class CModel:
     description: str = ""
     can_handle_variable_step: bool = True
     needs_completed_integrator_step: bool = False
+    #: declare the FMU state functions (the skeleton implements them either way)
+    state: bool = True
     slots: dict[str, int] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -124,6 +126,8 @@ def _fmi2(m: CModel) -> str:
             + _attrs(
                 modelIdentifier=m.identifier,
                 completedIntegratorStepNotNeeded=None if m.needs_completed_integrator_step else True,
+                canGetAndSetFMUstate=m.state or None,
+                canSerializeFMUstate=m.state or None,
             )
             + "/>"
         )
@@ -133,6 +137,8 @@ def _fmi2(m: CModel) -> str:
             + _attrs(
                 modelIdentifier=m.identifier,
                 canHandleVariableCommunicationStepSize=m.can_handle_variable_step,
+                canGetAndSetFMUstate=m.state or None,
+                canSerializeFMUstate=m.state or None,
             )
             + "/>"
         )
@@ -219,7 +225,10 @@ def _fmi3(m: CModel) -> str:
         out.append(
             "  <ModelExchange"
             + _attrs(
-                modelIdentifier=m.identifier, needsCompletedIntegratorStep=m.needs_completed_integrator_step
+                modelIdentifier=m.identifier,
+                needsCompletedIntegratorStep=m.needs_completed_integrator_step,
+                canGetAndSetFMUState=m.state or None,
+                canSerializeFMUState=m.state or None,
             )
             + "/>"
         )
@@ -230,6 +239,8 @@ def _fmi3(m: CModel) -> str:
                 modelIdentifier=m.identifier,
                 canHandleVariableCommunicationStepSize=m.can_handle_variable_step,
                 hasEventMode=None,
+                canGetAndSetFMUState=m.state or None,
+                canSerializeFMUState=m.state or None,
             )
             + "/>"
         )

@@ -373,6 +373,151 @@ static Status do_cs_step(Instance *inst, double t, double h) {
 #endif
 }
 
+/* -- the FMU state: get, set and serialize (FMI 2.0 section 2.1.8, FMI 3.0 section 2.2.8) --
+ *
+ * A state is a copy of every value the instance computes with, in one fixed layout of plain
+ * values (never a pointer): the slots, the time, the state machine and the event flags, and
+ * the model's own memory (MODEL_DATA, of which the first MODEL_DATA_STATE_BYTES bytes are
+ * state and the rest scratch; a model whose data holds pointers must say so). The serialized
+ * form is that layout's bytes, after a header that names the FMU (a hash of its instantiation
+ * token) and the layout's sizes, so a state is only ever restored into the FMU that made it.
+ */
+#include <stdint.h>
+
+#define STATE_MAGIC 0x53464d43u /* "CMFS" */
+#define STATE_VERSION 1u
+#ifdef MODEL_DATA
+#ifndef MODEL_DATA_STATE_BYTES
+#define MODEL_DATA_STATE_BYTES sizeof(MODEL_DATA)
+#endif
+#else
+#define MODEL_DATA_STATE_BYTES 0
+#endif
+
+typedef struct {
+    uint32_t magic, version, token, n_real, n_int, n_bool, n_data, pad;
+    int32_t state, me, dirty, next_defined, terminate, states_changed, initialized, pad2;
+    double time, next_time, last_time;
+    double r[N_REAL > 0 ? N_REAL : 1];
+    int32_t i[N_INT > 0 ? N_INT : 1];
+    uint8_t b[N_BOOL > 0 ? N_BOOL : 1];
+    unsigned char data[MODEL_DATA_STATE_BYTES > 0 ? MODEL_DATA_STATE_BYTES : 1];
+} Saved;
+
+static uint32_t token_hash(void) { /* FNV-1a of the instantiation token */
+    uint32_t h = 2166136261u;
+    for (const char *p = INSTANTIATION_TOKEN; *p; p++) h = (h ^ (uint8_t)*p) * 16777619u;
+    return h;
+}
+
+static void state_save(const Instance *inst, Saved *s) {
+    memset(s, 0, sizeof *s);
+    s->magic = STATE_MAGIC;
+    s->version = STATE_VERSION;
+    s->token = token_hash();
+    s->n_real = N_REAL;
+    s->n_int = N_INT;
+    s->n_bool = N_BOOL;
+    s->n_data = (uint32_t)MODEL_DATA_STATE_BYTES;
+    s->state = inst->state;
+    s->me = inst->me;
+    s->dirty = inst->dirty;
+    s->next_defined = inst->next_defined;
+    s->terminate = inst->terminate;
+    s->states_changed = inst->states_changed;
+    s->initialized = inst->m.initialized;
+    s->time = inst->m.time;
+    s->next_time = inst->next_time;
+    s->last_time = inst->last_time;
+#if N_REAL > 0
+    memcpy(s->r, inst->m.r, sizeof s->r);
+#endif
+#if N_INT > 0
+    memcpy(s->i, inst->m.i, sizeof s->i);
+#endif
+    for (int k = 0; k < N_BOOL; k++) s->b[k] = inst->m.b[k] ? 1 : 0;
+#ifdef MODEL_DATA
+    memcpy(s->data, &inst->m.data, MODEL_DATA_STATE_BYTES);
+#endif
+}
+
+static void state_load(Instance *inst, const Saved *s) {
+    inst->state = s->state;
+    inst->me = s->me;
+    inst->dirty = s->dirty;
+    inst->next_defined = s->next_defined;
+    inst->terminate = s->terminate;
+    inst->states_changed = s->states_changed;
+    inst->m.initialized = s->initialized;
+    inst->m.time = s->time;
+    inst->next_time = s->next_time;
+    inst->last_time = s->last_time;
+#if N_REAL > 0
+    memcpy(inst->m.r, s->r, sizeof s->r);
+#endif
+#if N_INT > 0
+    memcpy(inst->m.i, s->i, sizeof s->i);
+#endif
+    for (int k = 0; k < N_BOOL; k++) inst->m.b[k] = s->b[k] != 0;
+#ifdef MODEL_DATA
+    memcpy(&inst->m.data, s->data, MODEL_DATA_STATE_BYTES);
+#endif
+}
+
+/* why the bytes are not a state of this FMU (NULL: they are) */
+static const char *state_invalid(const Saved *s, size_t n) {
+    if (n != sizeof(Saved) || s->magic != STATE_MAGIC) return "it is not a state of a cosim C FMU of this build";
+    if (s->version != STATE_VERSION) return "it was saved by another version of the FMU skeleton";
+    if (s->token != token_hash()) return "it was saved by another FMU (its instantiation token differs)";
+    if (s->n_real != N_REAL || s->n_int != N_INT || s->n_bool != N_BOOL ||
+        s->n_data != (uint32_t)MODEL_DATA_STATE_BYTES)
+        return "its layout differs from this FMU's";
+    return NULL;
+}
+
+static Status get_state(Instance *inst, void **state) {
+    Saved *s = (Saved *)*state;
+    if (!s) s = (Saved *)malloc(sizeof(Saved));
+    if (!s) {
+        say(inst, ERROR, "logStatusError", "out of memory saving the FMU state");
+        return ERROR;
+    }
+    state_save(inst, s);
+    *state = s;
+    return OK;
+}
+
+static Status set_state(Instance *inst, const void *state) {
+    const char *why = state ? state_invalid((const Saved *)state, sizeof(Saved)) : "it is NULL";
+    if (why) {
+        say(inst, ERROR, "logStatusError", "cannot set the FMU state: %s", why);
+        return ERROR;
+    }
+    state_load(inst, (const Saved *)state);
+    return OK;
+}
+
+static Status deserialize_state(Instance *inst, const unsigned char *bytes, size_t n, void **state) {
+    Saved tmp;
+    const char *why;
+    if (n != sizeof(Saved)) {
+        say(inst, ERROR, "logStatusError", "cannot deserialize the FMU state: %zu bytes, this FMU's are %zu", n,
+            sizeof(Saved));
+        return ERROR;
+    }
+    memcpy(&tmp, bytes, n);
+    why = state_invalid(&tmp, n);
+    if (why) {
+        say(inst, ERROR, "logStatusError", "cannot deserialize the FMU state: %s", why);
+        return ERROR;
+    }
+    Saved *s = (Saved *)(*state ? *state : malloc(sizeof(Saved)));
+    if (!s) return ERROR;
+    memcpy(s, &tmp, sizeof tmp);
+    *state = s;
+    return OK;
+}
+
 /* -- life cycle shared by both versions --------------------------------------------- */
 
 static void resources_from(Instance *inst, const char *location) {
@@ -539,17 +684,38 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     return n ? fmi2Error : fmi2OK;
 }
 
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)c; (void)s; return fmi2Error; }
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { (void)c; (void)s; return fmi2Error; }
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)c; (void)s; return fmi2Error; }
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) {
+    if (!allowed(I, "fmi2GetFMUstate", S_ANY)) return fmi2Error;
+    return get_state(I, s);
+}
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) {
+    if (!allowed(I, "fmi2SetFMUstate", S_ANY)) return fmi2Error;
+    return set_state(I, s);
+}
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) {
+    (void)c;
+    if (s && *s) {
+        free(*s);
+        *s = NULL;
+    }
+    return fmi2OK;
+}
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n) {
-    (void)c; (void)s; (void)n; return fmi2Error;
+    (void)c; (void)s;
+    *n = sizeof(Saved);
+    return fmi2OK;
 }
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) {
-    (void)c; (void)s; (void)b; (void)n; return fmi2Error;
+    if (!s || n < sizeof(Saved)) {
+        say(I, ERROR, "logStatusError", "fmi2SerializeFMUstate: no state, or a buffer of %zu bytes for %zu", n,
+            sizeof(Saved));
+        return fmi2Error;
+    }
+    memcpy(b, s, sizeof(Saved));
+    return fmi2OK;
 }
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s) {
-    (void)c; (void)b; (void)n; (void)s; return fmi2Error;
+    return deserialize_state(I, (const unsigned char *)b, n, s);
 }
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
                                         const fmi2ValueReference z[], size_t nz, const fmi2Real dv[],
@@ -874,17 +1040,38 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
                                        size_t n) {
     (void)instance; (void)dep; (void)ei; (void)ind; (void)ii; (void)k; (void)n; return fmi3Error;
 }
-fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *s) { (void)instance; (void)s; return fmi3Error; }
-fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState s) { (void)instance; (void)s; return fmi3Error; }
-fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *s) { (void)instance; (void)s; return fmi3Error; }
+fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *s) {
+    if (!allowed(I, "fmi3GetFMUState", S_ANY)) return fmi3Error;
+    return get_state(I, s);
+}
+fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState s) {
+    if (!allowed(I, "fmi3SetFMUState", S_ANY)) return fmi3Error;
+    return set_state(I, s);
+}
+fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *s) {
+    (void)instance;
+    if (s && *s) {
+        free(*s);
+        *s = NULL;
+    }
+    return fmi3OK;
+}
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState s, size_t *n) {
-    (void)instance; (void)s; (void)n; return fmi3Error;
+    (void)instance; (void)s;
+    *n = sizeof(Saved);
+    return fmi3OK;
 }
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState s, fmi3Byte b[], size_t n) {
-    (void)instance; (void)s; (void)b; (void)n; return fmi3Error;
+    if (!s || n < sizeof(Saved)) {
+        say(I, ERROR, "logStatusError", "fmi3SerializeFMUState: no state, or a buffer of %zu bytes for %zu", n,
+            sizeof(Saved));
+        return fmi3Error;
+    }
+    memcpy(b, s, sizeof(Saved));
+    return fmi3OK;
 }
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte b[], size_t n, fmi3FMUState *s) {
-    (void)instance; (void)b; (void)n; (void)s; return fmi3Error;
+    return deserialize_state(I, (const unsigned char *)b, n, s);
 }
 fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference u[], size_t nu,
                                         const fmi3ValueReference k[], size_t nk, const fmi3Float64 s[],
