@@ -157,15 +157,20 @@ class ArmPhysics:
         self.params, self.q0 = state["params"], state["q0"]
         self.__post_init__()
         vars(self).update(state)
+        # the world's pairs as they were (the lid closed on the starfish, the cup holding it)
+        # before the snapshot goes in, so that its contacts find their pairs again
+        if self.lid_closed:
+            pb.setCollisionFilterPair(self.lid, self.target, -1, -1, 1, physicsClientId=self.cid)
+        if held:
+            self._glue()
         with tempfile.TemporaryDirectory(prefix="cosim-arm-") as tmp:
             path = Path(tmp) / "world.bullet"
             path.write_bytes(world)
+            # Bullet restores a contact manifold into a pair the new world already has: the bodies
+            # go where they were, their pairs are found, then the snapshot (contacts included)
             pb.restoreState(fileName=str(path), physicsClientId=self.cid)
-        c = self.cid
-        if self.lid_closed:
-            pb.setCollisionFilterPair(self.lid, self.target, -1, -1, 1, physicsClientId=c)
-        if held:
-            self._glue()
+            pb.performCollisionDetection(physicsClientId=self.cid)
+            pb.restoreState(fileName=str(path), physicsClientId=self.cid)
 
     # -- scene ----------------------------------------------------------------------------
     def _build_arm(self) -> None:
@@ -209,7 +214,14 @@ class ArmPhysics:
             physicsClientId=c,
         )
         for j in range(4):
-            pb.changeDynamics(self.arm, j, linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
+            pb.changeDynamics(
+                self.arm,
+                j,
+                linearDamping=0.0,
+                angularDamping=0.0,
+                activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING,
+                physicsClientId=c,
+            )
         for j in range(3):  # the joint stops
             pb.changeDynamics(
                 self.arm, j, jointLowerLimit=p.q_min[j], jointUpperLimit=p.q_max[j], physicsClientId=c
@@ -236,7 +248,15 @@ class ArmPhysics:
             basePosition=[p.target[0], p.target[1], p.seafloor_depth - p.target_thickness / 2],
             physicsClientId=c,
         )
-        pb.changeDynamics(self.target, -1, lateralFriction=0.8, physicsClientId=c)
+        # never asleep: Bullet's snapshot does not hold a body's sleep, so a world restored from a
+        # checkpoint would wake a starfish that slept in the basket (bullet3#3993)
+        pb.changeDynamics(
+            self.target,
+            -1,
+            lateralFriction=0.8,
+            activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING,
+            physicsClientId=c,
+        )
         s, h = p.basket_size / 2, 0.06
         shapes = [[s, s, 0.005], [0.005, s, h], [0.005, s, h], [s, 0.005, h], [s, 0.005, h]]
         offsets = [[0, 0, 0.005], [s, 0, -h], [-s, 0, -h], [0, s, -h], [0, -s, -h]]

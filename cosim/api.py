@@ -15,6 +15,7 @@ from typing import Any
 
 from numpy.typing import NDArray
 
+from .checkpoint import Checkpoint
 from .execution import Execution, Observer, RunOptions, RunResult
 from .observers import CsvRecorder, McapRecorder, MemoryRecorder
 from .system import SystemStructure, load_system
@@ -67,6 +68,9 @@ def simulate(
     faults: Sequence[str | Path] = (),
     isolate: Sequence[str] | str = (),
     step_timeout: float | None = None,
+    checkpoint_at: Sequence[float] = (),
+    checkpoint_dir: str | Path | None = None,
+    start_from: str | Path | Checkpoint | None = None,
 ) -> SimulationResult:
     """Run ``system`` and return its recorded values.
 
@@ -100,6 +104,13 @@ def simulate(
         Components to host in worker processes of their own (``"all"`` for every one).
     step_timeout
         Seconds an isolated FMU's call may take before its worker is killed.
+    checkpoint_at
+        Simulated times at which to write a checkpoint of the whole run (:mod:`cosim.checkpoint`)
+        into ``checkpoint_dir`` (default: the working folder), named ``<system>.t<T>.checkpoint``.
+    start_from
+        Go on from a checkpoint (its file, or :func:`cosim.checkpoint.read_checkpoint`'s result):
+        the system must be the checkpoint's; ``params`` may change its tunable parameters and
+        inputs, ``seed`` the noise, ``faults`` add faults. The values recorded start at its time.
 
     Raises
     ------
@@ -119,6 +130,10 @@ def simulate(
         faults=list(faults),
         isolate=isolate,
         step_timeout=step_timeout,
+        checkpoint_at=list(checkpoint_at),
+        checkpoint_dir=None if checkpoint_dir is None else Path(checkpoint_dir),
+        start_from=start_from,
+        recording=None if output is None else Path(output).resolve(),
     )
     mem = MemoryRecorder(record, interval)
     obs: list[Observer] = [mem, *observers]

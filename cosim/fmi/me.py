@@ -27,6 +27,7 @@ tolerance of each state is the relative tolerance times the state's nominal valu
 from __future__ import annotations
 
 import ctypes
+import json
 import logging
 import math
 from ctypes import byref, c_double, c_int, c_void_p
@@ -248,6 +249,8 @@ class ModelExchangeSlave(Slave):
             v.value_reference: v.variability for v in model.variables if v.causality == "input"
         }
         self._pending: dict[int, _MeIo] = {}
+        #: every accessor made, by (type, value references): a restored state finds its inputs
+        self._ios: dict[tuple[str, tuple[int, ...]], _MeIo] = {}
         self._discrete_last: dict[int, NDArray[Any]] = {}
         self._continuous_last: dict[int, NDArray[Any]] = {}
         self._inputs_changed = False
@@ -303,7 +306,56 @@ class ModelExchangeSlave(Slave):
 
     def io(self, fmi_type: str, vrs: Any, n_values: int | None = None) -> IoGroup:
         """Accessors whose discrete inputs are set in Event Mode."""
-        return _MeIo(self, fmi_type, vrs, n_values)
+        g = _MeIo(self, fmi_type, vrs, n_values)
+        self._ios[(fmi_type, tuple(int(v) for v in vrs))] = g
+        return g
+
+    # -- state: the FMU's, and the integration's own --------------------------------------------
+
+    _MAGIC = b"CMES"
+
+    def save_state(self) -> bytes:
+        """Return the FMU's state and this slave's (time, next event, the inputs last set).
+
+        The integrator's history is not part of it: a restored run restarts CVODE at the
+        checkpoint, so it goes on to the integrator's tolerance, not bit for bit.
+        """
+        last = {}
+        for key, g in self._ios.items():
+            for kind, table in (("c", self._continuous_last), ("d", self._discrete_last)):
+                if id(g) in table:
+                    last[f"{kind}|{key[0]}|{','.join(map(str, key[1]))}"] = table[id(g)].tolist()
+        extra = {
+            "t": self._t,
+            "next_event": self._next_event,
+            "terminated_early": self.terminated_early,
+            "mode": self._mode,
+            "last": last,
+        }
+        head = json.dumps(extra).encode()
+        return self._MAGIC + len(head).to_bytes(4, "little") + head + super().save_state()
+
+    def load_state(self, data: bytes) -> None:
+        """Restore a state of :meth:`save_state`, then restart the integrator at its time."""
+        if data[:4] != self._MAGIC:
+            raise FmiError(self.name, "restoring a model-exchange state", "not a state of this slave", [])
+        n = int.from_bytes(data[4:8], "little")
+        extra = json.loads(data[8 : 8 + n])
+        super().load_state(data[8 + n :])
+        self._t = float(extra["t"])
+        self._next_event = extra["next_event"]
+        self.terminated_early = bool(extra["terminated_early"])
+        self._mode = str(extra["mode"])
+        self._pending.clear()
+        for name, values in extra["last"].items():
+            kind, fmi_type, refs = name.split("|")
+            g = self._ios.get((fmi_type, tuple(int(v) for v in refs.split(",") if v)))
+            if g is not None:
+                table = self._continuous_last if kind == "c" else self._discrete_last
+                table[id(g)] = np.asarray(values)
+        self._inputs_changed = False
+        if self._solver is not None and self._mode == "continuous":
+            self._solver.reset(self._t)
 
     # -- lifecycle ---------------------------------------------------------------------------
 

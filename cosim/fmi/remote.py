@@ -394,6 +394,29 @@ class RemoteSlave(Slave):
         except Exception:
             log.warning("%s: free failed", self.name, exc_info=True)
 
+    # -- state ---------------------------------------------------------------------------
+
+    def save_state(self) -> bytes:
+        """Return the FMU's serialized state (saved in the worker)."""
+        data: bytes = self._control("save_state", function=f"fmi{self.major}SerializeFMUstate")
+        return data
+
+    def load_state(self, data: bytes) -> None:
+        """Restore a serialized state in the worker."""
+        self._control("load_state", data, function=f"fmi{self.major}DeSerializeFMUstate")
+
+    def get_state(self) -> Any:
+        """Return a handle on a copy of the FMU's state, kept in the worker."""
+        return self._control("get_state", function=f"fmi{self.major}GetFMUstate")
+
+    def set_state(self, state: Any) -> None:
+        """Make the worker's copy ``state`` the FMU's state."""
+        self._control("set_state", state, function=f"fmi{self.major}SetFMUstate")
+
+    def free_state(self, state: Any) -> None:
+        """Free the worker's copy ``state``."""
+        self._control("free_state", state, function=f"fmi{self.major}FreeFMUstate")
+
     # -- values ----------------------------------------------------------------------------
 
     def io(self, fmi_type: str, vrs: Sequence[int], n_values: int | None = None) -> IoGroup:

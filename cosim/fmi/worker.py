@@ -65,6 +65,8 @@ class Worker:
         self.slave: Any = None
         self.keep: list[Any] = []
         self.error: str | None = None
+        #: the FMU states the master holds in memory, by a handle it was given
+        self.states: dict[int, Any] = {}
 
     def run(self) -> None:
         """Serve requests until the master quits."""
@@ -117,6 +119,18 @@ class Worker:
             return s.get_values(*args)
         elif what == "set_values":
             s.set_values(*args)
+        elif what == "save_state":
+            return s.save_state()
+        elif what == "load_state":
+            s.load_state(*args)
+        elif what == "get_state":
+            state = s.get_state()
+            self.states[id(state)] = state
+            return id(state)
+        elif what == "set_state":
+            s.set_state(self.states[args[0]])
+        elif what == "free_state":
+            s.free_state(self.states.pop(args[0]))
         elif what == "messages":
             msgs = list(s._messages) if s is not None else []
             if self.error:

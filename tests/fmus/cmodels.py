@@ -173,6 +173,7 @@ def build(
     variable_step: bool = True,
     edit: tuple[str, str] | None = None,
     define: dict[str, str] | None = None,
+    state: bool = True,
 ) -> Path:
     """Compile test model ``name`` into ``out/<name><tag>.fmu``.
 
@@ -183,6 +184,7 @@ def build(
     m.me = m.me and me
     m.cs = m.cs and cs
     m.can_handle_variable_step = variable_step
+    m.state = state
     md = model_description(m, version)
     if edit is not None:
         assert edit[0] in md, edit[0]

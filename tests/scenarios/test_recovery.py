@@ -35,7 +35,8 @@ def recovery_run(tmp_path_factory, product_fmus):
     fmu_dir = next(iter(product_fmus.values())).parent
     ssp = pack_scenario(REPO / "scenarios" / "recovery", fmu_dir, tmp / "recovery.ssp")
     out = tmp / "recovery.mcap"
-    assert main(["--quiet", "run", str(ssp), "--seed", "1", "-o", str(out)]) == 0
+    # a checkpoint at the end of the descent (5960 s), as a study of the seabed phase takes it
+    assert main(["--quiet", "run", str(ssp), "--seed", "1", "-o", str(out), "--checkpoint-at", "5960"]) == 0
     return out, json.loads((tmp / "recovery.summary.json").read_text())
 
 
@@ -111,3 +112,25 @@ def test_the_mission_succeeds_with_the_supplier_thrusters_and_the_fmi3_gauge(tmp
     rec = read_mcap(out)
     assert "Thruster1.Force" in rec.channels["thrusters"].values
     assert rec.metadata["fmu:pressure_sensor"]["fmi_version"] == "3.0"
+
+
+def test_the_seabed_phase_goes_on_from_the_checkpoint_bit_for_bit(recovery_run, tmp_path):
+    """The descent's checkpoint, gone on from in a new process: every channel from 5960 s on is
+    the uninterrupted run's (the FMUs' states, the master's, the recorder's and the scene's)."""
+    import subprocess
+    import sys
+
+    from cosim.observers.compare import compare_recordings
+
+    mcap, s = recovery_run
+    cp = mcap.with_name("recovery.t5960.checkpoint")
+    assert s["checkpoints"] == [{"time_s": 5960.0, "file": str(cp)}]
+    ssp = mcap.with_name("recovery.ssp")
+    out = tmp_path / "seabed.mcap"
+    proc = subprocess.run(
+        [sys.executable, "-m", "cosim", "--quiet", "run", str(ssp), "--from", str(cp), "-o", str(out)],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    diffs = compare_recordings(mcap, out, since=5960.0)
+    assert len(diffs) > 15 and all(d.same for d in diffs), [d for d in diffs if not d.same]
