@@ -76,7 +76,7 @@ def test_a_state_goes_only_into_the_fmu_that_made_it(product_fmus):
     hydro = _instance(product_fmus["hydrodynamics"], "h")
     try:
         state = thrusters.save_state()
-        with pytest.raises(FmiError, match="another FMU|bytes, this FMU's are"):
+        with pytest.raises(FmiError, match=r"another FMU|bytes, this FMU's are"):
             hydro.load_state(state)
         with pytest.raises(FmiError, match="bytes, this FMU's are"):
             thrusters.load_state(state[:-8])

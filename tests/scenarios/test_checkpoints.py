@@ -31,7 +31,8 @@ IN_BASKET = 95.0
 @pytest.fixture(scope="module")
 def grasp(tmp_path_factory, product_fmus):
     d = tmp_path_factory.mktemp("grasp_cp")
-    ssp = pack_scenario(REPO / "scenarios" / "grasp", next(iter(product_fmus.values())).parent, d / "grasp.ssp")
+    fmu_dir = next(iter(product_fmus.values())).parent
+    ssp = pack_scenario(REPO / "scenarios" / "grasp", fmu_dir, d / "grasp.ssp")
     out = d / "a.mcap"
     at = ",".join(f"{t:g}" for t in (*TIMES, IN_BASKET))
     _cosim("--quiet", "run", ssp, "--seed", "1", "-o", out, "--checkpoint-at", at)
@@ -39,7 +40,8 @@ def grasp(tmp_path_factory, product_fmus):
 
 
 def _cosim(*args, env=None, check=True):
-    proc = subprocess.run([sys.executable, "-m", "cosim", *map(str, args)], capture_output=True, text=True, env=env)
+    cmd = [sys.executable, "-m", "cosim", *map(str, args)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
     if check:
         assert proc.returncode == 0, proc.stderr[-2000:]
     return proc
