@@ -133,11 +133,12 @@ class Checkpoint:
         return path
 
 
-def read_checkpoint(path: str | Path) -> Checkpoint:
-    """Read a checkpoint file; a file that is not one (or of another version) is refused by name."""
-    path = Path(path)
+def read_checkpoint(path: str | Path | bytes) -> Checkpoint:
+    """Read a checkpoint file (or its bytes); one that is not one (or of another version) is refused."""
+    data = path if isinstance(path, bytes) else None
+    path = Path("<bytes>") if isinstance(path, bytes) else Path(path)
     try:
-        z = zipfile.ZipFile(path)
+        z = zipfile.ZipFile(io.BytesIO(data) if data is not None else path)
     except (OSError, zipfile.BadZipFile) as e:
         raise InputError(
             f"'{path}' is not a readable checkpoint ({e}); give a file that `cosim run --checkpoint-at` "

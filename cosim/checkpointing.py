@@ -189,7 +189,9 @@ class Checkpointing:
                 f"--algorithm {o.algorithm}: the checkpoint '{cp.path}' was taken under {run['algorithm']}; "
                 "a run goes on under the master algorithm it was taken with."
             )
-        if o.stop_time is None:
+        if o.stop_time is None and run["stop_time"] > cp.time + 0.5 * run["base_step"]:
+            # the run it was taken from goes on to its stop time; a run that stopped at its
+            # checkpoint (a trunk) leaves the system's own stop time to the runs gone on from it
             o.stop_time = run["stop_time"]
         if o.stop_when is None:
             o.stop_when = run["stop_when"]

@@ -13,12 +13,13 @@ import os
 import threading
 import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any
 
 from .case import base_row, run_case
 from .results import METRICS
 
-__all__ = ["run_pool", "run_dask", "crash_row"]
+__all__ = ["run_pool", "run_dask", "dask_client", "crash_row"]
 
 
 def crash_row(case: dict[str, Any], why: str) -> dict[str, Any]:
@@ -157,11 +158,15 @@ def run_pool(todo: Iterator[dict], args: tuple, finished: Callable, workers: int
             conn.close()
 
 
-def run_dask(
-    todo: Iterator[dict], args: tuple, finished: Callable, scheduler: str | None, workers: int | None
-) -> None:
-    """Dask distributed: an existing scheduler (any deployment), or a LocalCluster."""
-    from distributed import Client, LocalCluster, as_completed
+@contextlib.contextmanager
+def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
+    """Yield a Dask client: of an existing scheduler (any deployment), or of a LocalCluster made here.
+
+    Dask's statistical profiler samples every task's stack every 10 ms from the worker's
+    event loop; on a simulation that costs about a tenth of its time: paused while the
+    client is held, resumed after (the workers may be shared).
+    """
+    from distributed import Client, LocalCluster
 
     cluster = None
     if scheduler:
@@ -171,33 +176,9 @@ def run_dask(
         client = Client(cluster)
     paused: dict[str, list[str]] = {}
     try:
-        # Dask's statistical profiler samples every task's stack every 10 ms from the worker's
-        # event loop; on a simulation that costs about a tenth of its time. Paused for the
-        # campaign, resumed after it (the workers may be shared)
         with contextlib.suppress(Exception):
             paused = client.run(_profiler, False)
-        n = max(1, len(client.scheduler_info().get("workers", {})) or (workers or 1))
-        pending = as_completed()
-        futures: dict[Any, dict] = {}
-
-        def submit(case: dict) -> None:
-            fut = client.submit(
-                run_case, args[0], case, *args[1:], key=f"case-{case['case']}", retries=1, pure=False
-            )
-            futures[fut] = case
-            pending.add(fut)
-
-        for case in itertools.islice(todo, 2 * n):
-            submit(case)
-        for fut in pending:
-            case = futures.pop(fut)
-            try:
-                finished(fut.result())
-            except Exception as e:  # a worker killed twice on it (KilledWorker) or lost
-                finished(crash_row(case, f"{type(e).__name__}: {e}"))
-            nxt = next(todo, None)
-            if nxt is not None:
-                submit(nxt)
+        yield client
     finally:
         if paused:
             with contextlib.suppress(Exception):
@@ -205,6 +186,46 @@ def run_dask(
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def run_dask(todo: Iterator[dict], args: tuple, finished: Callable, client: Any, workers: int | None) -> None:
+    """Run the cases on a Dask client, a few more in flight than there are workers.
+
+    A case that starts from a checkpoint gets the file's bytes (scattered once to every
+    worker), so the workers need not see the driver's folder.
+    """
+    from distributed import as_completed
+
+    n = max(1, len(client.scheduler_info().get("workers", {})) or (workers or 1))
+    pending = as_completed()
+    futures: dict[Any, dict] = {}
+    blobs: dict[str, Any] = {}
+
+    def submit(case: dict) -> None:
+        extra = {}
+        start = case.get("start_from")
+        if start is not None and case.get("kind") != "trunk":
+            if start not in blobs:
+                blobs[start] = client.scatter(Path(start).read_bytes(), broadcast=True)
+            extra["checkpoint"] = blobs[start]
+            case = {k: v for k, v in case.items() if k != "start_from"}
+        fut = client.submit(
+            run_case, args[0], case, *args[1:], key=f"case-{case['case']}", retries=1, pure=False, **extra
+        )
+        futures[fut] = case
+        pending.add(fut)
+
+    for case in itertools.islice(todo, 2 * n):
+        submit(case)
+    for fut in pending:
+        case = futures.pop(fut)
+        try:
+            finished(fut.result())
+        except Exception as e:  # a worker killed twice on it (KilledWorker) or lost
+            finished(crash_row(case, f"{type(e).__name__}: {e}"))
+        nxt = next(todo, None)
+        if nxt is not None:
+            submit(nxt)
 
 
 def _profiler(on: bool, dask_worker: Any = None) -> list[str]:

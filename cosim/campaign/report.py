@@ -29,10 +29,9 @@ def report(out: str | Path, c: Campaign | None = None) -> Path:
     n = len(rows)
     k = sum(bool(r["success"]) for r in rows)
     lo, hi = wilson(k, n)
-    factor_names = [f.name for f in c.factors] if c else sorted(
-        {key for r in rows for key in r} - {"case", "seed", "fault", "design", "row", "success", "failure",
-                                             "phase_reached", "sim_time_s", "wall_time_s", *METRICS}
-    )  # fmt: skip
+    engine = {"case", "trunk", "seed", "fault", "design", "row", "success", "failure", "phase_reached",
+              "sim_time_s", "wall_time_s", *METRICS}  # fmt: skip
+    factor_names = [f.name for f in c.factors] if c else sorted({key for r in rows for key in r} - engine)
     lines = [
         f"# Campaign: {c.path.name if c else out.name}",
         "",
@@ -40,6 +39,8 @@ def report(out: str | Path, c: Campaign | None = None) -> Path:
         f"(95 % Wilson interval {100 * lo:.1f}-{100 * hi:.1f} %).",
         "",
     ]
+    if c is not None and c.branches:
+        lines += _branch_section(out, c, rows)
     for name in factor_names:
         lines += _factor_section(out, rows, name)
     lines += _failures_section(rows)
@@ -54,6 +55,33 @@ def report(out: str | Path, c: Campaign | None = None) -> Path:
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _branch_section(out: Path, c: Campaign, rows: list[dict]) -> list[str]:
+    """Return how the cases branched: from which checkpoint, how many trunks, and why that many."""
+    from .branching import read_trunks
+
+    if c.branch_from is not None:
+        return [f"Every case went on from the checkpoint `{c.branch_from.name}`; a seed other than its "
+                "own gave the noise a new stream from there.", ""]  # fmt: skip
+    trunks = read_trunks(out)
+    used = {r.get("trunk") for r in rows}
+    mine = [t for name, t in trunks.items() if name in used]
+    walls = sum(float(t.get("wall_time_s") or 0.0) for t in mine)
+    before = [f.name for f in c.before_branch]
+    why = "one per seed"
+    if before:
+        why += f" and setting of {', '.join(before)}, which act(s) before the branch"
+    failed = [t for t in mine if not t.get("checkpoint")]
+    lines = [
+        f"Every case went on from its trunk's checkpoint at t = {c.branch_at:g} s: {len(mine)} trunk(s), "
+        f"{why}, run once each ({walls:.0f} s of worker time in all); what the cases vary "
+        f"({', '.join(f.name for f in c.factors if f.at_branch) or 'their faults'}) acts from the branch on.",
+        "",
+    ]
+    if failed:
+        lines += [f"{len(failed)} trunk(s) ended before the branch; their cases are failures.", ""]
+    return lines
 
 
 def _levels(rows: list[dict], name: str) -> list[tuple[str, list[dict]]]:

@@ -84,6 +84,7 @@ class Results:
 #: still has its type); a parameter's column is typed from its values (all-null: float64)
 _COLUMNS = {
     "case": "string",
+    "trunk": "string",
     "seed": "int64",
     "fault": "string",
     "design": "string",

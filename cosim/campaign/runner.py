@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import os
 from collections.abc import Callable, Iterator
@@ -9,7 +10,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from .executors import run_dask, run_pool
+from .branching import execute_trunks
+from .executors import dask_client, run_dask, run_pool
 from .report import report
 from .results import Results
 from .sampling import cases
@@ -63,11 +65,22 @@ def run(
     args = (str(c.system), str(out), c.keep, c.stop_time, c.step)
     if limit is not None:
         todo = itertools.islice(todo, limit)
+
+    use_dask = bool(scheduler or dask_local)
     try:
-        if scheduler or dask_local:
-            run_dask(todo, args, finished, scheduler, workers)
-        else:
-            run_pool(todo, args, finished, workers or os.cpu_count() or 1)
+        with dask_client(scheduler, workers) if use_dask else contextlib.nullcontext() as client:
+
+            def execute(jobs: Iterator[dict[str, Any]], done: Callable[[dict[str, Any]], None]) -> None:
+                if client is not None:
+                    run_dask(jobs, args, done, client, workers)
+                else:
+                    run_pool(jobs, args, done, workers or os.cpu_count() or 1)
+
+            if c.branches:  # the trunks first (those not done yet), then every case from its trunk
+                pending = list(todo)
+                execute_trunks(c, out, pending, execute, bar)
+                todo = iter(pending)
+            execute(todo, finished)
     finally:
         if bar is not None:
             bar.close()

@@ -19,7 +19,7 @@ import numpy as np
 
 from .study import Campaign
 
-__all__ = ["cases", "unit_points"]
+__all__ = ["cases", "unit_points", "trunk_of", "trunk_values", "trunk_fault"]
 
 
 def unit_points(c: Campaign) -> tuple[np.ndarray, list[str]]:
@@ -78,14 +78,37 @@ def cases(c: Campaign) -> Iterator[dict[str, Any]]:
             values.update(point)
             for fault in faults:
                 for seed in c.seeds:
-                    key = json.dumps(
-                        [sorted(values.items()), seed, fault.name if fault else None], sort_keys=True
-                    )
-                    yield {
-                        "case": hashlib.sha256(key.encode()).hexdigest()[:16],
+                    ident: list[Any] = [sorted(values.items()), seed, fault.name if fault else None]
+                    if c.branches:  # the same case branched is another case
+                        ident.append(c.branch_at if c.branch_at is not None else str(c.branch_from))
+                    case = {
+                        "case": hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:16],
                         "values": values,
                         "seed": seed,
                         "fault": str(fault) if fault else None,
                         "design": labels[k],
                         "row": point_rows[k],
                     }
+                    if c.branches:
+                        case["trunk"] = trunk_of(c, seed, values, str(fault) if fault else None)
+                    yield case
+
+
+def trunk_values(c: Campaign, values: dict[str, Any]) -> dict[str, Any]:
+    """Return the values of a case that act before the branch (its trunk's)."""
+    before = {f.name for f in c.before_branch}
+    return {k: v for k, v in values.items() if k in before}
+
+
+def trunk_fault(c: Campaign, fault: str | None) -> str | None:
+    """Return a case's fault file if it acts before the branch (it is then its trunk's)."""
+    return fault if fault is not None and fault in c.trunk_faults else None
+
+
+def trunk_of(c: Campaign, seed: int, values: dict[str, Any], fault: str | None = None) -> str:
+    """Name the trunk of a case: its seed and what acts before the branch (``from``: the file)."""
+    if c.branch_from is not None:
+        return "from-" + hashlib.sha256(str(c.branch_from).encode()).hexdigest()[:12]
+    tf = trunk_fault(c, fault)
+    ident = [c.branch_at, seed, sorted(trunk_values(c, values).items()), Path(tf).name if tf else None]
+    return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:12]

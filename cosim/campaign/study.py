@@ -3,6 +3,12 @@
 See :mod:`cosim.campaign` for the format. :func:`load_campaign` reads a TOML file and
 checks every key, every variable against the system and every value against its range,
 raising one :class:`~cosim.errors.InputError` that names the file and the key.
+
+A study that branches (``[branch] at = T``, or ``from = "FILE"``, a checkpoint) runs what
+comes before T once per trunk and every case from its trunk's checkpoint: a factor whose
+variable is a tunable parameter or an input is set at the branch; a fixed parameter acts
+from the start, so its values make trunks of their own (``at``; a ``from`` study cannot
+vary it).
 """
 
 from __future__ import annotations
@@ -30,12 +36,17 @@ METHODS = ("grid", "random", "lhs", "sobol")
 
 @dataclass(frozen=True)
 class Factor:
-    """One varied parameter: ``levels`` (a list) or a ``distribution`` with its arguments."""
+    """One varied parameter: ``levels`` (a list) or a ``distribution`` with its arguments.
+
+    ``at_branch``: in a study that branches, whether its value is set at the branch (a
+    tunable parameter or an input) rather than from the start (a fixed parameter).
+    """
 
     name: str
     levels: tuple[Any, ...] = ()
     distribution: str | None = None
     args: tuple[float, ...] = ()
+    at_branch: bool = True
 
     def ppf(self, u: np.ndarray) -> np.ndarray:
         """Map unit-interval samples to the distribution's values."""
@@ -62,10 +73,18 @@ class Campaign:
     method: str = "grid"
     samples: int = 8
     sampling_seed: int = 0
-    faults: list[Path] = field(default_factory=list)
+    #: fault files (None: a case without faults, ``"none"`` in the file)
+    faults: list[Path | None] = field(default_factory=list)
     stop_time: float | None = None
     step: float | None = None
     keep: str = "failed"
+    #: the time the cases branch from their trunks (``[branch] at``), or the checkpoint they
+    #: all start from (``[branch] from``); neither: every case from the start
+    branch_at: float | None = None
+    branch_from: Path | None = None
+    #: the fault files with an event timed before the branch: they act in the trunk (a trunk
+    #: for each); the others are applied at the branch (conditions are looked at from there)
+    trunk_faults: frozenset[str] = frozenset()
 
     @property
     def sampled(self) -> list[Factor]:
@@ -77,9 +96,22 @@ class Campaign:
         """The factors with levels."""
         return [f for f in self.factors if not f.distribution]
 
+    @property
+    def branches(self) -> bool:
+        """Whether the cases start from checkpoints."""
+        return self.branch_at is not None or self.branch_from is not None
+
+    @property
+    def before_branch(self) -> list[Factor]:
+        """The factors that act before the branch (each of their settings makes a trunk)."""
+        return [f for f in self.factors if not f.at_branch] if self.branches else []
+
 
 def _err(path: Path, key: str, what: str) -> InputError:
     return InputError(f"The campaign file '{path}', key '{key}': {what}. Nothing was run.")
+
+
+KEYS = {"system", "seeds", "parameters", "sampling", "faults", "stop_time", "step", "keep", "branch"}
 
 
 def load_campaign(path: str | Path) -> Campaign:
@@ -96,10 +128,9 @@ def load_campaign(path: str | Path) -> Campaign:
         raise InputError(f"The campaign file '{path}' cannot be read ({e.strerror}).") from e
     except tomllib.TOMLDecodeError as e:
         raise InputError(f"The campaign file '{path}' is not valid TOML: {e}.") from e
-    known = {"system", "seeds", "parameters", "sampling", "faults", "stop_time", "step", "keep"}
     for k in data:
-        if k not in known:
-            raise _err(path, k, f"unknown key; the keys are {', '.join(sorted(known))}")
+        if k not in KEYS:
+            raise _err(path, k, f"unknown key; the keys are {', '.join(sorted(KEYS))}")
     if "system" not in data:
         raise _err(path, "system", "missing: name the .ssp (or folder, .fmu) to run")
 
@@ -112,15 +143,7 @@ def load_campaign(path: str | Path) -> Campaign:
     system = resolve(str(data["system"]))
     if not system.exists():
         raise _err(path, "system", f"'{data['system']}' does not exist (looked beside the file, in the cwd)")
-    seeds_raw = data.get("seeds", [1])
-    if isinstance(seeds_raw, int) and not isinstance(seeds_raw, bool):
-        if seeds_raw < 1:
-            raise _err(path, "seeds", "a count must be at least 1")
-        seeds = list(range(1, seeds_raw + 1))
-    elif isinstance(seeds_raw, list) and all(isinstance(s, int) for s in seeds_raw) and seeds_raw:
-        seeds = list(seeds_raw)
-    else:
-        raise _err(path, "seeds", "give a list of integers or a count")
+    seeds = _seeds(path, data.get("seeds", [1]))
     sampling = data.get("sampling", {})
     method = sampling.get("method", "grid")
     if method not in METHODS:
@@ -132,70 +155,138 @@ def load_campaign(path: str | Path) -> Campaign:
     if keep not in ("none", "failed", "all"):
         raise _err(path, "keep", f"'{keep}': use none, failed or all")
     structure = load_system(system)
-    factors = []
-    for name, spec in data.get("parameters", {}).items():
-        key = f"parameters.{name}"
-        if structure.ssd is None:  # one FMU: its variables may be named without the component
-            only = next(iter(structure.components))
-            if not name.startswith(only + "."):
-                name = f"{only}.{name}"
-        try:
-            port = structure.port(name)
-        except CosimError as e:
-            raise _err(path, key, f"no such variable in '{system.name}': {e}") from None
-        v = port.variable
-        if v.causality not in ("parameter", "input"):
-            raise _err(path, key, f"'{name}' has causality {v.causality}: only parameters and inputs vary")
-        lo = getattr(v, "min", None)
-        hi = getattr(v, "max", None)
-
-        def check(x: float, what: str, key: str = key, lo: Any = lo, hi: Any = hi) -> None:
-            if (lo is not None and x < lo) or (hi is not None and x > hi):
-                raise _err(path, key, f"{what} {x!r} is outside the variable's declared range [{lo}, {hi}]")
-
-        if isinstance(spec, list):
-            if not spec:
-                raise _err(path, key, "an empty list of levels")
-            for x in spec:
-                if isinstance(x, int | float) and not isinstance(x, bool):
-                    check(float(x), "the level")
-            factors.append(Factor(name, levels=tuple(spec)))
-        elif isinstance(spec, dict):
-            dist = spec.get("distribution")
-            if dist not in DISTRIBUTIONS:
-                raise _err(path, key, f"unknown distribution {dist!r}; use {', '.join(DISTRIBUTIONS)}")
-            try:
-                args = tuple(float(spec[a]) for a in DISTRIBUTIONS[dist])
-            except KeyError as e:
-                need = ", ".join(DISTRIBUTIONS[dist])
-                raise _err(path, key, f"the {dist} distribution needs {need}") from e
-            if dist in ("uniform", "loguniform"):
-                if not args[0] < args[1]:
-                    raise _err(path, key, "low must be below high")
-                check(args[0], "low")
-                check(args[1], "high")
-            elif args[1] <= 0:
-                raise _err(path, key, "std must be positive")
-            factors.append(Factor(name, distribution=dist, args=args))
-        else:
-            raise _err(path, key, "give a list of levels or a table with a distribution")
-    faults = [resolve(f) for f in data.get("faults", {}).get("files", [])]
-    for f, raw in zip(faults, data.get("faults", {}).get("files", []), strict=True):
-        if not f.exists():
-            raise _err(path, "faults.files", f"'{raw}' does not exist")
+    at, start = _branch(path, data.get("branch"), resolve, structure)
+    factors = [_factor(path, name, spec, structure) for name, spec in data.get("parameters", {}).items()]
+    if start is not None:
+        fixed = [f.name for f in factors if not f.at_branch]
+        if fixed:
+            raise _err(path, "branch.from", f"the cases start from a checkpoint, so they cannot vary "
+                       f"{', '.join(fixed)}: fixed parameters act from the start (use [branch] at, which "
+                       "runs a trunk per setting of them)")  # fmt: skip
+    faults = _faults(path, data.get("faults", {}).get("files", []), resolve)
+    before = _faults_before(path, faults, at, start)
     c = Campaign(
-        path,
-        system,
-        seeds,
-        factors,
-        method,
-        samples,
-        int(sampling.get("seed", 0)),
-        faults,
-        data.get("stop_time"),
-        data.get("step"),
-        keep,
-    )
+        path, system, seeds, factors, method, samples, int(sampling.get("seed", 0)), faults,
+        data.get("stop_time"), data.get("step"), keep, at, start, before,
+    )  # fmt: skip
     if method == "sobol" and not c.sampled:
         raise _err(path, "sampling.method", "sobol needs at least one parameter with a distribution")
     return c
+
+
+def _seeds(path: Path, raw: Any) -> list[int]:
+    if isinstance(raw, int) and not isinstance(raw, bool):
+        if raw < 1:
+            raise _err(path, "seeds", "a count must be at least 1")
+        return list(range(1, raw + 1))
+    if isinstance(raw, list) and raw and all(isinstance(s, int) for s in raw):
+        return list(raw)
+    raise _err(path, "seeds", "give a list of integers or a count")
+
+
+def _factor(path: Path, name: str, spec: Any, structure: Any) -> Factor:
+    """Check one ``[parameters]`` entry against the system; return its factor."""
+    key = f"parameters.{name}"
+    if structure.ssd is None:  # one FMU: its variables may be named without the component
+        only = next(iter(structure.components))
+        if not name.startswith(only + "."):
+            name = f"{only}.{name}"
+    try:
+        port = structure.port(name)
+    except CosimError as e:
+        raise _err(path, key, f"no such variable in '{structure.shown.name}': {e}") from None
+    v = port.variable
+    if v.causality not in ("parameter", "input"):
+        raise _err(path, key, f"'{name}' has causality {v.causality}: only parameters and inputs vary")
+    at_branch = not (v.causality == "parameter" and v.variability in ("fixed", "constant"))
+    lo, hi = getattr(v, "min", None), getattr(v, "max", None)
+
+    def check(x: float, what: str) -> None:
+        if (lo is not None and x < lo) or (hi is not None and x > hi):
+            raise _err(path, key, f"{what} {x!r} is outside the variable's declared range [{lo}, {hi}]")
+
+    if isinstance(spec, list):
+        if not spec:
+            raise _err(path, key, "an empty list of levels")
+        for x in spec:
+            if isinstance(x, int | float) and not isinstance(x, bool):
+                check(float(x), "the level")
+        return Factor(name, levels=tuple(spec), at_branch=at_branch)
+    if not isinstance(spec, dict):
+        raise _err(path, key, "give a list of levels or a table with a distribution")
+    dist = spec.get("distribution")
+    if dist not in DISTRIBUTIONS:
+        raise _err(path, key, f"unknown distribution {dist!r}; use {', '.join(DISTRIBUTIONS)}")
+    try:
+        args = tuple(float(spec[a]) for a in DISTRIBUTIONS[dist])
+    except KeyError as e:
+        raise _err(path, key, f"the {dist} distribution needs {', '.join(DISTRIBUTIONS[dist])}") from e
+    if dist in ("uniform", "loguniform"):
+        if not args[0] < args[1]:
+            raise _err(path, key, "low must be below high")
+        check(args[0], "low")
+        check(args[1], "high")
+    elif args[1] <= 0:
+        raise _err(path, key, "std must be positive")
+    return Factor(name, distribution=dist, args=args, at_branch=at_branch)
+
+
+def _faults(path: Path, raw: list[Any], resolve: Any) -> list[Path | None]:
+    """Return the fault files; ``"none"`` stands for the cases without faults."""
+    out: list[Path | None] = []
+    for f in raw:
+        if str(f).lower() == "none":
+            out.append(None)
+            continue
+        p = resolve(str(f))
+        if not p.exists():
+            raise _err(path, "faults.files", f"'{f}' does not exist")
+        out.append(p)
+    return out
+
+
+def _faults_before(
+    path: Path, faults: list[Path | None], at: float | None, start: Path | None
+) -> frozenset[str]:
+    """Return the fault files with an event timed before the branch (refused with ``from``)."""
+    if at is None and start is None:
+        return frozenset()
+    from ..checkpoint import read_checkpoint
+    from ..faults import load_faults
+
+    t = at if at is not None else read_checkpoint(start).time  # type: ignore[arg-type]
+    early = set()
+    for f in faults:
+        if f is None:
+            continue
+        sc = load_faults(f)
+        if any(e.time is not None and e.time < t for e in sc.events):
+            if start is not None:
+                why = f"'{f.name}' has an event before the checkpoint's time ({t:g} s), where the cases start"
+                raise _err(path, "faults.files", f"{why} (use [branch] at: the trunks run it)")
+            early.add(str(f))
+    return frozenset(early)
+
+
+def _branch(path: Path, raw: Any, resolve: Any, structure: Any) -> tuple[float | None, Path | None]:
+    """Read ``[branch]``: ``at`` (a time) or ``from`` (a checkpoint of this system)."""
+    if raw is None:
+        return None, None
+    if not isinstance(raw, dict) or set(raw) - {"at", "from"} or len(raw) != 1:
+        raise _err(path, "branch", "give exactly one of at = TIME (s) and from = \"FILE.checkpoint\"")
+    if "at" in raw:
+        at = raw["at"]
+        if not isinstance(at, int | float) or isinstance(at, bool) or not math.isfinite(at) or at <= 0:
+            raise _err(path, "branch.at", f"{at!r} is not a positive time in seconds")
+        return float(at), None
+    from ..checkpoint import incompatibilities, read_checkpoint
+
+    cp_path = resolve(str(raw["from"]))
+    try:
+        cp = read_checkpoint(cp_path)
+    except CosimError as e:
+        raise _err(path, "branch.from", str(e)) from None
+    bad = incompatibilities(cp, structure)
+    if bad:
+        raise _err(path, "branch.from", f"'{cp_path}' is not a checkpoint of this system: {'; '.join(bad)}")
+    return None, cp_path
