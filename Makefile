@@ -5,7 +5,7 @@ PY      = $(VENV)/bin/python
 COSIM   = $(VENV)/bin/cosim
 STAMP   = $(VENV)/.installed
 
-.PHONY: all venv fmus check test lint demo bench robustness campaign hil clean
+.PHONY: all venv fmus check test lint demo bench robustness campaign campaign-seabed hil clean
 
 all: fmus
 
@@ -50,6 +50,7 @@ bench: fmus
 	$(PY) tools/bench/mission.py
 	$(PY) tools/bench/foxglove.py
 	$(PY) tools/bench/campaign.py
+	$(PY) tools/bench/checkpoint.py
 
 # The grasp scenario in real time with the thrusters on the emulated board (UDP), ~3 min.
 hil: fmus
@@ -64,6 +65,12 @@ robustness: fmus
 campaign: fmus
 	$(PY) -m cosim campaign scenarios/campaigns/recovery_conditions.toml \
 		--out runs/campaigns/recovery_conditions --resume
+
+# the seabed phase of the recovery, branched from each seed's descent (48 cases from 2 trunks,
+# about 5 minutes on 2 cores); --resume goes on where a stopped run stopped
+campaign-seabed: fmus
+	$(PY) -m cosim campaign scenarios/campaigns/recovery_seabed.toml \
+		--out runs/campaigns/recovery_seabed --resume
 
 clean:
 	rm -rf build runs scenarios/*.ssp .pytest_cache .mypy_cache .ruff_cache

@@ -281,34 +281,38 @@ class Camera:
         view, _, _ = self._view(pose)
         return self._tiny(p.width, p.height, view, self._proj)
 
-    def _render_tiled(self, pose: NDArray[np.float64]) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-        """Render the same frame, TinyRenderer drawing only the tile the starfish can cover.
+    def _seabed(
+        self, eye: NDArray[np.float64], down_row: NDArray[np.float32], sl: tuple[slice, slice]
+    ) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        """Return the bare seabed on the pixels ``sl``: albedo and distance along the axis, in closed form.
 
-        The rest of the view is the flat, uniform seabed, whose albedo and distance are
-        exact in closed form (the ray meets the plane z = seafloor_depth); the tile comes
-        from TinyRenderer through an off-axis frustum of the same camera. ``in_view`` tells
-        afterwards whether the starfish's tile was in the frame.
+        A ray meets the plane z = seafloor_depth; a ray that does not within the far plane
+        sees nothing (black).
         """
-        self.in_view = True
         p = self.params
-        view, eye, r = self._view(pose)
-        down = self._rays_body @ r[2, :].astype(np.float32)  # world-down component of each ray
+        down = self._rays_body[sl] @ down_row  # world-down component of each ray
         with np.errstate(divide="ignore"):
             z = np.where(down > 1e-6, (p.seafloor_depth - eye[2]) / down, p.far).astype(np.float32)
         z = np.minimum(z, np.float32(p.far))
-        albedo = np.broadcast_to(self._seabed_albedo, (p.height, p.width, 3)).copy()
+        albedo = np.broadcast_to(self._seabed_albedo, (*z.shape, 3)).copy()
         albedo[z >= p.far] = 0.0
-        # the starfish's bounding sphere in the image
+        return albedo, z
+
+    def _starfish_tile(
+        self, view: list[float], eye: NDArray[np.float64], r: NDArray[np.float64]
+    ) -> tuple[int, int, int, int] | str | None:
+        """Return where the starfish can be in the frame.
+
+        Its tile (v0, v1, u0, u1), None (out of the frame), or ``"near"`` (it crosses the
+        near plane: the whole frame is rendered).
+        """
+        p = self.params
         centre = np.array(pb.getBasePositionAndOrientation(self.target, physicsClientId=self.cid)[0])
         rel = r.T @ (centre - eye)  # body frame: x forward, y starboard, z along the axis
         depth_c = rel[2]
         radius = 1.1 * p.target_radius + p.target_thickness
-        self._tile = (0, p.height, 0, p.width)
         if depth_c - radius <= p.near:
-            if depth_c + radius <= p.near:  # behind the camera
-                self.in_view = False
-                return albedo, z
-            return self.render_albedo(pose)
+            return None if depth_c + radius <= p.near else "near"  # behind the camera, or too close
         f = p.focal_px
         u = f * rel[1] / depth_c + p.width / 2
         v = -f * rel[0] / depth_c + p.height / 2
@@ -316,10 +320,16 @@ class Camera:
         u0, u1 = max(0, int(u - rad)), min(p.width, int(u + rad) + 1)
         v0, v1 = max(0, int(v - rad)), min(p.height, int(v + rad) + 1)
         if u0 >= u1 or v0 >= v1:
-            self.in_view = False
-            return albedo, z
-        self._tile = (v0, v1, u0, u1)
-        n, fa = p.near, p.far
+            return None
+        return (v0, v1, u0, u1)
+
+    def _tile_albedo(
+        self, view: list[float], tile: tuple[int, int, int, int]
+    ) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        """Return TinyRenderer's albedo and distance on the tile (an off-axis frustum of this camera)."""
+        p = self.params
+        v0, v1, u0, u1 = tile
+        f, n, fa = p.focal_px, p.near, p.far
         left, right = (u0 - p.width / 2) / f * n, (u1 - p.width / 2) / f * n
         top, bottom = (p.height / 2 - v0) / f * n, (p.height / 2 - v1) / f * n
         proj = [
@@ -340,10 +350,73 @@ class Camera:
             -2 * fa * n / (fa - n),
             0,
         ]
-        tile, tile_z = self._tiny(u1 - u0, v1 - v0, view, proj)
-        albedo[v0:v1, u0:u1] = tile
-        z[v0:v1, u0:u1] = tile_z
+        return self._tiny(u1 - u0, v1 - v0, view, proj)
+
+    def _render_tiled(self, pose: NDArray[np.float64]) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        """Render the same frame, TinyRenderer drawing only the tile the starfish can cover.
+
+        The rest of the view is the flat, uniform seabed, whose albedo and distance are
+        exact in closed form (the ray meets the plane z = seafloor_depth); the tile comes
+        from TinyRenderer through an off-axis frustum of the same camera. ``in_view`` tells
+        afterwards whether the starfish's tile was in the frame.
+        """
+        p = self.params
+        view, eye, r = self._view(pose)
+        full = (slice(None), slice(None))
+        albedo, z = self._seabed(eye, r[2, :].astype(np.float32), full)
+        tile = self._starfish_tile(view, eye, r)
+        self.in_view = tile is not None
+        self._tile = (0, p.height, 0, p.width)
+        if tile == "near":
+            return self.render_albedo(pose)
+        if tile is None or isinstance(tile, str):
+            return albedo, z
+        self._tile = tile
+        v0, v1, u0, u1 = tile
+        albedo[v0:v1, u0:u1], z[v0:v1, u0:u1] = self._tile_albedo(view, tile)
         return albedo, z
+
+    def _render_part(self, pose: NDArray[np.float64]) -> FramePart | None:
+        """Form only what the detector and the exposure meter read (no frame is saved).
+
+        The meter's pixels (every fourth row and column) set the gain; if the starfish is in
+        view, its tile (2 px more each side, the detector's filter support) is formed at full
+        resolution. None: the frame is bare seabed, in which the detector finds nothing. The
+        pixels are those of the whole frame (:meth:`_render_tiled`), formed where read.
+        """
+        p = self.params
+        view, eye, r = self._view(pose)
+        tile = self._starfish_tile(view, eye, r)
+        meter = (slice(None, None, 4), slice(None, None, 4))
+        down_row = r[2, :].astype(np.float32)
+        if tile == "near":  # the starfish across the near plane: the whole frame, as rendered
+            albedo, z = self.render_albedo(pose)
+            self.in_view, self._tile = True, (0, p.height, 0, p.width)
+            metered = self._sensor(albedo[meter], z[meter], meter)
+        else:
+            m_albedo, m_z = self._seabed(eye, down_row, meter)
+            self.in_view = isinstance(tile, tuple)
+            if isinstance(tile, tuple):  # the starfish's tile, in the meter's pixels it covers
+                self._tile = tile
+                v0, v1, u0, u1 = tile
+                t_albedo, t_z = self._tile_albedo(view, tile)
+                rows, cols = slice(-(-v0 // 4), -(-v1 // 4)), slice(-(-u0 // 4), -(-u1 // 4))
+                m_albedo[rows, cols] = t_albedo[(-v0) % 4 :: 4, (-u0) % 4 :: 4]
+                m_z[rows, cols] = t_z[(-v0) % 4 :: 4, (-u0) % 4 :: 4]
+            metered = self._sensor(m_albedo, m_z, meter)
+        self._expose(metered)
+        if not self.in_view:
+            return None
+        v0, v1, u0, u1 = self._tile
+        w0, w1, x0, x1 = max(0, v0 - 2), min(p.height, v1 + 2), max(0, u0 - 2), min(p.width, u1 + 2)
+        sl = (slice(w0, w1), slice(x0, x1))
+        if tile == "near":
+            a, zz = albedo[sl], z[sl]
+        else:
+            a, zz = self._seabed(eye, down_row, sl)
+            a[v0 - w0 : v1 - w0, u0 - x0 : u1 - x0] = t_albedo
+            zz[v0 - w0 : v1 - w0, u0 - x0 : u1 - x0] = t_z
+        return FramePart(self._quantize(self._sensor(a, zz, sl)), (w0, x0), self._quantize(metered))
 
     def _sensor(
         self, albedo: NDArray[np.float32], z: NDArray[np.float32], sl: tuple[slice, slice]
@@ -374,20 +447,9 @@ class Camera:
         full frame, the image is not made and None is returned.
         """
         p = self.params
-        albedo, z = self.render_albedo(pose) if not p.tile_rendering else self._render_tiled(pose)
         if not need_image and p.tile_rendering:
-            meter = (slice(None, None, 4), slice(None, None, 4))
-            metered = self._sensor(albedo[meter], z[meter], meter)
-            self._expose(metered)
-            if not self.in_view:
-                return None
-            # the starfish's tile (2 px more each side, the detector's filter support) at
-            # full resolution; the rest of the frame is the bare seabed of the meter's pixels
-            v0, v1, u0, u1 = self._tile
-            v0, v1, u0, u1 = max(0, v0 - 2), min(p.height, v1 + 2), max(0, u0 - 2), min(p.width, u1 + 2)
-            tile = (slice(v0, v1), slice(u0, u1))
-            return FramePart(self._quantize(self._sensor(albedo[tile], z[tile], tile)), (v0, u0),
-                             self._quantize(metered))  # fmt: skip
+            return self._render_part(pose)
+        albedo, z = self.render_albedo(pose) if not p.tile_rendering else self._render_tiled(pose)
         full = (slice(None), slice(None))
         sensor = self._sensor(albedo, z, full)
         self._expose(sensor[::4, ::4])
