@@ -51,6 +51,7 @@ bench: fmus
 	$(PY) tools/bench/foxglove.py
 	$(PY) tools/bench/campaign.py
 	$(PY) tools/bench/checkpoint.py
+	$(PY) tools/bench/algorithms.py
 
 # The grasp scenario in real time with the thrusters on the emulated board (UDP), ~3 min.
 hil: fmus

@@ -22,9 +22,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import FmiError, SignalError, SimulationError
+from .errors import SignalError, SimulationError
 from .fmi import IoGroup, Slave, StepOutcome, Variable
 from .graph import feedthrough_loops, step_order, strongly_connected
+from .kernel import HookSlave, LoopSlave, NativeStepper
+from .loops import LoopGroup, LoopSettings, LoopSolver, find_loops, solve_initial
 from .signals import DTYPE as _DTYPE
 from .signals import SignalTable, element_names, element_ports, n_elements
 from .system import Port, ResolvedConnection, SystemStructure
@@ -142,6 +144,7 @@ class FixedStepAlgorithm:
         decimations: dict[str, int],
         algorithm: str = "gauss-seidel",
         spare: int = 0,
+        loops: LoopSettings | None = None,
     ) -> None:
         if algorithm not in ("gauss-seidel", "jacobi"):
             raise SimulationError(f"Unknown algorithm '{algorithm}'; use gauss-seidel or jacobi.")
@@ -183,6 +186,12 @@ class FixedStepAlgorithm:
         self.where: Any = None
         self.where_address: int | None = None
         self._outputs_map = self._system_output_map()
+        self.loop_settings = loops or LoopSettings()
+        self.loop_settings.check()
+        #: the system's algebraic loops (:mod:`cosim.loops`): solved at every step, or broken
+        self.loops = find_loops(structure, self.order)
+        self._loop_solvers: list[LoopSolver] = []
+        self._folded = False
 
     # -- planning --------------------------------------------------------------------------
 
@@ -320,7 +329,7 @@ class FixedStepAlgorithm:
         if self._native is not None:
             raise SimulationError("hooks must be added before the first step")
         base = self._by_name[component]
-        hook = ComponentPlan(f"{component}#{where}", _HookSlave(fn, base.slave.model), base.decimation)  # type: ignore[arg-type]
+        hook = ComponentPlan(f"{component}#{where}", HookSlave(fn, base.slave.model), base.decimation)  # type: ignore[arg-type]
         i = self.plans.index(base)
         self.plans.insert(i + 1 if where == "after" else i, hook)
         self._by_name[hook.name] = hook
@@ -329,9 +338,8 @@ class FixedStepAlgorithm:
 
     def splice_input(self, port: Port) -> tuple[str, int]:
         """Feed input ``port`` from a slot of its own (which a fault then writes); return it."""
-        for p in self.plans:
-            if p.name != port.component:
-                continue
+        p = self._by_name.get(port.component)
+        if p is not None:  # (a loop's member is no longer in the step order, but has its plan)
             for g in p.inputs + p.init_inputs:
                 vrs = list(g.io.vrs)
                 if port.variable.value_reference not in vrs or g.io.fmi_type != port.variable.type:
@@ -374,24 +382,24 @@ class FixedStepAlgorithm:
     # -- initialization --------------------------------------------------------------------
 
     def propagate_initial_values(self, max_iterations: int = 100) -> None:
-        """In initialization mode: push outputs along connections until nothing changes."""
+        """In initialization mode: push outputs along connections until nothing changes.
+
+        The algebraic loops are solved first (unless they are to be broken by a delay), so
+        that the sweeps start from their solution; then sweeps run until no value changes
+        (or, in a system with loops, until none changes by more than the loops' tolerance).
+        """
         self.update_system_outputs()
         for p in self.plans:
             for o in p.outputs:
                 o.store()
+        solving = self.loops if self.loop_settings.mode == "solve" else []
+        if solving:
+            solve_initial(solving, self._torn_slots(solving), self._sweep, self.loop_settings)
+        tol = self.loop_settings.tolerance if solving else 0.0
         for _ in range(max_iterations):
             before = {st: v.copy() for st, v in self.values.items()}
-            for p in self.plans:
-                for i in p.init_inputs:
-                    i.load()
-                for i in p.inputs:
-                    i.load()
-                for f in p.overrides:
-                    f(self.grid.t0)
-                for o in p.outputs:
-                    o.store()
-            self.update_system_outputs()
-            if all(np.array_equal(before[st], v, equal_nan=True) for st, v in self.values.items()):
+            self._sweep()
+            if all(_close(before[st], v, tol) for st, v in self.values.items()):
                 return
         loops = self.algebraic_loops()
         where = "; ".join(" -> ".join(loop) for loop in loops) or "unknown"
@@ -401,6 +409,28 @@ class FixedStepAlgorithm:
             "loop with a component that has no direct feed-through, or declare the FMU's "
             "output dependencies."
         )
+
+    def _sweep(self) -> None:
+        """Set every component's inputs and read its outputs once, in step order (initialization)."""
+        for p in self.plans:
+            for i in p.init_inputs:
+                i.load()
+            for i in p.inputs:
+                i.load()
+            for f in p.overrides:
+                f(self.grid.t0)
+            for o in p.outputs:
+                o.store()
+        self.update_system_outputs()
+
+    def _torn_slots(self, groups: list[LoopGroup]) -> list[tuple[NDArray[Any], int]]:
+        """Where the unknowns of these loops live: (signal vector, slot) of each torn source."""
+        out = []
+        for grp in groups:
+            for src in grp.torn_sources:
+                st, slot = self.table.slots[src]
+                out.append((self._base[st], slot))
+        return out
 
     def algebraic_loops(self) -> list[list[str]]:
         """Return the cycles through direct feed-through, as lists of port names."""
@@ -415,11 +445,59 @@ class FixedStepAlgorithm:
         return feedthrough_loops(edges)
 
     def refresh_outputs(self) -> None:
-        """Read every component's outputs (after initialization)."""
+        """Read every component's outputs (after initialization); then fold the loops to solve."""
         for p in self.plans:
             for o in p.outputs:
                 o.store()
         self.update_system_outputs()
+        self._fold_loops()
+
+    # -- algebraic loops -------------------------------------------------------------------
+
+    def _why_not_solved(self, grp: LoopGroup) -> str | None:
+        """Return why a loop is broken by a delay rather than solved (None: it is solved)."""
+        if self.loop_settings.mode == "delay":
+            return "--algebraic-loops delay"
+        plans = [self._by_name[n] for n in grp.components]
+        cannot = [p.name for p in plans if p.slave.major < 2 or not p.slave.model.can_get_set_state]
+        if cannot:
+            return (f"{', '.join(cannot)} cannot restore its state (canGetAndSetFMUstate), which "
+                    "iterating a step needs")  # fmt: skip
+        if len({p.decimation for p in plans}) > 1:
+            return "its components step at different rates"
+        if any(self.table.slots[src][0] != "Real" for src in grp.torn_sources):
+            return "it passes Integer or Boolean values"
+        return None
+
+    def _fold_loops(self) -> None:
+        """Put each loop to solve in the step order as one plan that solves it (once, before stepping)."""
+        if self._folded:
+            return
+        self._folded = True
+        for grp in self.loops:
+            grp.broken = self._why_not_solved(grp)
+            if grp.broken is not None:
+                log.warning("the algebraic loop %s is broken by a one-step delay: %s", grp.name, grp.broken)
+                continue
+            members = [self._by_name[n] for n in grp.components]
+            names = set(grp.components)
+            # each member with the fault hooks beside it, in the step order
+            inner = [p for p in self.plans if p.name.split("#")[0] in names]
+            solver = LoopSolver(grp, inner, self._torn_slots([grp]), self.loop_settings)
+            self._loop_solvers.append(solver)
+            if not grp.init_outputs:
+                solver.at_start(self.grid.t0, self.grid.h0 * 1e-9)
+            slave = LoopSlave(solver, members[0].slave.model)
+            plan = ComponentPlan(f"loop:{grp.components[0]}", slave, members[0].decimation)  # type: ignore[arg-type]
+            plan.done = members[0].done
+            first = self.plans.index(inner[0])
+            self.plans = [p for p in self.plans if p not in inner]
+            self.plans.insert(first, plan)
+            self._by_name[plan.name] = plan
+        if self._loop_solvers:
+            self.update_system_outputs()
+        self._index = {p.name: i for i, p in enumerate(self.plans)}
+        self._schedule_cache.clear()
 
     # -- stepping --------------------------------------------------------------------------
 
@@ -581,47 +659,6 @@ class FixedStepAlgorithm:
             raise SignalError(comp, var, float(r[slot]), time)
 
 
-_HOOK = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
-
-
-class _HookSlave:
-    """A step that is a Python function: what the kernel calls for :meth:`FixedStepAlgorithm.add_hook`."""
-
-    native_capable = True
-    major = 2
-
-    def __init__(self, fn: Callable[[float], None], model: Any) -> None:
-        self.fn = fn
-        self.model = model
-        self.name = "hook"
-        self._c = ctypes.c_void_p(0)
-
-        def call(_c: Any, t: float, h: float, _n: int) -> int:
-            try:
-                fn(t + h)
-            except Exception:  # a fault must not crash the kernel: report it, stop the run
-                log.exception("a fault hook failed at t = %g s", t)
-                return 3
-            return 0
-
-        self._cb = _HOOK(call)
-        self._do_step = self._cb
-
-    def do_step(self, t: float, h: float) -> StepOutcome:
-        """Run the hook (the Python stepping path) with the time the step ends at."""
-        self.fn(t + h)
-        return StepOutcome.COMPLETE
-
-    def _check(self, function: str, status: int) -> None:
-        raise SimulationError(f"a fault hook failed in {function} (status {status}); see the log above")
-
-    def _fname(self, what: str) -> str:
-        return "hook"
-
-    def _terminated(self) -> bool:
-        return False
-
-
 def component_edges(structure: SystemStructure) -> dict[str, set[str]]:
     """Component -> the components its outputs feed (system connectors left out)."""
     edges: dict[str, set[str]] = {n: set() for n in structure.components}
@@ -656,125 +693,10 @@ def feedthrough_components(structure: SystemStructure) -> set[str]:
     return out
 
 
-class NativeStepper:
-    """Drives :func:`cosim_tick` of the native kernel over the plans of an algorithm."""
-
-    _SIG = {"Real": 0, "Integer": 1, "Boolean": 2}
-
-    def __init__(self, alg: FixedStepAlgorithm, kernel: Any) -> None:
-        from .native import Group, Result, SlaveEntry
-
-        self.alg = alg
-        self.kernel = kernel
-        self._keep: list[Any] = []
-        n = len(alg.plans)
-        self.entries = (SlaveEntry * n)()
-        for i, p in enumerate(alg.plans):
-            ins = (Group * max(len(p.inputs), 1))()
-            outs = (Group * max(len(p.outputs), 1))()
-            for j, g in enumerate(p.inputs):
-                self._fill(ins[j], g.io, g.io._set, g.sig, g.src, g.a, g.b, g.identity)
-                # the group's buffer is the FMU's last-set values (the Python path writes it too)
-                ins[j].cache, ins[j].primed = 1, 0
-            for j, o in enumerate(p.outputs):
-                idx = np.arange(o.start, o.stop, dtype=np.int64)
-                self._fill(outs[j], o.io, o.io._get, o.sig, idx, None, None, True)
-            e = self.entries[i]
-            e.comp = p.slave._c.value
-            e.do_step = ctypes.cast(p.slave._do_step, ctypes.c_void_p).value
-            e.abi = 3 if p.slave.major == 3 else 2
-            e.decimation = p.decimation
-            e.n_in, e.inp, e.n_out, e.out = len(p.inputs), ins, len(p.outputs), outs
-            self._keep += [ins, outs]
-        self.result = Result()
-        self.vectors = [ctypes.c_void_p(alg._base[st].ctypes.data) for st in ("Real", "Integer", "Boolean")]
-        self.jacobi = 1 if alg.algorithm == "jacobi" else 0
-
-    def _fill(self, g: Any, io: IoGroup, fn: Any, sig: str, idx: Any, a: Any, b: Any, identity: bool) -> None:
-        g.fn = ctypes.cast(fn, ctypes.c_void_p).value
-        g.elem = _elem_code(io)
-        g.sig = self._SIG[sig]
-        g.n = io.n_values
-        g.nvr = len(io.vrs)
-        g.vr = ctypes.addressof(io.vrs)
-        g.buf = ctypes.addressof(io.buffer)
-        idx = np.ascontiguousarray(idx, dtype=np.int64)
-        g.idx = idx.ctypes.data
-        self._keep.append(idx)
-        if not identity:
-            a = np.ascontiguousarray(a, dtype=np.float64)
-            b = np.ascontiguousarray(b, dtype=np.float64)
-            g.a, g.b = a.ctypes.data, b.ctypes.data
-            self._keep += [a, b]
-        g.identity = 1 if identity else 0
-
-    @classmethod
-    def build(cls, alg: FixedStepAlgorithm) -> NativeStepper | None:
-        """Return a stepper, or None when the kernel is unavailable or cannot run this system."""
-        from .native import load_kernel
-
-        if any(p.overrides for p in alg.plans) or not all(p.slave.native_capable for p in alg.plans):
-            return None
-        for p in alg.plans:
-            for io in [g.io for g in p.inputs] + [o.io for o in p.outputs]:
-                if _elem_code(io) < 0:
-                    return None
-        kernel = load_kernel()
-        return cls(alg, kernel) if kernel is not None else None
-
-    def step(self, tick: int) -> bool:
-        """One base step in C; raise the FMU's error on failure."""
-        alg = self.alg
-        r = self.result
-        ok = self.kernel.cosim_tick(
-            self.entries,
-            len(alg.plans),
-            tick,
-            alg.grid.t0,
-            alg.grid.h0,
-            self.jacobi,
-            *self.vectors,
-            ctypes.byref(r),
-            alg.where_address,
-        )
-        terminated = False
-        if r.terminated:
-            terminated = True
-            alg.terminated_by = alg.plans[r.terminated - 1].name
-        if not ok:
-            p = alg.plans[r.index]
-            slave = p.slave
-            slave.time = alg.grid.time(tick)
-            if r.what == 1:
-                name = slave._fname("DoStep")
-                if r.status == 2 and slave.major < 3 and slave._terminated():
-                    alg.terminated_by = p.name
-                    return True
-            else:
-                io = p.inputs[r.group].io if r.what == 0 else p.outputs[r.group].io
-                name = io._sname if r.what == 0 else io._gname
-            slave._check(name, r.status)
-        return terminated
-
-
-def _elem_code(io: IoGroup) -> int:
-    """Return the kernel's element type code of an IoGroup's buffer, or -1 if unsupported."""
-    from . import native
-
-    ct = type(io.buffer)._type_
-    if io.fmi_type == "Boolean":
-        return {
-            ctypes.c_int: native.E_BOOL_I32,
-            ctypes.c_bool: native.E_BOOL_U8,
-            ctypes.c_int8: native.E_BOOL_I8,
-        }.get(ct, -1)
-    if ct is ctypes.c_double:
-        return native.E_F64
-    if ct in (ctypes.c_int, ctypes.c_int32) and io.fmi_type in ("Integer", "Enumeration", "Int32"):
-        return native.E_I32
-    if ct is ctypes.c_int64 and io.fmi_type in ("Int64", "Enumeration"):
-        return native.E_I64
-    return -1
-
-
-_ = FmiError
+def _close(a: NDArray[Any], b: NDArray[Any], tol: float) -> bool:
+    """Whether two signal vectors agree: bit for bit, or (tol > 0) within tol relative."""
+    if np.array_equal(a, b, equal_nan=True):
+        return True
+    if tol <= 0 or a.dtype.kind != "f":
+        return False
+    return bool(np.all(np.abs(a - b) <= tol * (1.0 + np.abs(b))))

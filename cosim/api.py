@@ -16,6 +16,7 @@ from typing import Any
 from numpy.typing import NDArray
 
 from .checkpoint import Checkpoint
+from .coupling import Coupling
 from .execution import Execution, Observer, RunOptions, RunResult
 from .observers import CsvRecorder, McapRecorder, MemoryRecorder
 from .system import SystemStructure, load_system
@@ -71,6 +72,7 @@ def simulate(
     checkpoint_at: Sequence[float] = (),
     checkpoint_dir: str | Path | None = None,
     start_from: str | Path | Checkpoint | None = None,
+    coupling: Coupling | None = None,
 ) -> SimulationResult:
     """Run ``system`` and return its recorded values.
 
@@ -83,7 +85,8 @@ def simulate(
     params
         ``{"comp.var": value}``, applied after the SSD's parameter bindings.
     algorithm
-        ``"gauss-seidel"`` or ``"jacobi"``.
+        ``"gauss-seidel"``, ``"jacobi"`` or ``"adaptive"`` (error-controlled steps,
+        :mod:`cosim.adaptive`).
     stop_when
         A Boolean output ``comp.var`` that ends the run when true.
     seed
@@ -111,6 +114,9 @@ def simulate(
         Go on from a checkpoint (its file, or :func:`cosim.checkpoint.read_checkpoint`'s result):
         the system must be the checkpoint's; ``params`` may change its tunable parameters and
         inputs, ``seed`` the noise, ``faults`` add faults. The values recorded start at its time.
+    coupling
+        Algebraic loops (solved by default), extrapolation and the adaptive master's
+        tolerances (:class:`cosim.coupling.Coupling`).
 
     Raises
     ------
@@ -134,6 +140,7 @@ def simulate(
         checkpoint_dir=None if checkpoint_dir is None else Path(checkpoint_dir),
         start_from=start_from,
         recording=None if output is None else Path(output).resolve(),
+        coupling=coupling or Coupling(),
     )
     mem = MemoryRecorder(record, interval)
     obs: list[Observer] = [mem, *observers]

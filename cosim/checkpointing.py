@@ -118,8 +118,10 @@ class Checkpointing:
             take = getattr(ob, "checkpoint", None)
             if take is not None:
                 observers.setdefault(type(ob).__name__, observer_state(take()))
+        extrapolation = getattr(self, "extrapolation", None)
         master = {
             "manipulators": [m.state() for m in self.manipulators],
+            "extrapolation": extrapolation.state() if extrapolation is not None else None,
             "range_violations": {
                 k: list(v) for k, v in (self.range_monitor.violations if self.range_monitor else {}).items()
             },
@@ -214,6 +216,9 @@ class Checkpointing:
         )
         for m, st in zip(self.manipulators, cp.master["manipulators"], strict=False):
             m.load_state(st, reseed)
+        extrapolation = getattr(self, "extrapolation", None)
+        if extrapolation is not None and cp.master.get("extrapolation"):
+            extrapolation.load_state(cp.master["extrapolation"])
         self._branch(cp, reseed)
 
     def _branch(self, cp: Checkpoint, reseed: int | None) -> None:

@@ -21,16 +21,20 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from .adaptive import AdaptiveStepper
 from .algorithm import FixedStepAlgorithm
 from .checkpoint import Checkpoint, read_checkpoint
 from .checkpointing import Checkpointing, checkpoint_name
+from .coupling import MASTER_PARAMS, Coupling, resolve
 from .errors import CosimError, UsageError
+from .extrapolation import Extrapolation
 from .faults import FaultScenario, Manipulator, load_faults, parse_faults
 from .fmi import Slave
 from .inputs import install_inputs
 from .monitors import RangeMonitor, contract_rate_violations, contracts
 from .signals import Signals, n_elements
 from .ssp.annotations import Contract
+from .stepping import Pacer, Stepping
 from .system import Port, SystemStructure
 from .time import TimeGrid, common_base_step, decimation
 from .values import component_seed, parse_value
@@ -116,6 +120,8 @@ class RunOptions:
     #: the recording this run writes, named in its checkpoints (so that a run that goes on from
     #: one continues it)
     recording: Path | None = None
+    #: algebraic loops, extrapolation and the adaptive master's settings (:mod:`cosim.coupling`)
+    coupling: Coupling = field(default_factory=Coupling)
 
 
 @dataclass
@@ -156,16 +162,7 @@ class Observer(Protocol):
         """Close, once, at the end (also after a failure)."""
 
 
-def _sample_final(ob: Observer, tick: int, time: float) -> None:
-    """Give an observer the state at the stop time when it is not on the grid."""
-    fn = getattr(ob, "sample_final", None)
-    if fn is not None:
-        fn(tick, time)
-    else:
-        ob.sample(tick, time)
-
-
-class Execution(Checkpointing):
+class Execution(Checkpointing, Stepping):
     """One run of a :class:`~cosim.system.SystemStructure`."""
 
     def __init__(
@@ -187,6 +184,7 @@ class Execution(Checkpointing):
         self.manipulators: list[Manipulator] = []
         self.checkpoints_written: list[tuple[float, Path]] = []
         self.start_from: Checkpoint | None = None
+        self.extrapolation: Extrapolation | None = None
         if self.options.start_from is not None:
             cp = self.options.start_from
             self.start_from = cp if isinstance(cp, Checkpoint) else read_checkpoint(cp)
@@ -250,6 +248,13 @@ class Execution(Checkpointing):
             self.decimations[s.system_name] = 1
         self.algorithm_name = o.algorithm or (ssd.master.algorithm if ssd else None) or "gauss-seidel"
         self.stop_when = o.stop_when or (ssd.master.stop_when if ssd else None)
+        self.coupling = resolve(o.coupling, ssd.master.coupling if ssd else None, o.params)
+        self.stepper: AdaptiveStepper | None = None
+        if self.algorithm_name == "adaptive" and (o.checkpoint_at or o.checkpoint_every or o.start_from):
+            raise UsageError(
+                "--algorithm adaptive takes steps of its own choosing; checkpoints (--checkpoint-at, "
+                "--checkpoint-every, --from) are taken on the fixed-step grid: run gauss-seidel or jacobi."
+            )
 
     # -- lifecycle -------------------------------------------------------------------------
 
@@ -376,6 +381,8 @@ class Execution(Checkpointing):
         for key, value in params.items():
             if key in self._tolerance_params:
                 continue
+            if key in MASTER_PARAMS and key.split(".")[0] not in self.structure.components:
+                continue  # the master's loop settings (cosim.coupling)
             port = self.structure.port(key)
             if port.variable.causality not in ("parameter", "input"):
                 raise UsageError(
@@ -423,8 +430,12 @@ class Execution(Checkpointing):
         self._apply(self._assignments())
         self.manipulators = [Manipulator(sc, self._trunk_seed()) for sc in self._fault_scenarios()]
         spare = sum(len(m.scenario.events) for m in self.manipulators)
+        cp = self.coupling
+        if cp.extrapolation or cp.extrapolate:
+            spare += len(self.structure.connections)
+        name = "gauss-seidel" if self.algorithm_name == "adaptive" else self.algorithm_name
         self.algorithm = FixedStepAlgorithm(
-            self.structure, self.slaves, self.grid, self.decimations, self.algorithm_name, spare
+            self.structure, self.slaves, self.grid, self.decimations, name, spare, loops=cp.loops
         )
         for port, value in self._system_values:
             self.algorithm.set_system_value(port, value)
@@ -446,8 +457,9 @@ class Execution(Checkpointing):
             beacon.at("initializing", -1)
             self.algorithm.watch(beacon.where)
         self.algorithm.refresh_outputs()
-        self._stop_slot = self._stop_signal()
         self._contracts = contracts(self.structure)
+        self._couple()
+        self._stop_slot = self._stop_signal()
         self.contract_violations = contract_rate_violations(self._contracts, self.grid, self.decimations)
         if self.options.profile:
             self._install_profiler()
@@ -580,15 +592,21 @@ class Execution(Checkpointing):
             if self.start_from is not None:
                 saved = self.start_from.master.get("range_violations", {})
                 self.range_violations.update({k: (v[0], v[1], int(v[2])) for k, v in saved.items()})
-            pacer = _Pacer(self.options.realtime, self.grid.time(self.tick))
+            pacer = Pacer(self.options.realtime, self.grid.time(self.tick))
             if self.options.beacon is not None:
                 self.options.beacon.at("stepping")
-            n_end = self.grid.ticks(self.stop_time - self.start_time)
-            reason = self._step_loop(n_end, pacer)
-            notes: list[str] = []
-            end_time = self.grid.time(self.tick)
-            if reason is None:
-                reason, end_time = self._last_step(notes)
+            notes = self._loop_notes()
+            if self.stepper is not None:
+                reason = self._adaptive_loop(pacer) or "stop time"
+                end_time = self.stepper.t
+            else:
+                n_end = self.grid.ticks(self.stop_time - self.start_time)
+                early = self._step_loop(n_end, pacer)
+                end_time = self.grid.time(self.tick)
+                if early is None:
+                    reason, end_time = self._last_step(notes)
+                else:
+                    reason = early
             wall = _time.perf_counter() - t_wall
             result = RunResult(True, reason, self.start_time, end_time, self.tick, wall)
             result.notes = notes
@@ -610,64 +628,9 @@ class Execution(Checkpointing):
             self.result = result
 
     def _failed(self, t_wall: float, reason: str, failure: str, error: CosimError | None = None) -> RunResult:
-        t = self.grid.time(self.tick)
+        t = self.stepper.t if self.stepper is not None else self.grid.time(self.tick)
         wall = _time.perf_counter() - t_wall
         return RunResult(False, reason, self.start_time, t, self.tick, wall, failure, error)
-
-    def _step_loop(self, n_end: int, pacer: _Pacer) -> str | None:
-        """Step from :attr:`tick` to ``n_end``; return why it stopped early (None: it did not)."""
-        alg = self.algorithm
-        assert alg is not None
-        stop_vec = alg.values[self._stop_slot[0]] if self._stop_slot else None
-        stop_idx = self._stop_slot[1] if self._stop_slot else 0
-        check = self.options.check_finite
-        progress = self.options.progress
-        observers = self.observers
-        grid = self.grid
-        beacon = self.options.beacon
-        ranges = self.range_monitor
-        every = max(1, n_end // 200)
-        at, rolling = self._checkpoint_ticks(n_end)
-        due = set(at)
-        # near the end, a component whose period would run past the stop time waits for the
-        # last, shorter step; before that the (native) loop runs undisturbed
-        n_safe = max(0, n_end - alg.max_decimation + 1)
-        tick = self.tick
-        try:
-            while tick < n_end:
-                if tick < n_safe:
-                    terminated = alg.step(tick)
-                else:
-                    if tick == n_safe:
-                        alg.sync_done(tick)
-                    terminated = alg.step_near_end(tick, n_end)
-                tick += 1
-                self.tick = tick
-                t = grid.time(tick)
-                if beacon is not None:
-                    beacon.tick = tick
-                    beacon.time = t
-                if check:
-                    alg.check_finite(t)
-                if ranges is not None:
-                    ranges.check(t)
-                if tick in due or (rolling and tick % rolling == 0):  # after the step, before the observers
-                    self._checkpoint_due(t, tick in due, bool(rolling and tick % rolling == 0))
-                for ob in observers:  # a stopping violation leaves the last good sample last
-                    ob.sample(tick, t)
-                if pacer.factor:
-                    pacer.wait(t)
-                if progress is not None and tick % every == 0:
-                    progress(t, self.stop_time)
-                if terminated:
-                    return f"terminated by component '{alg.terminated_by}'"
-                if stop_vec is not None and stop_vec[stop_idx]:
-                    return f"stop-when {self.stop_when}"
-        finally:
-            self.tick = tick
-        if n_safe >= n_end:
-            alg.sync_done(tick)  # the native loop ran to the end: where each step ended
-        return None
 
     def _checkpoint_due(self, t: float, asked: bool, rolling: bool) -> None:
         """Write the checkpoint(s) due at ``t``: one asked for at this time, the rolling one."""
@@ -678,61 +641,3 @@ class Execution(Checkpointing):
             self._write_checkpoint(folder / checkpoint_name(stem, t))
         if rolling:
             self._write_checkpoint(Path(o.checkpoint_file or f"{stem}.checkpoint"))
-
-    def _last_step(self, notes: list[str]) -> tuple[str, float]:
-        """Take every component to the stop time in one shorter step; return (reason, end time)."""
-        alg, grid, tick = self.algorithm, self.grid, self.tick
-        assert alg is not None
-        reason = "stop time"
-        end_time = grid.time(tick)
-        terminated, short = alg.step_final(tick, self.stop_time)
-        if abs(self.stop_time - grid.time(tick)) > 1e-9 * max(1.0, abs(self.stop_time)) and not short:
-            end_time = self.stop_time
-            if self.options.check_finite:
-                alg.check_finite(end_time)
-            for ob in self.observers:
-                _sample_final(ob, tick + 1, end_time)
-        if terminated:
-            reason = f"terminated by component '{alg.terminated_by}'"
-        if short:
-            notes.append(
-                f"the stop time {self.stop_time:g} s is not a multiple of the communication step of "
-                f"{', '.join(short)}, whose FMU cannot take a shorter last step "
-                "(canHandleVariableCommunicationStepSize is false): the run ends at "
-                f"{grid.time(tick):g} s. Choose a step that divides the stop time to reach it."
-            )
-            log.warning("%s", notes[-1])
-        return reason, end_time
-
-
-class _Pacer:
-    """Paces the steps to the wall clock (``--realtime``), counting the steps finished late."""
-
-    def __init__(self, factor: float | None, t0: float) -> None:
-        self.factor = factor
-        self.t0 = t0
-        self.wall0 = _time.perf_counter()
-        self.overruns = 0
-        self.worst = 0.0
-
-    def wait(self, t: float) -> None:
-        """Sleep until the wall clock reaches simulated time ``t`` (or count it late)."""
-        assert self.factor
-        late = _time.perf_counter() - (self.wall0 + (t - self.t0) / self.factor)
-        if late > 0:
-            self.overruns += 1
-            self.worst = max(self.worst, late)
-        else:
-            _time.sleep(-late)
-
-    def report(self, steps: int) -> dict[str, float] | None:
-        """Return the summary's ``realtime`` entry (None without pacing)."""
-        if not self.factor:
-            return None
-        return {
-            "factor": self.factor,
-            "steps": steps,
-            "overruns": self.overruns,
-            "overrun_fraction": self.overruns / steps if steps else 0.0,
-            "worst_lateness_s": self.worst,
-        }

@@ -273,7 +273,7 @@ def _branch(path: Path, raw: Any, resolve: Any, structure: Any) -> tuple[float |
     if raw is None:
         return None, None
     if not isinstance(raw, dict) or set(raw) - {"at", "from"} or len(raw) != 1:
-        raise _err(path, "branch", "give exactly one of at = TIME (s) and from = \"FILE.checkpoint\"")
+        raise _err(path, "branch", 'give exactly one of at = TIME (s) and from = "FILE.checkpoint"')
     if "at" in raw:
         at = raw["at"]
         if not isinstance(at, int | float) or isinstance(at, bool) or not math.isfinite(at) or at <= 0:

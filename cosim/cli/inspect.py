@@ -6,7 +6,8 @@ import argparse
 from typing import Any
 
 from ..algorithm import component_edges, feedthrough_components
-from ..graph import feedthrough_loops, step_order
+from ..graph import step_order
+from ..loops import find_loops
 from ..system import SystemStructure, load_system
 
 __all__ = ["register"]
@@ -99,19 +100,13 @@ def _schedule(s: SystemStructure) -> None:
     edges = component_edges(s)
     order, delayed = step_order(names, edges, feedthrough_components(s))
     print("\nGauss-Seidel order: " + " -> ".join(order))
+    loops = find_loops(s, order)
     if delayed:
-        print("Loops broken by a one-step delay on: " + ", ".join(f"{a} -> {b}" for a, b in delayed))
-    pe: dict[str, set[str]] = {}
-    for c in s.connections:
-        pe.setdefault(c.source.name, set()).add(c.target.name)
-    for name, info in s.components.items():
-        inputs = [v.name for v in info.model.variables if v.causality == "input"]
-        for out, deps in info.model.output_dependencies.items():
-            for d in inputs if deps is None else deps:
-                pe.setdefault(f"{name}.{d}", set()).add(f"{name}.{out}")
-    loops = feedthrough_loops(pe)
-    if loops:
-        print("Algebraic loops (direct feed-through): " + "; ".join(" -> ".join(x) for x in loops))
+        print("Loops broken by a one-step delay on: " + ", ".join(f"{a} -> {b}" for a, b in delayed)
+              + (" (but for the algebraic loops below)" if loops else ""))  # fmt: skip
+    for g in loops:
+        print(f"Algebraic loop {g.name} (direct feed-through; solved at every communication point where "
+              f"its FMUs can restore their state, else delayed): {'; '.join(g.connections)}")  # fmt: skip
     if s.problems:
         print("\nProblems:")
         for problem in s.problems:

@@ -33,7 +33,46 @@ def register(sub: Any) -> None:
     _substitution_arguments(p)
     _scene_arguments(p)
     _checkpoint_arguments(p)
+    _coupling_arguments(p)
     p.set_defaults(func=run)
+
+
+def _coupling_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the arguments of the coupling: algebraic loops, extrapolation, the adaptive master."""
+    g = p.add_argument_group("coupling (docs/algorithms.md)")
+    g.add_argument(
+        "--algebraic-loops",
+        choices=["solve", "delay"],
+        help="loops of direct feed-through: solved at every communication point (default), or broken "
+        "by a one-step delay",
+    )
+    g.add_argument("--loop-solver", choices=["anderson", "newton"], help="default: anderson")
+    g.add_argument("--loop-tolerance", type=_positive, metavar="TOL", help="default 1e-12 (x (1 + |value|))")
+    g.add_argument("--loop-iterations", type=int, metavar="N", help="tries per step at most (default 50)")
+    g.add_argument(
+        "--extrapolation",
+        type=int,
+        choices=[0, 1, 2],
+        help="degree of the polynomial that extrapolates couplings a step cannot see the end of (under "
+        "Jacobi every one, under Gauss-Seidel those a loop's delay breaks; adaptive: all); default 0 "
+        "(hold), adaptive 1",
+    )
+    g.add_argument(
+        "--extrapolate",
+        action="append",
+        default=[],
+        metavar="COMP.INPUT=ORDER",
+        help="extrapolate this input's connection with its own degree (repeatable)",
+    )
+    g.add_argument("--step-tolerance", type=_positive, metavar="RTOL", help="adaptive: relative (1e-4)")
+    g.add_argument("--step-atol", type=_positive, metavar="ATOL", help="adaptive: absolute (1e-6)")
+    g.add_argument("--min-step", type=_positive, metavar="H", help="adaptive: default the base step / 1000")
+    g.add_argument(
+        "--max-step",
+        type=_positive,
+        metavar="H",
+        help="adaptive: default 10 base steps (at most a fiftieth of the run)",
+    )
 
 
 def _experiment_arguments(p: argparse.ArgumentParser) -> None:
@@ -51,7 +90,12 @@ def _experiment_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--stop-when", metavar="COMP.VAR", help="stop when this Boolean output is true")
     p.add_argument("--seed", type=int, help="seed of every component's 'seed' parameter")
-    p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"])
+    p.add_argument(
+        "--algorithm",
+        choices=["gauss-seidel", "jacobi", "adaptive"],
+        help="the master: fixed-step Gauss-Seidel (default) or Jacobi, or adaptive (communication steps "
+        "chosen from an estimate of the coupling error; docs/algorithms.md)",
+    )
     p.add_argument(
         "--tolerance",
         type=_positive,

@@ -74,6 +74,11 @@ def _engine_summary(res: RunResult, ex: Execution, plan: RunPlan) -> dict[str, A
     if plan.options.faults:
         summary["faults"] = ex.fault_log
     summary["contract_violations"] = getattr(ex, "contract_violations", [])
+    loops = ex.algorithm.loops if ex.algorithm is not None else []
+    if loops:
+        summary["algebraic_loops"] = [g.report() for g in loops]
+    if ex.stepper is not None:
+        summary["adaptive"] = ex.stepper.report()
     if ex.start_from is not None:
         summary["resumed_from"] = {"checkpoint": str(ex.start_from.path), "time_s": ex.start_from.time}
     if ex.checkpoints_written:

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..checkpoint import Checkpoint, read_checkpoint
 from ..contracts import validate
+from ..coupling import Coupling
 from ..errors import InputError, UsageError
 from ..execution import Execution, Observer, RunOptions
 from ..observers import CsvRecorder, McapRecorder
@@ -176,6 +177,28 @@ def _images(args: argparse.Namespace, structure: SystemStructure, params: dict[s
     return frames_dir
 
 
+def coupling_options(args: argparse.Namespace) -> Coupling:
+    """Return the coupling settings given on the command line."""
+    per: dict[str, int] = {}
+    for item in args.extrapolate:
+        name, sep, order = item.partition("=")
+        if not sep or order.strip() not in ("0", "1", "2"):
+            raise UsageError(f"--extrapolate {item}: give COMP.INPUT=ORDER with ORDER 0, 1 or 2.")
+        per[name.strip()] = int(order)
+    return Coupling(
+        algebraic_loops=args.algebraic_loops,
+        loop_solver=args.loop_solver,
+        loop_tolerance=args.loop_tolerance,
+        loop_iterations=args.loop_iterations,
+        extrapolation=args.extrapolation,
+        extrapolate=per,
+        step_rtol=args.step_tolerance,
+        step_atol=args.step_atol,
+        min_step=args.min_step,
+        max_step=args.max_step,
+    )
+
+
 def plan_run(
     args: argparse.Namespace, structure: SystemStructure, replace: dict[str, Any], reporter: Any = None
 ) -> RunPlan:
@@ -222,6 +245,7 @@ def plan_run(
         step_timeout=args.step_timeout,
         beacon=reporter.beacon if reporter is not None else None,
         faults=args.faults,
+        coupling=coupling_options(args),
     )
     cp = _checkpoints(args, options, out)
     recorder: Observer

@@ -119,6 +119,10 @@ class FmuModel:
     needs_completed_integrator_step: bool = True
     #: whether its state can be serialized (canSerializeFMUstate; with can_get_set_state)
     can_serialize_state: bool = False
+    #: co-simulation (FMI 2.0): whether it follows input derivatives over a step
+    #: (canInterpolateInputs), and the highest derivative order it takes (maxOutputDerivativeOrder)
+    can_interpolate_inputs: bool = False
+    max_output_derivative_order: int = 0
 
     def __post_init__(self) -> None:
         self.by_name = {v.name: v for v in self.variables}
@@ -464,6 +468,10 @@ def load_model(path: str | Path) -> FmuModel:
         ),
         can_get_set_state=bool(getattr(iface, "canGetAndSetFMUstate", False)),
         can_serialize_state=bool(getattr(iface, "canSerializeFMUstate", False)),
+        can_interpolate_inputs=bool(getattr(cs, "canInterpolateInputs", False)) if cs is not None else False,
+        max_output_derivative_order=int(getattr(cs, "maxOutputDerivativeOrder", 0) or 0)
+        if cs is not None
+        else 0,
         generation_tool=md.generationTool,
         description=md,
         validation_problems=problems,

@@ -334,11 +334,11 @@ class RemoteSlave(Slave):
         """Advance from ``t`` by ``h`` (one round trip)."""
         self.time = t
         if self.major == 3:
-            st = self._do_step(self._c, c_double(t), c_double(h), 1, *self._step_refs)
+            st = self._do_step(self._c, c_double(t), c_double(h), self.no_set_prior, *self._step_refs)
             if st:
                 self._check("fmi3DoStep", st)
             return StepOutcome.TERMINATED if self._term.value else StepOutcome.COMPLETE
-        st = self._do_step(self._c, c_double(t), c_double(h), 1)
+        st = self._do_step(self._c, c_double(t), c_double(h), self.no_set_prior)
         if st == 2 and self._terminated():
             return StepOutcome.TERMINATED
         if st:
@@ -416,6 +416,10 @@ class RemoteSlave(Slave):
     def free_state(self, state: Any) -> None:
         """Free the worker's copy ``state``."""
         self._control("free_state", state, function=f"fmi{self.major}FreeFMUstate")
+
+    def set_input_derivative(self, vr: int, order: int, value: float) -> None:
+        """Give a Real input's time derivative for the next step (in the worker)."""
+        self._control("input_derivative", vr, order, value, function="fmi2SetRealInputDerivatives")
 
     # -- values ----------------------------------------------------------------------------
 

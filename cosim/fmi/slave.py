@@ -18,7 +18,7 @@ import ctypes
 import enum
 import logging
 from collections.abc import Sequence
-from ctypes import byref, c_bool, c_double, c_int, c_void_p
+from ctypes import byref, c_bool, c_double, c_int, c_size_t, c_uint, c_void_p
 from typing import Any
 
 import numpy as np
@@ -44,6 +44,7 @@ def state_support(model: FmuModel) -> str | None:
     if not model.can_serialize_state:
         return "its modelDescription declares canGetAndSetFMUstate but not canSerializeFMUstate"
     return None
+
 
 log = logging.getLogger(__name__)
 
@@ -158,6 +159,8 @@ class Slave:
 
     #: whether the native kernel may call this slave's FMI functions directly
     native_capable = True
+    #: ``noSetFMUStatePriorToCurrentPoint`` of its steps: 0 while a loop solver may roll it back
+    no_set_prior = 1
 
     def __init__(self, model: FmuModel, instance_name: str, *, logging_on: bool = False) -> None:
         self.model = model
@@ -361,13 +364,13 @@ class Slave:
         """Advance from ``t`` by ``h`` seconds."""
         self.time = t
         if self.major == 3:
-            st = self._do_step(self._c, c_double(t), c_double(h), 1, *self._step_refs)
+            st = self._do_step(self._c, c_double(t), c_double(h), self.no_set_prior, *self._step_refs)
             if st:
                 self._check("fmi3DoStep", st)
             if self._term.value:
                 return StepOutcome.TERMINATED
             return StepOutcome.COMPLETE
-        st = self._do_step(self._c, c_double(t), c_double(h), 1)
+        st = self._do_step(self._c, c_double(t), c_double(h), self.no_set_prior)
         if st == 2 and self._terminated():
             return StepOutcome.TERMINATED
         if st:
@@ -436,6 +439,13 @@ class Slave:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+    def set_input_derivative(self, vr: int, order: int, value: float) -> None:
+        """Give a Real input's ``order``-th time derivative for the next step (FMI 2.0)."""
+        fn = self._raw("fmi2SetRealInputDerivatives")
+        st = fn(self._c, byref(c_uint(vr)), c_size_t(1), byref(c_int(order)), byref(c_double(value)))
+        if st:
+            self._check("fmi2SetRealInputDerivatives", st)
 
     # -- state ---------------------------------------------------------------------------
 

@@ -131,6 +131,8 @@ class Worker:
             s.set_state(self.states[args[0]])
         elif what == "free_state":
             s.free_state(self.states.pop(args[0]))
+        elif what == "input_derivative":
+            s.set_input_derivative(*args)
         elif what == "messages":
             msgs = list(s._messages) if s is not None else []
             if self.error:

@@ -215,11 +215,12 @@ static int proxy_get(proxy_t *p, const void *vr, void *buf) {
     return 0;
 }
 
-static int proxy_step(proxy_t *p, double t, double hstep) {
+static int proxy_step(proxy_t *p, double t, double hstep, int noset) {
     shm_t *h = p->h;
     h->t = t;
     h->h = hstep;
-    int st = cosim_proxy_request(p, CMD_STEP, -1);
+    /* a step's "group" carries noSetFMUStatePriorToCurrentPoint (0: the master may roll back) */
+    int st = cosim_proxy_request(p, CMD_STEP, noset ? 1 : 0);
     p->gen++;
     if (st <= 1 || (st == 2 && h->terminated)) p->fresh = p->gen;
     p->terminated = h->terminated;
@@ -244,14 +245,12 @@ int cosim_proxy3_get(void *c, const void *vr, size_t nvr, void *buf, size_t n) {
     return proxy_get((proxy_t *)c, vr, buf);
 }
 int cosim_proxy2_step(void *c, double t, double h, int noset) {
-    (void)noset;
-    return proxy_step((proxy_t *)c, t, h);
+    return proxy_step((proxy_t *)c, t, h, noset);
 }
 int cosim_proxy3_step(void *c, double t, double h, int noset, uint8_t *ev, uint8_t *term, uint8_t *early,
                       double *last) {
-    (void)noset;
     proxy_t *p = (proxy_t *)c;
-    int st = proxy_step(p, t, h);
+    int st = proxy_step(p, t, h, noset);
     if (ev) *ev = 0;
     if (early) *early = 0;
     if (term) *term = (uint8_t)(p->terminated != 0);
@@ -378,11 +377,11 @@ static int do_step(serve_t *s) {
     if (s->step_abi == 3) {
         uint8_t ev = 0, term = 0, early = 0;
         double last = 0;
-        st = ((step3_t)s->do_step)(s->comp, h->t, h->h, 1, &ev, &term, &early, &last);
+        st = ((step3_t)s->do_step)(s->comp, h->t, h->h, h->group != 0, &ev, &term, &early, &last);
         h->terminated = term;
         h->last_time = term ? last : h->t + h->h;
     } else if (s->step_abi == 2) {
-        st = ((step2_t)s->do_step)(s->comp, h->t, h->h, 1);
+        st = ((step2_t)s->do_step)(s->comp, h->t, h->h, h->group != 0);
         if (st == 2 && s->bool_status) {
             int value = 0;
             if (((boolstatus2_t)s->bool_status)(s->comp, 3 /* fmi2Terminated */, &value) == 0 && value)

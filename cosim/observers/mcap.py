@@ -277,6 +277,16 @@ class McapRecorder(RecorderBase):
             }
             sid = w.add_schema("cosim.FaultEvent", "jsonschema", json.dumps(fault_schema).encode())
             self._faults_cid = w.add_channel("/faults", "json", sid, {"kind": "fault events"})
+        self._steps_cid: int | None = None
+        self._steps_done = 0
+        if getattr(execution, "stepper", None) is not None:
+            step_schema = {
+                "type": "object",
+                "title": "cosim communication step",
+                "properties": {k: {"type": "number"} for k in ("time", "step", "error", "rejected")},
+            }
+            sid = w.add_schema("cosim.Step", "jsonschema", json.dumps(step_schema).encode())
+            self._steps_cid = w.add_channel("/cosim/steps", "json", sid, {"kind": "adaptive steps"})
         # a short run flushes more often: a twentieth of its duration, at most flush_seconds
         span = max(execution.stop_time - execution.start_time, 0.0)
         self._every = min(self.flush_seconds, span / 20) if span > 0 else self.flush_seconds
@@ -395,7 +405,7 @@ class McapRecorder(RecorderBase):
                     pos += len(ecols)
             p.extra_rows.clear()
             parts.append((p.cid, rec.tobytes(), log, p.dtype.itemsize))
-        w.add_chunks(parts + self._fault_parts())
+        w.add_chunks(parts + self._fault_parts() + self._step_parts())
         # the other channels' messages (a 3-D scene: small protobuf messages, whose doubles
         # compress poorly) go in chunks of their own, larger and compressed harder: at most
         # FOREIGN_SECONDS of them are lost with a process that dies
@@ -494,6 +504,20 @@ class McapRecorder(RecorderBase):
         self._faults_done += len(events)
         return out
 
+    def _step_parts(self) -> list[tuple[int, bytes, NDArray[np.int64], Any]]:
+        """Return the adaptive master's steps since the last flush, as JSON messages on ``/cosim/steps``."""
+        if self._steps_cid is None:
+            return []
+        steps = self.execution.step_log[self._steps_done :]
+        out = []
+        for k, e in enumerate(steps):
+            data = json.dumps(e).encode()
+            log = round(e["time"] * 1e9)
+            head = _HEAD.pack(0x05, 22 + len(data), self._steps_cid, self._steps_done + k, log, log)
+            out.append((self._steps_cid, head + data, np.array([log], dtype=np.int64), len(head) + len(data)))
+        self._steps_done += len(steps)
+        return out
+
     def finish(self, result) -> None:  # type: ignore[no-untyped-def]
         """Write the rest and the outcome; close the file, valid also after a failure."""
         if self._writer is None or self._stream is None:
@@ -501,6 +525,8 @@ class McapRecorder(RecorderBase):
         try:
             self.flush()
             self._writer.add_chunks(self._foreign_parts(), level=6)  # the rest
+            if self._steps_cid is not None:
+                self._writer.add_chunks(self._step_parts())
             if self._faults_cid is not None:
                 self._writer.add_chunks(self._fault_parts())
                 self._writer.add_metadata("faults", {"events": json.dumps(self.execution.fault_log)})

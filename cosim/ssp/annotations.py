@@ -52,6 +52,7 @@ from dataclasses import dataclass
 
 from lxml import etree
 
+from ..coupling import Coupling
 from ..errors import SspError
 from .model import Annotation, MasterSettings
 from .xml import NS, local
@@ -98,7 +99,7 @@ OSP_TYPE = "com.opensimulationplatform"
 OSP_OLD_TYPE = "org.open-simulation-platform"
 OMS_TYPE = "org.openmodelica"
 VICO_TYPE = "com.github.ntnu-ihb.vico"
-_ALGORITHMS = {"gauss-seidel", "jacobi"}
+_ALGORITHMS = {"gauss-seidel", "jacobi", "adaptive"}
 
 
 def read_annotations(el: etree._Element | None, warnings: list[str] | None = None) -> tuple[Annotation, ...]:
@@ -151,6 +152,7 @@ def _hint(v: str | None) -> float | None:
 def master_settings(annotations: tuple[Annotation, ...], where: str) -> MasterSettings:
     """Return the master settings found in cosim's annotations or those of other tools."""
     base = algo = stop = summary = plot = scene = tol = None
+    coupling: Coupling | None = None
     for e in _elements(annotations, {OSP_TYPE, OSP_OLD_TYPE, VICO_TYPE}):
         tag = local(e.tag)
         if tag == "FixedStepAlgorithm" and e.get("baseStepSize"):
@@ -182,6 +184,7 @@ def master_settings(annotations: tuple[Annotation, ...], where: str) -> MasterSe
                     f"use one of {sorted(_ALGORITHMS)}."
                 )
         stop = e.get("stopWhen") or stop
+        coupling = _coupling(e, where) or coupling
         summary = e.get("summary") or summary
         plot = e.get("plot") or plot
         scene = e.get("scene") or scene
@@ -191,7 +194,39 @@ def master_settings(annotations: tuple[Annotation, ...], where: str) -> MasterSe
                     f"{where}: the cosim:Master {attr}='{hook}' must name a Python function as "
                     "'package.module:function'."
                 )
-    return MasterSettings(base, tol, algo, stop, summary, plot, scene)
+    return MasterSettings(base, tol, algo, stop, summary, plot, scene, coupling)
+
+
+def _coupling(e: etree._Element, where: str) -> Coupling | None:
+    """Read the coupling attributes of a ``cosim:Master`` annotation (None: it has none)."""
+    c = Coupling()
+    found = False
+    for attr, name, kind in (
+        ("algebraicLoops", "algebraic_loops", ("solve", "delay")),
+        ("loopSolver", "loop_solver", ("anderson", "newton")),
+    ):
+        v = e.get(attr)
+        if v is not None:
+            if v not in kind:
+                raise SspError(f"{where}: cosim:Master {attr}='{v}': use one of {', '.join(kind)}.")
+            setattr(c, name, v)
+            found = True
+    for attr, name in (("loopTolerance", "loop_tolerance"), ("stepTolerance", "step_rtol"),
+                       ("stepAbsoluteTolerance", "step_atol"), ("minStep", "min_step"),
+                       ("maxStep", "max_step")):  # fmt: skip
+        if e.get(attr) is not None:
+            setattr(c, name, _num(e.get(attr, ""), where, attr))
+            found = True
+    for attr, name in (("loopIterations", "loop_iterations"), ("extrapolation", "extrapolation")):
+        v = e.get(attr)
+        if v is not None:
+            ok = v.isdigit() and (int(v) <= 2 if name == "extrapolation" else int(v) >= 1)
+            if not ok:
+                what = "0, 1 or 2" if name == "extrapolation" else "a whole number of at least 1"
+                raise SspError(f"{where}: cosim:Master {attr}='{v}' must be {what}.")
+            setattr(c, name, int(v))
+            found = True
+    return c if found else None
 
 
 def connector_contract(annotations: tuple[Annotation, ...], where: str) -> Contract | None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..coupling import Coupling
 from ..units import Unit
 
 __all__ = [
@@ -222,6 +223,8 @@ class MasterSettings:
     plot: str | None = None
     #: ``module:Class`` of the system's Foxglove scene (:mod:`cosim.observers.foxglove`)
     scene: str | None = None
+    #: algebraic loops, extrapolation and the adaptive master's tolerances (:mod:`cosim.coupling`)
+    coupling: Coupling | None = None
 
 
 @dataclass(frozen=True)

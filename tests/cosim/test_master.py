@@ -247,12 +247,26 @@ def test_integer_and_boolean_signals_cross_fmi_versions(tmp_path, fmus):
     assert res["l3.positive"].dtype == bool and res["l3.positive"].all()
 
 
-def test_algebraic_loop_that_cannot_converge_is_reported_by_name(tmp_path, fmus):
+def test_algebraic_loop_that_plain_iteration_cannot_converge_is_solved(tmp_path, fmus):
+    # y1 = 2 u1 + 1, u1 = y2 = y1: sweeping diverges (gain 2), Anderson's acceleration solves it
+    comps = [Comp("l1", "linear", bindings=_binding({"k": 2.0, "b": 1.0})), Comp("l2", "linear")]
+    conns = [connection_xml("l1.y", "l2.u"), connection_xml("l2.y", "l1.u")]
+    ssd = ssd_text("loop", comps, conns, stop=0.1, master='baseStepSize="0.1"')
+    res = cosim.simulate(make_ssp(tmp_path / "loop", ssd, {"linear": fmus["linear"]}))
+    assert res["l1.y"][0] == pytest.approx(-1.0, abs=1e-12)
+
+
+def test_algebraic_loop_broken_by_a_delay_that_cannot_converge_is_reported_by_name(tmp_path, fmus):
+    from cosim.coupling import Coupling
+
     comps = [Comp("l1", "linear", bindings=_binding({"k": 2.0, "b": 1.0})), Comp("l2", "linear")]
     conns = [connection_xml("l1.y", "l2.u"), connection_xml("l2.y", "l1.u")]
     ssd = ssd_text("loop", comps, conns, stop=0.1, master='baseStepSize="0.1"')
     with pytest.raises(SimulationError, match=r"l1\.u -> l1\.y -> l2\.u -> l2\.y"):
-        cosim.simulate(make_ssp(tmp_path / "loop", ssd, {"linear": fmus["linear"]}))
+        cosim.simulate(
+            make_ssp(tmp_path / "loop", ssd, {"linear": fmus["linear"]}),
+            coupling=Coupling(algebraic_loops="delay"),
+        )
 
 
 def test_algebraic_loop_that_contracts_is_solved_at_initialization(tmp_path, fmus):

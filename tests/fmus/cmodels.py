@@ -8,6 +8,7 @@ exports by default).
 
 from __future__ import annotations
 
+import math
 import tempfile
 from pathlib import Path
 
@@ -159,6 +160,88 @@ def spec(name: str) -> CModel:
             stop_time=1.0,
             step_size=0.1,
         )
+    if name == "gain":
+        return CModel(
+            name,
+            [
+                CVar("u", causality="input", start=0.0),
+                CVar("y", causality="output", depends_on=("u",), description="k u + n u^3 + b + c sin(w t)"),
+                CVar("k", causality="parameter", variability="tunable", start=0.5),
+                CVar("n", causality="parameter", variability="tunable", start=0.0),
+                CVar("b", causality="parameter", variability="tunable", start=1.0),
+                CVar("c", causality="parameter", variability="tunable", start=0.0),
+                CVar("w", causality="parameter", variability="tunable", start=1.0, unit="rad/s"),
+                CVar(
+                    "late", "Integer", causality="parameter", variability="fixed", start=0,
+                    description="1: no output before the first step",
+                ),
+            ],
+            me=False,
+            stop_time=2.0,
+            step_size=0.1,
+        )
+    if name == "loop808_a":
+        return CModel(
+            name,
+            [
+                CVar("c", causality="input", start=0.0),
+                CVar("a", causality="output", depends_on=("c",)),
+                CVar("b", causality="output", depends_on=("c",)),
+            ],
+            me=False,
+            stop_time=1.0,
+            step_size=0.1,
+        )
+    if name == "loop808_b":
+        return CModel(
+            name,
+            [
+                CVar("a", causality="input", start=0.0),
+                CVar("b", causality="input", start=0.0),
+                CVar("c", causality="output", depends_on=("a", "b"), start=1.0, initial="approx"),
+            ],
+            me=False,
+            stop_time=1.0,
+            step_size=0.1,
+        )
+    if name == "oscillator_s1":
+        return CModel(
+            name,
+            [
+                CVar("x2", causality="input", start=0.0, unit="m"),
+                CVar("v2", causality="input", start=0.0, unit="m/s"),
+                CVar("F", causality="output", unit="N", depends_on=("x2", "v2"), description="on mass 2"),
+                CVar("x1", causality="output", initial="exact", start=1.0, unit="m"),
+                _der("x1"),
+                CVar("v1", causality="output", initial="exact", start=0.0, unit="m/s"),
+                _der("v1"),
+                CVar("m1", causality="parameter", variability="fixed", start=1.0, unit="kg"),
+                CVar("c1", causality="parameter", variability="fixed", start=4 * math.pi**2, unit="N/m"),
+                CVar("d1", causality="parameter", variability="fixed", start=0.0, unit="N.s/m"),
+                CVar("cc", causality="parameter", variability="fixed", start=16 * math.pi**2, unit="N/m"),
+                CVar("dc", causality="parameter", variability="fixed", start=0.0, unit="N.s/m"),
+            ],
+            me=False,
+            stop_time=2.0,
+            step_size=1e-3,
+        )
+    if name == "oscillator_s2":
+        return CModel(
+            name,
+            [
+                CVar("F", causality="input", start=0.0, unit="N"),
+                CVar("x2", causality="output", initial="exact", start=0.0, unit="m"),
+                _der("x2"),
+                CVar("v2", causality="output", initial="exact", start=0.0, unit="m/s"),
+                _der("v2"),
+                CVar("m2", causality="parameter", variability="fixed", start=1.0, unit="kg"),
+                CVar("c2", causality="parameter", variability="fixed", start=4 * math.pi**2, unit="N/m"),
+                CVar("d2", causality="parameter", variability="fixed", start=0.0, unit="N.s/m"),
+            ],
+            me=False,
+            stop_time=2.0,
+            step_size=1e-3,
+        )
     raise KeyError(name)
 
 
@@ -174,6 +257,7 @@ def build(
     edit: tuple[str, str] | None = None,
     define: dict[str, str] | None = None,
     state: bool = True,
+    interpolate: bool = False,
 ) -> Path:
     """Compile test model ``name`` into ``out/<name><tag>.fmu``.
 
@@ -185,6 +269,7 @@ def build(
     m.cs = m.cs and cs
     m.can_handle_variable_step = variable_step
     m.state = state
+    m.interpolate_inputs = interpolate
     md = model_description(m, version)
     if edit is not None:
         assert edit[0] in md, edit[0]

@@ -71,8 +71,9 @@ def study(tmp: Path) -> None:
     b = pq.read_table(tmp / "surface" / "results.parquet").to_pylist()
     trunks = (tmp / "branched" / "trunks" / "trunks.jsonl").read_text().splitlines()
     ratio = branched / surface
-    print(f"   {len(a)} cases from {len(trunks)} trunks: {branched:.0f} s; from the surface: {surface:.0f} s; "
-          f"ratio {ratio:.2f}x (target <= {TARGET}x: {'met' if ratio <= TARGET else 'NOT met'})")
+    verdict = "met" if ratio <= TARGET else "NOT met"
+    print(f"   {len(a)} cases from {len(trunks)} trunks: {branched:.0f} s; surface: {surface:.0f} s; "
+          f"ratio {ratio:.2f}x (target <= {TARGET}x: {verdict})")  # fmt: skip
     print(f"   successes: branched {sum(r['success'] for r in a)}/{len(a)}, "
           f"from the surface {sum(r['success'] for r in b)}/{len(b)}")  # fmt: skip
 

@@ -18,6 +18,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
+from cosim.coupling import Coupling  # noqa: E402
 from cosim.execution import Execution, RunOptions  # noqa: E402
 from cosim.observers import McapRecorder  # noqa: E402
 from fmus_src.common.c_fmu import build_c_fmu  # noqa: E402
@@ -33,7 +34,8 @@ def chain_ssp(folder: Path, fmu: Path, n: int, stop: float) -> Path:
     """An .ssp of ``n`` linear FMUs, each feeding the next, the last feeding the first.
 
     FMPy's runner needs every input connected, hence the ring; cosim breaks the loop
-    with a one-step delay (Gauss–Seidel), FMPy steps all from the previous values.
+    with a one-step delay here (``--algebraic-loops delay``; Gauss–Seidel), FMPy steps all
+    from the previous values.
     """
     comps = "".join(
         f'<ssd:Component name="c{i}" source="resources/linear.fmu"><ssd:Connectors>'
@@ -68,7 +70,11 @@ def run_cosim(
     cosim.native._KERNEL = None if native else False
     system = cosim.load(ssp)
     obs = [McapRecorder(out)] if out else []
-    with Execution(system, RunOptions(stop_time=steps * h, step_size=h, isolate=isolate), obs) as ex:
+    # the ring is an algebraic loop; FMPy breaks it by a delay, and so does cosim here (it would
+    # solve it at every step otherwise: tools/bench/algorithms.py measures that)
+    delay = Coupling(algebraic_loops="delay")
+    opts = RunOptions(stop_time=steps * h, step_size=h, isolate=isolate, coupling=delay)
+    with Execution(system, opts, obs) as ex:
         ex.initialize()
         t0 = time.perf_counter()
         ex.run()

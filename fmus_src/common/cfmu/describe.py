@@ -56,6 +56,8 @@ class CModel:
     needs_completed_integrator_step: bool = False
     #: declare the FMU state functions (the skeleton implements them either way)
     state: bool = True
+    #: co-simulation FMI 2.0: follow the Real inputs' first and second derivatives over a step
+    interpolate_inputs: bool = False
     slots: dict[str, int] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -137,6 +139,8 @@ def _fmi2(m: CModel) -> str:
             + _attrs(
                 modelIdentifier=m.identifier,
                 canHandleVariableCommunicationStepSize=m.can_handle_variable_step,
+                canInterpolateInputs=m.interpolate_inputs or None,
+                maxOutputDerivativeOrder=2 if m.interpolate_inputs else None,
                 canGetAndSetFMUstate=m.state or None,
                 canSerializeFMUstate=m.state or None,
             )
@@ -320,6 +324,9 @@ def defines(m: CModel, version: int) -> dict[str, str]:
         ders = [v for v in m.variables if v.derivative_of]
         d["STATE_SLOTS"] = "{" + ",".join(str(m.slots[s.name]) for s in m.states) + "}"
         d["DER_SLOTS"] = "{" + ",".join(str(m.slots[v.name]) for v in ders) + "}"
+    inputs = [v for v in m.variables if v.causality == "input" and v.type == "Real"]
+    if m.interpolate_inputs and m.cs and version == 2 and inputs:
+        d["INPUT_SLOTS"] = "{" + ",".join(str(m.slots[v.name]) for v in inputs) + "}"
     arrays = [v for v in m.variables if v.size > 1]
     if arrays:
         d["ARRAYS"] = "{" + ",".join(f"{{{m.vr(v.name)},{v.size}}}" for v in arrays) + "}"

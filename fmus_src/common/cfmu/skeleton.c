@@ -53,6 +53,11 @@ static const double NOMINAL[NX] = NOMINALS;
 #endif
 #endif
 
+#ifdef INPUT_SLOTS /* co-simulation: the Real inputs it interpolates (canInterpolateInputs) */
+static const unsigned INPUT_SLOT[] = INPUT_SLOTS;
+#define N_IN (sizeof(INPUT_SLOT) / sizeof(INPUT_SLOT[0]))
+#endif
+
 #ifdef ARRAYS
 static const unsigned ARRAY_TABLE[][2] = ARRAYS;
 #define N_ARRAYS (sizeof(ARRAY_TABLE) / sizeof(ARRAY_TABLE[0]))
@@ -77,6 +82,9 @@ typedef struct {
     int terminate;
     int states_changed;
     double last_time; /* co-simulation: lastSuccessfulTime */
+#ifdef INPUT_SLOTS
+    double in_u0[N_IN], in_du[N_IN][2], in_t0; /* the inputs' value and derivatives at the step's start */
+#endif
 } Instance;
 
 static void say(Instance *inst, Status status, const char *category, const char *fmt, ...) {
@@ -280,17 +288,28 @@ static int event_update(Instance *inst) {
 /* -- co-simulation: RK4 with event location --------------------------------------------- */
 
 #ifndef HAS_STEP
+/* the inputs at the model's time, from their values and derivatives at the step's start */
+static void follow_inputs(Instance *inst) {
+#ifdef INPUT_SLOTS
+    double dt = inst->m.time - inst->in_t0;
+    for (unsigned k = 0; k < N_IN; k++)
+        inst->m.r[INPUT_SLOT[k]] = inst->in_u0[k] + dt * (inst->in_du[k][0] + 0.5 * dt * inst->in_du[k][1]);
+#else
+    (void)inst;
+#endif
+}
+
 static int rk4(Instance *inst, double t, double h, const double *x0, double *x1) {
 #if NX > 0
     double k1[NX], k2[NX], k3[NX], k4[NX], y[NX];
     Model *m = &inst->m;
-    m->time = t; set_x(inst, x0); if (get_dx(inst, k1)) return 1;
+    m->time = t; follow_inputs(inst); set_x(inst, x0); if (get_dx(inst, k1)) return 1;
     for (int j = 0; j < NX; j++) y[j] = x0[j] + 0.5 * h * k1[j];
-    m->time = t + 0.5 * h; set_x(inst, y); if (get_dx(inst, k2)) return 1;
+    m->time = t + 0.5 * h; follow_inputs(inst); set_x(inst, y); if (get_dx(inst, k2)) return 1;
     for (int j = 0; j < NX; j++) y[j] = x0[j] + 0.5 * h * k2[j];
     set_x(inst, y); if (get_dx(inst, k3)) return 1;
     for (int j = 0; j < NX; j++) y[j] = x0[j] + h * k3[j];
-    m->time = t + h; set_x(inst, y); if (get_dx(inst, k4)) return 1;
+    m->time = t + h; follow_inputs(inst); set_x(inst, y); if (get_dx(inst, k4)) return 1;
     for (int j = 0; j < NX; j++) x1[j] = x0[j] + h / 6.0 * (k1[j] + 2 * k2[j] + 2 * k3[j] + k4[j]);
     set_x(inst, x1);
 #else
@@ -316,6 +335,10 @@ static Status cs_step(Instance *inst, double t, double h) {
     double eps = 1e-12 * (fabs(tend) > 1 ? fabs(tend) : 1);
     Model *m = &inst->m;
     m->time = t;
+#ifdef INPUT_SLOTS
+    for (unsigned k = 0; k < N_IN; k++) inst->in_u0[k] = m->r[INPUT_SLOT[k]];
+    inst->in_t0 = t;
+#endif
     while (m->time < tend - eps) {
         double tc = m->time, dt = CS_SUBSTEP;
         if (tc + dt > tend) dt = tend - tc;
@@ -349,6 +372,10 @@ static Status cs_step(Instance *inst, double t, double h) {
         }
     }
     m->time = tend;
+    follow_inputs(inst); /* the outputs at the end see the inputs there */
+#ifdef INPUT_SLOTS
+    for (unsigned k = 0; k < N_IN; k++) inst->in_du[k][0] = inst->in_du[k][1] = 0.0;
+#endif
     inst->last_time = tend;
     inst->dirty = 1;
     return OK;
@@ -820,7 +847,21 @@ fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size
 /* co-simulation */
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                        const fmi2Integer o[], const fmi2Real v[]) {
+#ifdef INPUT_SLOTS
+    if (!allowed(I, "fmi2SetRealInputDerivatives", S_INSTANTIATED | S_INIT | S_STEP)) return fmi2Error;
+    for (size_t i = 0; i < n; i++) {
+        unsigned k = 0;
+        while (k < N_IN && VR_REAL + INPUT_SLOT[k] != vr[i]) k++;
+        if (k == N_IN || o[i] < 1 || o[i] > 2) {
+            say(I, ERROR, "logStatusError", "fmi2SetRealInputDerivatives: vr %u order %d is not an input's first or second derivative", (unsigned)vr[i], (int)o[i]);
+            return fmi2Error;
+        }
+        I->in_du[k][o[i] - 1] = v[i];
+    }
+    return fmi2OK;
+#else
     (void)c; (void)vr; (void)n; (void)o; (void)v; return fmi2Error;
+#endif
 }
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                         const fmi2Integer o[], fmi2Real v[]) {
