@@ -13,6 +13,7 @@ $(STAMP): pyproject.toml setup.py cosim/native/*.c
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[mission,campaign,dev]'
+	$(PY) tools/peers.py $(VENV)/peers
 	touch $(STAMP)
 
 venv: $(STAMP)

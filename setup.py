@@ -12,6 +12,13 @@ setup(
             "cosim.native._native",
             sources=["cosim/native/kernel.c", "cosim/native/isolate.c"],
             extra_compile_args=["-O2", "-ffp-contract=off", "-std=c99"],
-        )
+        ),
+        # the FMU binary of libcosim's functions (LinearTransformation, Sum, VectorSum) for OSP
+        # system structures: cosim/osp/functions.py packs it into an FMU per function
+        Extension(
+            "cosim.native._functions",
+            sources=["cosim/native/functions.c"],
+            extra_compile_args=["-O2", "-ffp-contract=off", "-std=c99", "-fvisibility=hidden"],
+        ),
     ]
 )

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 
 from .errors import CosimError
 from .fmi import FmuModel, load_model
+from .osp import is_osp, read_osp
 from .replace import Replacement, replacement_model
 from .ssp import Connector, SystemStructureDescription, read_ssd
 from .ssp.annotations import Contract, connector_contract
@@ -137,12 +138,20 @@ def validate(
     if p.suffix.lower() == ".fmu":
         _check_fmu(p, "", report)
         return report
-    ssd = read_ssd(p)
-    checked = "the official SSP 1.0 schema" if ssd.version == "1.0" else "cosim's SSP 2.0 structure check"
+    if is_osp(p):
+        ssd = read_osp(p)
+        checked = "the schema of libcosim's OspSystemStructure (0.1, 0.2.0)"
+        for prob in ssd.problems:
+            report.add("osp", prob, hint="Neither libcosim nor cosim can connect it: fix the file or group.")
+        for prob in ssd.contract_problems:
+            report.add("osp-contract", prob, hint="It would run, against the OSP-IS interface contract.")
+    else:
+        ssd = read_ssd(p)
+        checked = "the official SSP 1.0 schema" if ssd.version == "1.0" else "cosim's SSP 2.0 structure check"
     for s in ssd.schema_problems:
         report.warn(
             "schema",
-            f"SystemStructure.ssd (version {ssd.version}) departs from {checked}: {s}",
+            f"{ssd.path.name} (version {ssd.version}) departs from {checked}: {s}",
             hint="cosim reads the file anyway; fix it in the tool that wrote it.",
         )
     for w in ssd.warnings:
@@ -225,7 +234,7 @@ def _parameter_ranges(structure: SystemStructure, report: Report) -> None:
 
 def _check_fmu(path: Path, comp: str, report: Report, rep: Replacement | None = None) -> FmuModel | None:
     try:
-        model = replacement_model(rep) if rep is not None else load_model(path)
+        model = replacement_model(rep, path) if rep is not None else load_model(path)
     except CosimError as e:
         report.add("fmu-unreadable", str(e), component=comp, hint="Check the FMU file.")
         return None

@@ -82,10 +82,18 @@ def parse_replacements(replace: list[str], maps: list[str] | None = None) -> dic
     return out
 
 
-def replacement_model(rep: Replacement) -> FmuModel:
-    """Load the replacement FMU, with the slot's names as aliases of the mapped variables."""
+def replacement_model(rep: Replacement, slot_fmu: Path | None = None) -> FmuModel:
+    """Load the replacement FMU, with the slot's names as aliases of the mapped variables.
+
+    Without a mapping for a slot name, where the slot's FMU (``slot_fmu``) and the
+    replacement both declare OSP-IS variable groups, a group of the same name (and kind)
+    maps the slot's variables to the replacement's, by position (as an OSP-IS group
+    connection pairs them).
+    """
     model = dataclasses.replace(load_model(rep.fmu))  # a copy: the cached model stays as it is
-    for slot, name in rep.mapping.items():
+    model.by_name = dict(model.by_name)
+    mapping = {**_group_mapping(rep, slot_fmu, model), **rep.mapping}
+    for slot, name in mapping.items():
         v = model.by_name.get(name)
         if v is None:
             raise InputError(
@@ -94,3 +102,31 @@ def replacement_model(rep: Replacement) -> FmuModel:
             )
         model.by_name[slot] = v
     return model
+
+
+def _group_mapping(rep: Replacement, slot_fmu: Path | None, model: FmuModel) -> dict[str, str]:
+    """Slot variable -> replacement variable, from OSP-IS groups both FMUs declare."""
+    if slot_fmu is None or not Path(slot_fmu).is_file():
+        return {}
+    from .osp.model_description import find_model_description
+
+    try:
+        slot = load_model(slot_fmu)
+        mine = find_model_description(Path(slot_fmu), slot.model_name, None)
+        theirs = find_model_description(rep.fmu, model.model_name, None)
+    except InputError:
+        return {}
+    if mine is None or theirs is None:
+        return {}
+    out: dict[str, str] = {}
+    for g in mine.all_groups():
+        other = theirs.find(g.name)
+        if other is None or other.kind != g.kind:
+            continue
+        a, b = g.flatten(), other.flatten()
+        if len(a) != len(b):
+            continue
+        for x, y in zip(a, b, strict=True):
+            if x.ref not in model.by_name and y.ref in model.by_name:
+                out[x.ref] = y.ref
+    return out

@@ -23,6 +23,7 @@ from typing import Any
 
 from .errors import InputError, SspError
 from .fmi import FmuModel, Variable, load_model
+from .osp import is_osp, read_osp
 from .replace import Replacement, replacement_model
 from .ssp import Component, Connector, ParameterBinding, SystemStructureDescription, read_ssd
 from .ssp.model import Connection, System
@@ -217,7 +218,18 @@ def load_system(path: str | Path, replace: Mapping[str, Replacement] | None = No
         if replace:
             raise InputError(f"--replace needs a system; '{p}' is a single FMU.")
         return single_fmu(p)
-    ssd = read_ssd(p)
+    if is_osp(p):
+        ssd = read_osp(p)
+        if ssd.problems:
+            raise SspError(
+                f"The OSP system structure '{ssd.path}' cannot be connected "
+                f"({len(ssd.problems)} problem(s)): " + "; ".join(ssd.problems)
+                + ". `cosim validate` lists every problem of the file and its model descriptions."
+            )
+        for w in ssd.contract_problems:
+            log.warning("%s", w)
+    else:
+        ssd = read_ssd(p)
     return _Resolver(ssd, ssd.source or p, dict(replace or {})).resolve()
 
 
@@ -352,7 +364,7 @@ class _Resolver:
         source = base / c.source
         rep = self.replace.get(name)
         try:
-            model = replacement_model(rep) if rep is not None else load_model(source)
+            model = replacement_model(rep, source) if rep is not None else load_model(source)
         except InputError as e:
             raise SspError(
                 f"'{self.file}': component '{name}' refers to '{rep.fmu if rep else c.source}', which "

@@ -18,6 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..fmi import load_model
+from ..osp.export import ship_description
 from ..ssp.ssd import read_ssd
 
 __all__ = ["register", "build_fmus", "pack_scenario"]
@@ -76,7 +78,11 @@ def build_fmus(src: Path, out: Path, depends: list[Path], force: bool = False) -
         return fmu
 
     with ThreadPoolExecutor(max_workers=2) as pool:
-        return list(pool.map(one, folders))
+        built = list(pool.map(one, folders))
+    for d, fmu in zip(folders, built, strict=True):  # each FMU carries its OSP-IS description
+        own = d / "OspModelDescription.xml"  # written by hand, else derived from the FMU's variables
+        ship_description(fmu, load_model(fmu), own.read_text() if own.is_file() else None)
+    return built
 
 
 def pack_scenario(folder: Path, fmus: Path, target: Path) -> Path:
@@ -103,6 +109,9 @@ def pack_scenario(folder: Path, fmus: Path, target: Path) -> Path:
                 f"fmus_src/{Path(src).stem}/build.py?"
             )
         entries[src] = fmu.read_bytes()
+        desc = fmu.parent / f"{load_model(fmu).model_name}_OspModelDescription.xml"
+        if desc.is_file():  # where libcosim looks for it: beside the FMU
+            entries[str(Path(src).parent / desc.name)] = desc.read_bytes()
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
         for arc in sorted(entries):

@@ -15,7 +15,7 @@ __all__ = ["main"]
 
 
 def _parser() -> argparse.ArgumentParser:
-    from . import build, campaign, inspect, plot, run, validate
+    from . import build, campaign, inspect, osp, plot, run, validate
 
     p = argparse.ArgumentParser(
         prog="cosim",
@@ -34,7 +34,7 @@ def _parser() -> argparse.ArgumentParser:
         "--quiet", "-q", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS
     )
     sub = _WithParents(p.add_subparsers(dest="command", required=True, metavar="COMMAND"), [common])
-    for mod in (run, validate, inspect, build, plot, campaign):
+    for mod in (run, validate, inspect, build, plot, campaign, osp):
         mod.register(sub)
     return p
 

@@ -246,3 +246,7 @@ class SystemStructureDescription:
     warnings: tuple[str, ...] = ()
     #: the file the user gave (an .ssp archive, a folder or the .ssd), for messages
     source: Path | None = None
+    #: what makes it unrunnable, all at once (an OSP system structure's unconnectable groups)
+    problems: tuple[str, ...] = ()
+    #: what breaks an interface contract but runs (an OSP-IS group of another kind, unit or axis)
+    contract_problems: tuple[str, ...] = ()

@@ -234,6 +234,93 @@ def _files(root: Path, arc_prefix: str) -> list[tuple[str, Path]]:
     return out
 
 
+def _guard() -> bytes:
+    """Compile the guard in front of PythonFMU's exporter (``pyfmu_guard.c``); return its bytes."""
+    import tempfile
+
+    from .c_fmu import compile_shared
+
+    with tempfile.TemporaryDirectory() as tmp:
+        lib = compile_shared([REPO / "fmus_src/common/pyfmu_guard.c"], Path(tmp) / "guard.so", link=["-ldl"])
+        return lib.read_bytes()
+
+
+def _shim(mid: str, module: str, cls: str, needs: tuple[tuple[str, str], ...]) -> str:
+    """Return the slave module PythonFMU loads: it never fails to import.
+
+    A missing package, an adapter that cannot be imported or a model that cannot be built
+    (a bad resource) leaves an instance that says why, on stderr and through the FMI logger,
+    and fails every call with that message (fmi2Error), in any master: a failed
+    instantiation must not crash the master that goes on calling it.
+    """
+    return (
+        f'"""PythonFMU entry point of {mid}: the model is {module}.{cls}."""\n\n'
+        "import importlib.util\n"
+        "import sys\n\n"
+        "from pythonfmu import Fmi2Slave\n"
+        "from pythonfmu.enums import Fmi2Status\n\n"
+        f"_REQUIRES = {needs!r}\n"
+        "_MISSING = [req for mod, req in _REQUIRES if importlib.util.find_spec(mod) is None]\n"
+        "_PROBLEM = None\n"
+        "if _MISSING:\n"
+        "    _PROBLEM = (\n"
+        f'        "FMU \'{mid}\' needs the Python packages " + ", ".join(_MISSING)\n'
+        '        + f", which the Python running it ({sys.executable}, "\n'
+        '        f"{sys.version.split()[0]}) does not have: "\n'
+        '        "install them with pip install -r <the FMU\'s resources folder>/requirements.txt"\n'
+        "    )\n"
+        "else:\n"
+        "    try:\n"
+        f"        from {module} import {cls} as _Model\n"
+        "    except Exception as e:  # an adapter that cannot be imported\n"
+        f'        _PROBLEM = f"FMU \'{mid}\' cannot import its model ({module}): "\n'
+        '        _PROBLEM += f"{type(e).__name__}: {e}"\n\n\n'
+        f"class {mid}(Fmi2Slave):\n"
+        '    """Marker for PythonFMU\'s loader (it instantiates the subclass with the longest MRO)."""\n\n'
+        "    def do_step(self, current_time, step_size):\n"
+        "        return False\n\n\n"
+        "def _say(problem):\n"
+        f"    if not getattr(sys, '_cosim_said_{mid}', False):  # once, however often it is imported\n"
+        f"        setattr(sys, '_cosim_said_{mid}', True)\n"
+        f'        print(f"[{mid}] {{problem}}", file=sys.stderr, flush=True)\n\n\n'
+        "def _refuse(name):\n"
+        "    # no exception: PythonFMU would release the instance, and the master's next call crash;\n"
+        "    # the error status logged makes cosim's guard (pyfmu_guard.c) fail this call and the rest\n"
+        "    def call(self, *args, **kwargs):  # (the problem was logged once, as the instance was made)\n"
+        "        if name.startswith('get_'):\n"
+        "            return [0] * len(args[0]) if args else []\n"
+        "        return False if name == 'do_step' else None\n"
+        "    return call\n\n\n"
+        "_CALLS = ('setup_experiment', 'enter_initialization_mode', 'exit_initialization_mode', 'do_step',\n"
+        "          'terminate', 'get_real', 'get_integer', 'get_boolean', 'get_string', 'set_real',\n"
+        "          'set_integer', 'set_boolean', 'set_string', '_get_fmu_state', '_set_fmu_state')\n\n"
+        "if _PROBLEM is not None:\n"
+        "    _say(_PROBLEM)\n\n"
+        f"    class _Unavailable({mid}):\n"
+        '        """The FMU could not be loaded: every call fails, saying why."""\n\n'
+        "        def __init__(self, **kwargs):\n"
+        "            super().__init__(**kwargs)\n"
+        "            self._cosim_problem = _PROBLEM\n"
+        "            self.log(_PROBLEM, Fmi2Status.fatal)\n\n"
+        "    for _name in _CALLS:\n"
+        "        setattr(_Unavailable, _name, _refuse(_name))\n"
+        "else:\n\n"
+        "    class _Guarded(_Model):\n"
+        '        """The model; if it cannot be built (a bad resource), an instance that says why."""\n\n'
+        "        def __init__(self, **kwargs):\n"
+        "            try:\n"
+        "                super().__init__(**kwargs)\n"
+        "            except Exception as e:\n"
+        "                problem = f\"FMU '" + mid + "' cannot be instantiated: {type(e).__name__}: {e}\"\n"
+        "                _say(problem)\n"
+        "                Fmi2Slave.__init__(self, **kwargs)\n"
+        "                self._cosim_problem = problem\n"
+        "                self.log(problem, Fmi2Status.fatal)\n"
+        "                for name in _CALLS:\n"
+        "                    setattr(self, name, _refuse(name).__get__(self))\n"
+    )
+
+
 def build(
     script: Path,
     out_dir: Path,
@@ -266,26 +353,7 @@ def build(
     needs = requirements(module)
     # the shim checks the requirements first, so that a missing package is one clear message
     # (PythonFMU logs the exception of a failed instantiation as a Fatal status)
-    shim = (
-        f'"""PythonFMU entry point of {mid}: the model is {module}.{cls.__name__}."""\n\n'
-        "import importlib.util\n"
-        "import sys\n\n"
-        "from pythonfmu import Fmi2Slave\n\n"
-        f"_REQUIRES = {tuple(needs)!r}\n"
-        "_MISSING = [req for mod, req in _REQUIRES if importlib.util.find_spec(mod) is None]\n"
-        "if _MISSING:\n"
-        "    raise ImportError(\n"
-        f'        "FMU \'{mid}\' needs the Python packages " + ", ".join(_MISSING)\n'
-        '        + f", which the Python running it ({sys.executable}, "\n'
-        '        f"{sys.version.split()[0]}) does not have: "\n'
-        '        "install them with pip install -r <the FMU\'s resources folder>/requirements.txt"\n'
-        "    )\n\n"
-        f"from {module} import {cls.__name__}  # noqa: E402, F401\n\n\n"
-        f"class {mid}(Fmi2Slave):\n"
-        '    """Marker for PythonFMU\'s loader; the adapter class above is the model."""\n\n'
-        "    def do_step(self, current_time, step_size):\n"
-        "        return False\n"
-    )
+    shim = _shim(mid, module, cls.__name__, tuple(needs))
     entries: list[tuple[str, bytes]] = []
     slave_module = f"cosim_slave_{mid}"  # unique, so it never collides with an adapter module
     entries.append((f"resources/{slave_module}.py", shim.encode()))
@@ -315,7 +383,11 @@ def build(
     for f in sorted((pyfmu / "resources" / "binaries").rglob("*")):
         if f.suffix in (".so", ".dll", ".dylib"):
             rel = f.relative_to(pyfmu / "resources" / "binaries")
-            entries.append((f"binaries/{rel.parent.as_posix()}/{mid}{f.suffix}", f.read_bytes()))
+            if f.suffix == ".so":  # behind cosim's guard (fmus_src/common/pyfmu_guard.c)
+                entries.append((f"binaries/{rel.parent.as_posix()}/{mid}_pythonfmu.so", f.read_bytes()))
+                entries.append((f"binaries/{rel.parent.as_posix()}/{mid}.so", _guard()))
+            else:
+                entries.append((f"binaries/{rel.parent.as_posix()}/{mid}{f.suffix}", f.read_bytes()))
     requires = "; ".join(req for _, req in needs) or "nothing beyond the standard library"
     md_note = f" [a Python FMU (PythonFMU): needs Python 3 with {requires}; resources/requirements.txt]"
     h = hashlib.sha256()

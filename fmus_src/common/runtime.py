@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu.enums import Fmi2Status
 
 __all__ = ["Var", "ComponentFmu", "FmuInputError", "loads_state"]
 
@@ -91,6 +92,21 @@ _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String
 _DEFAULT = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
 
 
+def _guard(name: str, fn: Any) -> Any:
+    """Wrap an FMI entry point so that its failure is logged (fmi2Error), never raised."""
+
+    def call(self: ComponentFmu, *args: Any) -> Any:
+        try:
+            return fn(self, *args)
+        except Exception as e:
+            self._failed(f"fmi2{name.title().replace('_', '')}", e)
+            return None
+
+    call._cosim_guarded = True  # type: ignore[attr-defined]
+    call.__doc__ = fn.__doc__
+    return call
+
+
 class ComponentFmu(Fmi2Slave):
     """Base class of cosim's Python FMUs.
 
@@ -109,6 +125,14 @@ class ComponentFmu(Fmi2Slave):
     STATE_EXCLUDE: ClassVar[frozenset[str]] = frozenset()
     #: attributes holding a resource (a physics client): closed when a restored state replaces them
     RESOURCES: ClassVar[tuple[str, ...]] = ()
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """An adapter's own FMI entry points (a terminate that closes a resource) are guarded too."""
+        super().__init_subclass__(**kwargs)
+        for name in ("terminate", "setup_experiment"):
+            fn = cls.__dict__.get(name)
+            if fn is not None and not getattr(fn, "_cosim_guarded", False):
+                setattr(cls, name, _guard(name, fn))
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
@@ -148,7 +172,7 @@ class ComponentFmu(Fmi2Slave):
         self.v[name] = value
         self._dirty = True
 
-    def enter_initialization_mode(self) -> None:
+    def _enter_initialization(self) -> None:
         """Compute the initial outputs from the parameters set so far."""
         self._initializing = True
         self._check_values()
@@ -209,14 +233,21 @@ class ComponentFmu(Fmi2Slave):
         vars(self).update(state)
 
     def _get_fmu_state(self) -> dict[str, Any]:  # type: ignore[override]
-        if self.NO_STATE:
-            raise RuntimeError(f"this FMU's state cannot be saved: {self.NO_STATE}")
-        return {"cosim": pickle.dumps(self.checkpoint(), protocol=pickle.HIGHEST_PROTOCOL)}
+        try:
+            if self.NO_STATE:
+                raise RuntimeError(f"this FMU's state cannot be saved: {self.NO_STATE}")
+            return {"cosim": pickle.dumps(self.checkpoint(), protocol=pickle.HIGHEST_PROTOCOL)}
+        except Exception as e:
+            self._failed("fmi2GetFMUstate", e)
+            return {"cosim": b""}
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:  # type: ignore[override]
-        if self.NO_STATE:
-            raise RuntimeError(f"this FMU's state cannot be set: {self.NO_STATE}")
-        self.restore(loads_state(state["cosim"]))
+        try:
+            if self.NO_STATE:
+                raise RuntimeError(f"this FMU's state cannot be set: {self.NO_STATE}")
+            self.restore(loads_state(state["cosim"]))
+        except Exception as e:
+            self._failed("fmi2SetFMUstate", e)
 
     @staticmethod
     def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:  # type: ignore[override]
@@ -249,31 +280,80 @@ class ComponentFmu(Fmi2Slave):
         for k, g in enumerate(self.generators()):
             g.bit_generator.state = np.random.PCG64(np.random.SeedSequence([seed, k])).state
 
+    # -- the FMI calls: no exception reaches PythonFMU ---------------------------------------
+    #
+    # PythonFMU (0.7) answers an exception by releasing the instance's Python objects, after
+    # which any further call (masters make them) crashes the process. So each call logs its
+    # failure with the status fmi2Error and returns; cosim's guard in front of the exporter
+    # (pyfmu_guard.c) sees the status and returns fmi2Error for this and every later call.
+
+    def _failed(self, call: str, e: BaseException) -> None:
+        msg = f"{call}: {e}" if isinstance(e, FmuInputError) else f"{call}: {type(e).__name__}: {e}"
+        self.log(msg, Fmi2Status.error)
+
     def get_real(self, vrs: list[int]) -> list[float]:  # type: ignore[override]
-        return self._get("Real", vrs, float)
+        try:
+            return self._get("Real", vrs, float)
+        except Exception as e:
+            self._failed("fmi2GetReal", e)
+            return [0.0] * len(vrs)
 
     def get_integer(self, vrs: list[int]) -> list[int]:  # type: ignore[override]
-        return self._get("Integer", vrs, int)
+        try:
+            return self._get("Integer", vrs, int)
+        except Exception as e:
+            self._failed("fmi2GetInteger", e)
+            return [0] * len(vrs)
 
     def get_boolean(self, vrs: list[int]) -> list[bool]:  # type: ignore[override]
-        return self._get("Boolean", vrs, bool)
+        try:
+            return self._get("Boolean", vrs, bool)
+        except Exception as e:
+            self._failed("fmi2GetBoolean", e)
+            return [False] * len(vrs)
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:  # type: ignore[override]
-        self._put("Real", vrs, values)
+        try:
+            self._put("Real", vrs, values)
+        except Exception as e:
+            self._failed("fmi2SetReal", e)
 
     def set_integer(self, vrs: list[int], values: list[int]) -> None:  # type: ignore[override]
-        self._put("Integer", vrs, values)
+        try:
+            self._put("Integer", vrs, values)
+        except Exception as e:
+            self._failed("fmi2SetInteger", e)
 
     def set_boolean(self, vrs: list[int], values: list[bool]) -> None:  # type: ignore[override]
-        self._put("Boolean", vrs, values)
+        try:
+            self._put("Boolean", vrs, values)
+        except Exception as e:
+            self._failed("fmi2SetBoolean", e)
+
+    def enter_initialization_mode(self) -> None:
+        """Compute the initial outputs from the parameters set so far."""
+        try:
+            self._enter_initialization()
+        except Exception as e:
+            self._failed("fmi2EnterInitializationMode", e)
 
     def exit_initialization_mode(self) -> None:
         """Check parameters (no NaN, within range), then let the component initialize."""
-        self._check_values()
-        self.initialize()
-        self._initializing = False
-        self._stepping = True
-        self._dirty = False
+        try:
+            self._check_values()
+            self.initialize()
+            self._initializing = False
+            self._stepping = True
+            self._dirty = False
+        except Exception as e:
+            self._failed("fmi2ExitInitializationMode", e)
+
+    def terminate(self) -> None:
+        """End the simulation (the model's own terminate, if it has one)."""
+        try:
+            super().terminate()
+        except Exception as e:
+            self._failed("fmi2Terminate", e)
 
     def _check_values(self) -> None:
         for var in self.VARIABLES:
@@ -296,10 +376,16 @@ class ComponentFmu(Fmi2Slave):
     def do_step(self, current_time: float, step_size: float) -> bool:
         """Check the inputs for NaN, then advance the component by one step.
 
-        An exception propagates, so PythonFMU returns an error status and logs its
-        message (PythonFMU delivers log messages only to instances created with
-        loggingOn = true).
+        A failure is logged with the status fmi2Error (PythonFMU delivers log messages only
+        to instances created with loggingOn = true) and the step reports it.
         """
+        try:
+            return self._do_step(current_time, step_size)
+        except Exception as e:
+            self._failed(f"fmi2DoStep at t = {current_time:g} s", e)
+            return False
+
+    def _do_step(self, current_time: float, step_size: float) -> bool:
         vals = self.v
         # the sum is finite when every input is (when it overflowed, the loop finds nothing)
         if not math.isfinite(sum([vals[n] for n in self._real_inputs])):
