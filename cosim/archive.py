@@ -60,6 +60,15 @@ def safe_extract(archive: Path, target: Path, limits: ArchiveLimits | None = Non
     try:
         zf = zipfile.ZipFile(archive)
     except (zipfile.BadZipFile, OSError) as e:
+        try:
+            head = Path(archive).read_bytes()[:64]
+        except OSError:
+            head = b""
+        if head.startswith(b"version https://git-lfs"):
+            raise ArchiveError(
+                f"'{archive}' is a Git LFS pointer, not the file itself: fetch it (git lfs pull) "
+                "in the repository it comes from."
+            ) from e
         raise ArchiveError(
             f"'{archive}' is not a readable zip archive ({e}). An .ssp or .fmu file must be "
             "a zip archive: check that the file is complete and of the right kind."
