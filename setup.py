@@ -10,7 +10,7 @@ setup(
     ext_modules=[
         Extension(
             "cosim.native._native",
-            sources=["cosim/native/kernel.c", "cosim/native/isolate.c"],
+            sources=["cosim/native/kernel.c", "cosim/native/isolate.c", "cosim/native/sandbox.c"],
             extra_compile_args=["-O2", "-ffp-contract=off", "-std=c99"],
         ),
         # the FMU binary of libcosim's functions (LinearTransformation, Sum, VectorSum) for OSP

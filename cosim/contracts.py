@@ -189,27 +189,38 @@ def validate(
 
 
 def _try_instantiate(structure: SystemStructure, comp: str, report: Report) -> None:
-    """Instantiate a replacement in a worker process: a broken binary fails there, not here."""
+    """Instantiate a replacement in a sandboxed worker: a broken or hostile binary fails there, not here."""
     from .fmi.remote import RemoteSlave
+    from .sandbox import SandboxPolicy, host
 
     info = structure.components[comp]
+    why_not = host().usable
+    policy = SandboxPolicy(comp) if why_not is None else None
+    where = "in a sandboxed worker process" if policy is not None else "in a worker process (unconfined)"
+    if why_not is not None:
+        report.warn("sandbox", f"component '{comp}': the replacement is tried unconfined: {why_not}")
     slave = None
     try:
-        slave = RemoteSlave(info.model, comp, interface=info.interface, timeout=60.0)
+        slave = RemoteSlave(info.model, comp, interface=info.interface, timeout=60.0, sandbox=policy)
         slave.instantiate()
+        slave.setup(0.0)  # its initialization runs the supplier's code too
     except CosimError as e:
         report.add(
             "instantiation",
-            f"the replacement FMU could not be instantiated (tried in a worker process): {e}",
+            f"the replacement FMU could not be instantiated (tried {where}): {e}",
             component=comp,
             hint="The FMU's binary is faulty or needs a library this machine lacks; ask its supplier.",
         )
     else:
-        report.note("instantiated", "the replacement FMU loads and instantiates (in a worker process)",
-                    component=comp)  # fmt: skip
+        report.note("instantiated", f"the replacement FMU loads and instantiates ({where})", component=comp)
     finally:
         if slave is not None:
             slave.close()
+    if slave is not None and slave.denials is not None:
+        for act, d in slave.denials.acts.items():
+            example = f" ({d['examples'][0]})" if d["examples"] else ""
+            report.warn("sandbox", f"component '{comp}': while instantiated, the replacement tried and was "
+                                   f"denied: {act} x{d['count']}{example}")  # fmt: skip
 
 
 def _parameter_ranges(structure: SystemStructure, report: Report) -> None:

@@ -103,6 +103,14 @@ class RunOptions:
     no_isolate: Collection[str] = ()
     #: seconds an isolated FMU's call may take before its worker is killed (None: no limit)
     step_timeout: float | None = None
+    #: components confined by the kernel in their worker (:mod:`cosim.sandbox`; "all" for every
+    #: one); the SSD's ``cosim:Component sandbox="true"`` adds to it, ``no_sandbox`` removes
+    sandbox: Collection[str] | str = ()
+    no_sandbox: Collection[str] = ()
+    #: per sandboxed component, the HOST:PORT endpoints it may reach
+    allow_net: Mapping[str, Sequence[str]] = field(default_factory=dict)
+    #: a sandboxed FMU's data memory, in bytes (None: 4 GiB)
+    memory_limit: int | None = None
     #: where the run is, for a supervising process (see :class:`Beacon`)
     beacon: Beacon | None = None
     #: fault scenario files (OSP's format, and cosim's extensions: :mod:`cosim.faults`)
@@ -183,6 +191,8 @@ class Execution(Checkpointing, Stepping):
         self.tick = 0
         self.manipulators: list[Manipulator] = []
         self.checkpoints_written: list[tuple[float, Path]] = []
+        #: per sandboxed component, what it may do and was denied (filled as the workers end)
+        self.sandboxes: dict[str, Any] = {}
         self.start_from: Checkpoint | None = None
         self.extrapolation: Extrapolation | None = None
         if self.options.start_from is not None:
@@ -291,12 +301,35 @@ class Execution(Checkpointing, Stepping):
         """The steps in the order they run: each component and the fault hooks beside it."""
         return [p.name for p in self.algorithm.plans] if self.algorithm is not None else []
 
+    def sandboxed(self, name: str) -> bool:
+        """Whether component ``name`` runs confined by the kernel (in a worker of its own)."""
+        o = self.options
+        if name in o.no_sandbox:
+            return False
+        return o.sandbox == "all" or name in o.sandbox or self.structure.components[name].sandbox
+
     def isolated(self, name: str) -> bool:
         """Whether component ``name`` runs in a worker process of its own."""
         o = self.options
+        if self.sandboxed(name):
+            return True
         if name in o.no_isolate or o.no_isolate == "all":
             return False
         return o.isolate == "all" or name in o.isolate or self.structure.components[name].isolate
+
+    def sandbox_report(self) -> dict[str, Any]:
+        """Per sandboxed component: what it may do and what it tried and was denied."""
+        out: dict[str, Any] = {}
+        for name, s in self.slaves.items():
+            policy = getattr(s, "sandbox", None)
+            if policy is None:
+                continue
+            s.read_denials()  # type: ignore[attr-defined]
+            entry = {"allow_net": list(policy.allow_net), "memory_limit_MiB": policy.memory_limit >> 20}
+            denials = getattr(s, "denials", None)
+            entry.update(denials.report() if denials is not None else {})
+            out[name] = entry
+        return out
 
     def _make_slave(self, name: str) -> Slave:
         c = self.structure.components[name]
@@ -311,13 +344,20 @@ class Execution(Checkpointing, Stepping):
                     or self.options.tolerance
                     or c.tolerance
                 )
+            policy = None
+            if self.sandboxed(name):
+                from .sandbox import DEFAULT_MEMORY, SANDBOX_STEP_TIMEOUT_S, SandboxPolicy
+
+                allowed = list(self.options.allow_net.get(name, ()))
+                policy = SandboxPolicy(name, allowed, self.options.memory_limit or DEFAULT_MEMORY)
             return RemoteSlave(
                 c.model,
                 name,
                 logging_on=self.options.debug_logging,
                 interface=c.interface,
                 tolerance=tol,
-                timeout=self.options.step_timeout,
+                timeout=self.options.step_timeout or (SANDBOX_STEP_TIMEOUT_S if policy is not None else None),
+                sandbox=policy,
             )
         if c.interface == "ModelExchange":
             from .fmi.me import ModelExchangeSlave
@@ -334,6 +374,13 @@ class Execution(Checkpointing, Stepping):
     def __enter__(self) -> Execution:
         beacon = self.options.beacon
         self._check_state_support()
+        if any(self.sandboxed(n) for n in self.structure.components):
+            from .sandbox import require
+
+            self.host = require()  # refused, naming what is missing, before anything runs
+        unknown = sorted(set(self.options.allow_net) - set(self.structure.components))
+        if unknown:
+            raise UsageError(f"--allow-net names {', '.join(unknown)}, which the system does not have.")
         try:
             for i, name in enumerate(self.structure.components):
                 if beacon is not None:
@@ -357,6 +404,7 @@ class Execution(Checkpointing, Stepping):
             if beacon is not None:
                 beacon.at("terminating", names.index(name))
             s.close()
+        self.sandboxes.update(self.sandbox_report())  # (the workers' last reports are in now)
         self.slaves.clear()
         if beacon is not None:
             beacon.at("done")

@@ -75,6 +75,8 @@ class ComponentInfo:
     interface: str = "CoSimulation"
     tolerance: float | None = None
     isolate: bool = False
+    #: an untrusted FMU (``cosim:Component sandbox="true"``): confined by the kernel in its worker
+    sandbox: bool = False
 
     def port(self, name: str) -> Port:
         """Return the port for FMU variable ``name`` (or an array element), naming the component on error."""
@@ -384,6 +386,7 @@ class _Resolver:
             interface,
             tol,
             c.isolate,
+            c.sandbox,
         )
         for k in c.connectors:
             v = model.by_name.get(k.name)

@@ -24,6 +24,8 @@ class Comp:
     connectors: list[tuple[str, str, str, str | None]] = field(default_factory=list)  # name, kind, type, unit
     step: float | None = None
     bindings: str = ""
+    #: more attributes of its ``cosim:Component`` annotation, e.g. ``'sandbox="true"'``
+    settings: str = ""
 
 
 def connectors_xml(conns: list[tuple[str, str, str, str | None]]) -> str:
@@ -38,10 +40,11 @@ def connectors_xml(conns: list[tuple[str, str, str, str | None]]) -> str:
 
 def component_xml(c: Comp) -> str:
     ann = ""
-    if c.step:
+    if c.step or c.settings:
+        step = f'stepSize="{c.step}" ' if c.step else ""
         ann = (
             '<ssd:Annotations><ssc:Annotation type="org.cosim">'
-            f'<cosim:Component stepSize="{c.step}"/></ssc:Annotation></ssd:Annotations>'
+            f"<cosim:Component {step}{c.settings}/></ssc:Annotation></ssd:Annotations>"
         )
     return (
         f'<ssd:Component name="{c.name}" source="resources/{c.fmu}.fmu">'

@@ -2,7 +2,9 @@
 
 Starts the emulated thruster controller board (``python tools/hil_board.py``) on a free
 UDP port, runs ``cosim run scenarios/grasp.ssp --realtime 1 --replace
-thrusters=build/fmus/hil_thrusters.fmu`` against it (about three minutes of wall time),
+thrusters=build/fmus/hil_thrusters.fmu --allow-net thrusters=127.0.0.1:PORT`` against it
+(the bridge sandboxed, as a replaced FMU is, its board the one endpoint it may reach; about
+three minutes of wall time),
 stops the board and prints the pacing: steps, overruns, worst lateness.
 """
 
@@ -43,6 +45,8 @@ def main() -> int:
         args += ["--seed", "1", "--realtime", "1", "-o", str(out)]
         args += ["--replace", f"thrusters={REPO / 'build' / 'fmus' / 'hil_thrusters.fmu'}"]
         args += ["--param", f"thrusters.port={port}"]
+        # the bridge is a replaced FMU, so sandboxed: it may reach its board, nothing else
+        args += ["--allow-net", f"thrusters=127.0.0.1:{port}"]
         code = subprocess.call(args, cwd=REPO)
     finally:
         board.kill()

@@ -17,6 +17,7 @@ File format::
     stop_time = 300.0                   # optional; step = 0.1 too
     seeds = [1, 2, 3]                   # or a count: seeds = 20 (1..20)
     keep = "failed"                     # recordings kept: none | failed | all
+    sandbox = ["thrusters"]             # components run sandboxed (cosim.sandbox), or "all"
     [parameters]
     "ocean.current_deep" = [0.0, 0.1, 0.2]
     "camera.c.g" = { distribution = "uniform", low = 0.05, high = 0.4 }

@@ -66,6 +66,7 @@ def execute_trunks(
                 "fault": trunk_fault(c, case["fault"]),
                 "design": "",
                 "row": 0,
+                "sandbox": case.get("sandbox", []),
             }
     log = out / "trunks" / "trunks.jsonl"
     log.parent.mkdir(parents=True, exist_ok=True)

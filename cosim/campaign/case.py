@@ -66,6 +66,12 @@ def run_case(
         return _run_case(system, case, out_dir, keep, stop_time, step, checkpoint)
 
 
+def _sandboxed(case: dict[str, Any]) -> tuple[str, ...] | str:
+    """Return the components a case (or trunk) runs sandboxed: the campaign's ``sandbox = [...]``."""
+    names = case.get("sandbox") or []
+    return "all" if "all" in names else tuple(names)
+
+
 def run_trunk(system: str, trunk: dict[str, Any], out_dir: str, step: Any) -> dict[str, Any]:
     """Run a trunk to its branch time and write its checkpoint; return its record.
 
@@ -93,6 +99,7 @@ def run_trunk(system: str, trunk: dict[str, Any], out_dir: str, step: Any) -> di
             checkpoint_dir=folder,
             checkpoint_stem=trunk["trunk"],
             faults=[trunk["fault"]] if trunk.get("fault") else [],
+            sandbox=_sandboxed(trunk),
         )
         ex = Execution(structure, options, [McapRecorder(rec, (), None, {"seed": str(trunk["seed"])})])
         with ex:
@@ -184,6 +191,7 @@ def _run_case(
             seed=case["seed"],
             faults=[case["fault"]] if case["fault"] else [],
             start_from=start,
+            sandbox=_sandboxed(case),
         )
         record = hook or keep != "none"
         observers = [McapRecorder(rec, (), None, {"seed": str(case["seed"])})] if record else []

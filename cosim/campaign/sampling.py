@@ -89,6 +89,8 @@ def cases(c: Campaign) -> Iterator[dict[str, Any]]:
                         "design": labels[k],
                         "row": point_rows[k],
                     }
+                    if c.sandbox:
+                        case["sandbox"] = list(c.sandbox)
                     if c.branches:
                         case["trunk"] = trunk_of(c, seed, values, str(fault) if fault else None)
                     yield case

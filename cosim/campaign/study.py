@@ -85,6 +85,8 @@ class Campaign:
     #: the fault files with an event timed before the branch: they act in the trunk (a trunk
     #: for each); the others are applied at the branch (conditions are looked at from there)
     trunk_faults: frozenset[str] = frozenset()
+    #: the components every case runs sandboxed (``sandbox = ["thrusters"]``, or ``"all"``)
+    sandbox: tuple[str, ...] = ()
 
     @property
     def sampled(self) -> list[Factor]:
@@ -111,7 +113,8 @@ def _err(path: Path, key: str, what: str) -> InputError:
     return InputError(f"The campaign file '{path}', key '{key}': {what}. Nothing was run.")
 
 
-KEYS = {"system", "seeds", "parameters", "sampling", "faults", "stop_time", "step", "keep", "branch"}
+KEYS = {"system", "seeds", "parameters", "sampling", "faults", "stop_time", "step", "keep", "branch",
+        "sandbox"}  # fmt: skip
 
 
 def load_campaign(path: str | Path) -> Campaign:
@@ -169,9 +172,32 @@ def load_campaign(path: str | Path) -> Campaign:
         path, system, seeds, factors, method, samples, int(sampling.get("seed", 0)), faults,
         data.get("stop_time"), data.get("step"), keep, at, start, before,
     )  # fmt: skip
+    c.sandbox = _sandbox(path, data.get("sandbox", []), structure)
     if method == "sobol" and not c.sampled:
         raise _err(path, "sampling.method", "sobol needs at least one parameter with a distribution")
     return c
+
+
+def _sandbox(path: Path, raw: Any, structure: Any) -> tuple[str, ...]:
+    """Return the components to sandbox: a list of names, or ``"all"``; checked against the system."""
+    if raw == "all":
+        names: list[str] = ["all"]
+    elif isinstance(raw, list) and all(isinstance(n, str) for n in raw):
+        names = list(raw)
+    else:
+        raise _err(path, "sandbox", 'give a list of component names, or "all"')
+    unknown = [n for n in names if n != "all" and n not in structure.components]
+    if unknown:
+        raise _err(path, "sandbox", f"{', '.join(unknown)} is not a component of the system; its components "
+                   f"are {', '.join(structure.components)}")  # fmt: skip
+    if names:
+        from ..sandbox import require
+
+        try:
+            require()
+        except CosimError as e:
+            raise _err(path, "sandbox", str(e)) from None
+    return tuple(names)
 
 
 def _seeds(path: Path, raw: Any) -> list[int]:

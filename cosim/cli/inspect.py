@@ -16,8 +16,36 @@ __all__ = ["register"]
 def register(sub: Any) -> None:
     """Add the ``inspect`` subcommand."""
     p = sub.add_parser("inspect", help="list components, ports with units, connections and steps")
-    p.add_argument("system", help="SYSTEM.ssp, folder, .ssd or MODEL.fmu")
+    p.add_argument("system", nargs="?", help="SYSTEM.ssp, folder, .ssd or MODEL.fmu")
+    p.add_argument(
+        "--host",
+        action="store_true",
+        help="say what this machine's kernel offers a sandbox (Landlock ABI, seccomp, namespaces) and which "
+        "protections `cosim run --sandbox` would hold",
+    )
+    p.add_argument("--json", action="store_true", help="with --host: print the report as JSON")
     p.set_defaults(func=run)
+
+
+def _host(args: argparse.Namespace) -> int:
+    """Print what the kernel offers a sandbox."""
+    from ..sandbox import host
+
+    rep = host().report()
+    if args.json:
+        import json
+
+        print(json.dumps(rep, indent=2))
+        return 0
+    print(f"Landlock: {'ABI ' + str(rep['landlock_abi']) if rep['landlock_abi'] else 'none'}"
+          + (f" ({rep['landlock_error']})" if rep["landlock_error"] else ""))  # fmt: skip
+    actions = " ".join(rep["seccomp_actions"]) or "-"
+    print(f"seccomp filters: {'yes' if rep['seccomp'] else 'no'} (actions: {actions})")
+    print(f"user namespaces: {'yes' if rep['user_namespaces'] else 'no'}")
+    print(f"--sandbox: {rep['sandbox']}")
+    for layer in rep["layers"]:
+        print(f"  - {layer}")
+    return 0
 
 
 def _fmt(x: object) -> str:
@@ -39,6 +67,12 @@ def _fmt(x: object) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Print the report."""
+    if args.host:
+        return _host(args)
+    if args.system is None:
+        from ..errors import UsageError
+
+        raise UsageError("cosim inspect: give a SYSTEM.ssp, folder, .ssd or MODEL.fmu (or --host).")
     s = load_system(args.system)
     kind = (
         f"SSP {s.ssd.version}"

@@ -19,7 +19,7 @@ from ..errors import CosimError
 from ..execution import Execution
 from ..system import load_system
 from .exits import execute
-from .run_report import failed_summary, print_outcome, write_summary
+from .run_report import failed_summary, print_denials, print_outcome, write_summary
 from .run_setup import outputs, plan_run, read_input_csv, validated_replacements
 
 __all__ = ["register", "read_input_csv", "run", "run_here"]
@@ -168,11 +168,39 @@ def _substitution_arguments(p: argparse.ArgumentParser) -> None:
         help="run these components in-process even if replaced or annotated (no list: none isolated)",
     )
     p.add_argument(
+        "--sandbox",
+        action="append",
+        default=[],
+        metavar="COMP[,COMP...]|all",
+        help="confine these FMUs with the kernel (implies --isolate): they read only their FMU, the system's "
+        "libraries and the interpreter, write only a scratch folder, open no connection, run no program "
+        "(replaced FMUs are sandboxed by default); `cosim inspect --host` says what this machine offers",
+    )
+    p.add_argument(
+        "--no-sandbox",
+        action="append",
+        default=[],
+        metavar="COMP[,COMP...]",
+        help="run these replaced or annotated FMUs unconfined (said loudly)",
+    )
+    p.add_argument(
+        "--allow-net",
+        action="append",
+        default=[],
+        metavar="COMP=HOST:PORT",
+        help="let a sandboxed FMU reach this endpoint (repeatable; e.g. a hardware-in-the-loop board)",
+    )
+    p.add_argument(
+        "--memory-limit",
+        metavar="SIZE",
+        help="a sandboxed FMU's data memory (default 4G); an FMU that exceeds it fails, named",
+    )
+    p.add_argument(
         "--step-timeout",
         type=_positive,
         metavar="S",
         help="seconds any FMI call may take; an isolated FMU that exceeds it is killed, a hung run is "
-        "stopped (default: no limit)",
+        "stopped (default: no limit; 60 s for a sandboxed FMU)",
     )
     p.add_argument(
         "--faults",
@@ -303,6 +331,7 @@ def run_here(args: argparse.Namespace, reporter: Any = None) -> int:
     except CosimError as e:
         if getattr(ex, "result", None) is None:
             failed_summary(summary_path, out, e)
+        print_denials(ex)
         raise
     finally:
         if plan.progress is not None:

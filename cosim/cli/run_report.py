@@ -19,7 +19,7 @@ from ..execution import Execution, RunResult
 from ..system import SystemStructure
 from .run_setup import RunPlan
 
-__all__ = ["failed_summary", "write_summary", "print_outcome"]
+__all__ = ["failed_summary", "write_summary", "print_outcome", "print_denials"]
 
 
 def failed_summary(path: Path, out: Path, error: CosimError) -> None:
@@ -79,6 +79,8 @@ def _engine_summary(res: RunResult, ex: Execution, plan: RunPlan) -> dict[str, A
         summary["algebraic_loops"] = [g.report() for g in loops]
     if ex.stepper is not None:
         summary["adaptive"] = ex.stepper.report()
+    if ex.sandboxes:
+        summary["sandbox"] = {"host": ex.host.report() if getattr(ex, "host", None) else None, **ex.sandboxes}
     if ex.start_from is not None:
         summary["resumed_from"] = {"checkpoint": str(ex.start_from.path), "time_s": ex.start_from.time}
     if ex.checkpoints_written:
@@ -93,7 +95,7 @@ def write_summary(ex: Execution, plan: RunPlan, structure: SystemStructure) -> s
     plan.summary_path.write_text(json.dumps(summary, indent=2) + "\n")  # kept if the hook fails
     text = ""
     hook = structure.ssd.master.summary if structure.ssd is not None else None
-    if hook and plan.output.suffix.lower() == ".mcap":
+    if hook and plan.output.suffix.lower() == ".mcap" and plan.output.exists():
         text = scenario_summary(hook, plan.output, summary)
         plan.summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     if not res.success:
@@ -128,10 +130,28 @@ def print_outcome(ex: Execution, structure: SystemStructure, plan: RunPlan, text
         print_profile(profile_table(prof, res.steps), res.wall_time, res.end_time - res.start_time)
     for note in res.notes:
         print(f"note: {note}", file=sys.stderr)
+    print_denials(ex)
     print(
         f"{structure.name}: {res.stop_reason} at t = {res.end_time:g} s after {res.steps} steps, "
         f"{res.wall_time:.3f} s wall ({res.real_time_factor:.3g}x real time). Recording: {plan.output}"
     )
+
+
+def print_denials(ex: Execution) -> None:
+    """Say, per sandboxed component, what it tried and the sandbox denied (the summary has the detail)."""
+    for name, entry in ex.sandboxes.items():
+        acts = entry.get("denied") or {}
+        if not acts:
+            continue
+        parts = []
+        for act, d in acts.items():
+            when = f", first at t = {d['first_time_s']:g} s" if d.get("first_time_s") is not None else ""
+            example = f": {d['examples'][0]}" if d.get("examples") else ""
+            parts.append(f"{act} x{d['count']}{when}{example}")
+        print(f"sandbox: '{name}' tried and was denied: {'; '.join(parts)}", file=sys.stderr)
+        if {"socket", "connect"} & set(acts) and not entry.get("allow_net"):
+            print(f"  (if '{name}' must reach a server, a board for instance, grant that one endpoint: "
+                  f"--allow-net {name}=HOST:PORT)", file=sys.stderr)  # fmt: skip
 
 
 def profile_table(prof: dict[str, list[float]], steps: int) -> dict[str, dict[str, float]]:

@@ -47,6 +47,41 @@ def validated_replacements(args: argparse.Namespace) -> dict[str, Any]:
     return replace
 
 
+def sandboxing(args: argparse.Namespace, replace: dict[str, Any], structure: Any) -> dict[str, Any]:
+    """Return the sandbox options: ``--sandbox`` (replaced FMUs too unless ``--no-sandbox``)."""
+    box: set[str] | str = set()
+    for item in args.sandbox:
+        for name in item.split(","):
+            name = name.strip()
+            if name == "all":
+                box = "all"
+            elif name and box != "all":
+                assert isinstance(box, set)
+                box.add(name)
+    no = {n.strip() for item in args.no_sandbox for n in item.split(",") if n.strip()}
+    if box != "all":
+        assert isinstance(box, set)
+        box |= set(replace) - no  # a supplier's FMU is untrusted: sandboxed by default
+    names = set(structure.components)
+    unknown = sorted(((box if isinstance(box, set) else set()) | no) - names)
+    if unknown:
+        raise UsageError(f"--sandbox/--no-sandbox name {', '.join(unknown)}, which '{args.system}' does not "
+                         f"have; its components are: {', '.join(structure.components)}.")  # fmt: skip
+    for n in sorted(no & set(replace)):
+        print(f"warning: the replaced FMU of '{n}' runs unconfined (--no-sandbox): it has all of your rights",
+              file=sys.stderr)  # fmt: skip
+    allow: dict[str, list[str]] = {}
+    for item in args.allow_net:
+        comp, eq, ep = item.partition("=")
+        if not eq or ":" not in ep:
+            raise UsageError(f"--allow-net {item}: write it as COMP=HOST:PORT.")
+        allow.setdefault(comp.strip(), []).append(ep.strip())
+    from ..sandbox import parse_size
+
+    limit = parse_size(args.memory_limit) if args.memory_limit else None
+    return {"sandbox": box, "no_sandbox": no, "allow_net": allow, "memory_limit": limit}
+
+
 def isolation(args: argparse.Namespace, replace: dict[str, Any]) -> tuple[Any, set[str]]:
     """Return the components to isolate (``--isolate``; replaced ones too unless ``--no-isolate``)."""
     iso: set[str] | str = set()
@@ -241,6 +276,7 @@ def plan_run(
         realtime=args.realtime,
         tolerance=args.tolerance,
         isolate=isolate,
+        **sandboxing(args, replace, structure),
         no_isolate=no_isolate,
         step_timeout=args.step_timeout,
         beacon=reporter.beacon if reporter is not None else None,

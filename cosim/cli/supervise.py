@@ -66,9 +66,26 @@ def supervised(args: argparse.Namespace, run: Any) -> int:
 
     gc.freeze()  # the child's collector leaves what it inherits alone (no copy-on-write of it)
     pid = os.fork()
-    if pid == 0:  # the child: simulate
-        os.close(r)
+    if pid == 0:  # a stand-in parent: the run is its child, so an FMU that signals its parent
+        os.close(r)  # (getppid) reaches this, never the user's process
         _die_with_parent()
+        _stand_in(args, run, w, beacon)
+    os.close(w)
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the child; it ends the run
+    try:
+        return _watch(args, pid, r, beacon)
+    finally:
+        signal.signal(signal.SIGINT, old)
+        os.close(r)
+
+
+def _stand_in(args: argparse.Namespace, run: Any, w: int, beacon: Any) -> None:
+    """Fork the run and wait for it, ending as it ended (never returns)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the run handles Ctrl-C
+    pid = os.fork()
+    if pid == 0:  # the run: simulate
+        _die_with_parent()
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         code = 1
         rep = Reporter(w, beacon)
         try:
@@ -86,12 +103,13 @@ def supervised(args: argparse.Namespace, run: Any) -> int:
             rep.send(event="end", code=code)
             os._exit(code)
     os.close(w)
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the child; it ends the run
-    try:
-        return _watch(args, pid, r, beacon)
-    finally:
-        signal.signal(signal.SIGINT, old)
-        os.close(r)
+    _, status = os.waitpid(pid, 0)
+    if os.WIFSIGNALED(status):  # end as the run did, so the supervisor reports its signal
+        sig = os.WTERMSIG(status)
+        if sig not in (signal.SIGKILL, signal.SIGSTOP):  # these two cannot be handled anyway
+            signal.signal(sig, signal.SIG_DFL)
+        os.kill(os.getpid(), sig)
+    os._exit(os.WEXITSTATUS(status) if os.WIFEXITED(status) else 1)
 
 
 def _die_with_parent() -> None:
@@ -228,10 +246,13 @@ def _report_crash(info: dict[str, Any], beacon: Any, status: int | None, hung: f
         failure += (
             f" Component '{comp}' is isolated (its FMU runs in a worker process of its own), so the "
             "run process was ended from outside it: by a signal (its worker can send one to its "
-            "parent) or by the kernel (out of memory)."
+            "parent; --sandbox forbids that) or by the kernel (out of memory)."
         )
+    elif comp is not None:
+        failure += f" Isolate the component (--isolate {comp}) to keep the run and its recording whole."
     else:
-        failure += " Isolate the component (--isolate) to keep the run and its recording whole."
+        failure += (" Isolate the FMUs you suspect (--isolate COMP, or --sandbox COMP to confine them "
+                    "too) to keep the run and its recording whole.")  # fmt: skip
     summary = info.get("summary")
     if summary:
         data = {

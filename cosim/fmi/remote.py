@@ -35,6 +35,7 @@ import sys
 import tempfile
 from collections.abc import Sequence
 from ctypes import c_double, c_int, c_void_p
+from pathlib import Path
 from typing import Any
 
 from ..errors import CosimError, FmiError, FmuCrashed, FmuLoadError, FmuTimeout
@@ -153,6 +154,7 @@ class RemoteSlave(Slave):
         interface: str = "CoSimulation",
         tolerance: float | None = None,
         timeout: float | None = None,
+        sandbox: Any = None,
     ) -> None:
         if model.major == 1 and interface == "ModelExchange":
             raise FmuLoadError(f"Component '{instance_name}': FMI 1.0 model exchange cannot be isolated.")
@@ -163,6 +165,10 @@ class RemoteSlave(Slave):
         self.interface = interface
         self.tolerance = tolerance
         self.timeout = timeout
+        #: the :class:`~cosim.sandbox.SandboxPolicy` its worker confines itself by (None: isolated only)
+        self.sandbox = sandbox
+        self.denials: Any = None
+        self._report: int | None = None
         self.time: float | None = None
         self._state = "loaded"
         self._start = 0.0
@@ -204,12 +210,26 @@ class RemoteSlave(Slave):
         cmd = [sys.executable, "-m", "cosim.fmi.worker", str(child.fileno()), str(fd), str(req), str(rep),
                str(self._capacity)]  # fmt: skip
         env = dict(os.environ, PYTHONFAULTHANDLER="1")
+        fds = [child.fileno(), fd, req, rep]
+        writer = None
+        if self.sandbox is not None:  # the worker confines itself before it loads the FMU
+            from ..sandbox import Denials
+
+            self._report, writer = os.pipe2(os.O_NONBLOCK | os.O_CLOEXEC)
+            os.set_blocking(writer, True)
+            self.denials = Denials()
+            self.sandbox.make_scratch()
+            env = self.sandbox.environment(env, Path(self.model.path), writer)
+            fds.append(writer)
         self._proc = subprocess.Popen(
-            cmd, pass_fds=(child.fileno(), fd, req, rep), stdin=subprocess.DEVNULL, stdout=self._err,
-            stderr=self._err, env=env, close_fds=True,
+            cmd, pass_fds=tuple(fds), stdin=subprocess.DEVNULL, stdout=self._err, stderr=self._err, env=env,
+            close_fds=True, start_new_session=self.sandbox is not None,
+            cwd=str(self.sandbox.scratch) if self.sandbox is not None else None,
         )  # fmt: skip
         child.close()
         os.close(fd)
+        if writer is not None:
+            os.close(writer)
         self._fds = [req, rep]
         self._pidfd = os.pidfd_open(self._proc.pid)
         timeout_ms = -1 if self.timeout is None else int(1000 * self.timeout)
@@ -219,7 +239,8 @@ class RemoteSlave(Slave):
         lib.cosim_proxy_set_timeout(self._c, int(1000 * max(START_TIMEOUT_S, self.timeout or 0)))
         try:
             self._control(
-                "open", str(self.model.path), self.name, self.interface, self.tolerance, self.logging_on,
+                "open", str(Path(self.model.path).resolve()), self.name, self.interface, self.tolerance,
+                self.logging_on,
                 function="starting the worker (loading the FMU)",
             )  # fmt: skip
         finally:
@@ -264,6 +285,12 @@ class RemoteSlave(Slave):
             raise FmuTimeout(self.name, function, (self._timeout_ms or 0) / 1000.0, self.time)
         code = self._reap()
         how = describe_exit(code)
+        self.read_denials()
+        if self.sandbox is not None and self.denials is not None:
+            limit = self.sandbox.memory_limit
+            if self.denials.peak_memory_kb * 1024 >= 0.9 * limit:
+                how += (f"; it had used {self.denials.peak_memory_kb / 1024:.0f} MiB of its memory limit of "
+                        f"{limit / (1 << 20):.0f} MiB (--memory-limit): it ran out of memory")  # fmt: skip
         raise FmuCrashed(self.name, function, how, self.time, self._output())
 
     def _kill(self) -> None:
@@ -272,6 +299,10 @@ class RemoteSlave(Slave):
         self._reap()
 
     def _reap(self) -> int | None:
+        if self.sandbox is not None and self.denials is not None:  # its peak memory, from the kernel
+            code = self._wait4(10.0)
+            if code is not None:
+                return code
         try:
             return self._proc.wait(timeout=10)
         except subprocess.TimeoutExpired:
@@ -280,6 +311,24 @@ class RemoteSlave(Slave):
                 return self._proc.wait(timeout=5)
             except subprocess.TimeoutExpired:
                 return None
+
+    def _wait4(self, timeout: float) -> int | None:
+        """Reap the worker with wait4, keeping its peak resident memory; None if it lives on."""
+        import time
+
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                pid, status, ru = os.wait4(self._proc.pid, os.WNOHANG)
+            except ChildProcessError:
+                return None
+            if pid:
+                self._proc.returncode = os.waitstatus_to_exitcode(status)
+                self.denials.peak_memory_kb = max(self.denials.peak_memory_kb, int(ru.ru_maxrss))
+                return self._proc.returncode
+            if time.monotonic() > deadline:
+                return None
+            time.sleep(0.005)
 
     def _output(self) -> list[str]:
         try:
@@ -370,12 +419,26 @@ class RemoteSlave(Slave):
         finally:
             self._shutdown()
 
+    def read_denials(self) -> None:
+        """Take what the sandboxed worker reported it was denied (non-blocking)."""
+        if self._report is not None and self.denials is not None:
+            self.denials.read(self._report)
+
     def _shutdown(self) -> None:
         try:
             self._proc.wait(timeout=5)
         except subprocess.TimeoutExpired:
             self._proc.kill()
             self._proc.wait()
+        if self._report is not None:
+            self.read_denials()
+            with contextlib.suppress(OSError):
+                os.close(self._report)
+            self._report = None
+        if self.sandbox is not None and self.sandbox.scratch is not None:
+            import shutil
+
+            shutil.rmtree(self.sandbox.scratch, ignore_errors=True)
         for fd in (*self._fds, self._pidfd):
             with contextlib.suppress(OSError):
                 os.close(fd)

@@ -144,7 +144,12 @@ class Worker:
         return None
 
     def open(self, path: str, name: str, interface: str, tolerance: float | None, logging_on: bool) -> None:
-        """Load the FMU and make its slave."""
+        """Load the FMU and make its slave (a sandboxed worker confines itself first)."""
+        if "COSIM_SANDBOX" in os.environ:
+            from ..sandbox import apply_in_worker
+
+            self.lib.cosim_isolate_time_offset.restype = c_int
+            apply_in_worker(self.addr + self.lib.cosim_isolate_time_offset())
         from .model import load_model
 
         model = load_model(path)
@@ -209,7 +214,10 @@ def main(argv: list[str]) -> int:
     _die_with_parent()
     faulthandler.enable()
     ctl, shm, req, rep, size = (int(a) for a in argv)
-    Worker(ctl, shm, req, rep, size).run()
+    w = Worker(ctl, shm, req, rep, size)
+    w.run()
+    if "COSIM_SANDBOX" in os.environ:
+        w.lib.cosim_sandbox_memory_final()  # the summary's peak memory
     sys.stdout.flush()
     os._exit(0)
 

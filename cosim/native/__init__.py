@@ -24,6 +24,7 @@ __all__ = [
     "SlaveEntry",
     "Result",
     "load_kernel",
+    "native_library_path",
     "E_F64",
     "E_I32",
     "E_BOOL_I32",
@@ -89,8 +90,8 @@ class Result(Structure):
 _KERNEL: ctypes.CDLL | bool | None = None
 
 #: bumped whenever a structure shared with Python changes; the library must agree
-ABI = 5
-_SOURCES = ("kernel.c", "isolate.c")
+ABI = 6
+_SOURCES = ("kernel.c", "isolate.c", "sandbox.c")
 
 
 def _cache_dir() -> Path:
@@ -115,6 +116,14 @@ def load_kernel() -> ctypes.CDLL | None:
     _declare(k)
     _KERNEL = k
     return k
+
+
+def native_library_path() -> Path | None:
+    """Return the file of the native library this process uses (a sandboxed worker preloads it)."""
+    k = load_kernel()
+    if k is None:
+        return None
+    return Path(k._name)
 
 
 def _installed() -> ctypes.CDLL | None:
@@ -146,7 +155,7 @@ def _compiled() -> ctypes.CDLL | None:
         with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
             out = Path(tmp) / lib.name
             cmd = [cc, "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-std=c99", *map(str, srcs), "-o",
-                   str(out), "-lm"]  # fmt: skip
+                   str(out), "-lm", "-ldl"]  # fmt: skip
             proc = subprocess.run(cmd, capture_output=True, text=True)
             if proc.returncode != 0:
                 log.warning(

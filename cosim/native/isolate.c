@@ -15,6 +15,7 @@
  */
 #define _GNU_SOURCE
 #include <errno.h>
+#include <stddef.h>
 #include <poll.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -77,6 +78,9 @@ static void drain(int fd) {
 }
 
 int cosim_isolate_shm_size(void) { return (int)sizeof(shm_t); }
+/* where the worker finds the time of the step it serves (the sandbox's reports carry it) */
+int cosim_isolate_time_offset(void) { return (int)offsetof(shm_t, t); }
+void cosim_sandbox_memory_check(void);
 
 /* ---------------------------------------------------------------------------------------
  * master side
@@ -372,6 +376,8 @@ static int get_group(serve_t *s, int k) {
 static int do_step(serve_t *s) {
     shm_t *h = s->h;
     int st;
+    static unsigned steps;
+    if ((++steps & 63) == 0) cosim_sandbox_memory_check(); /* (a no-op outside a sandbox) */
     h->terminated = 0;
     h->current = 2;
     if (s->step_abi == 3) {

@@ -16,7 +16,7 @@
 #include <stdbool.h>
 
 /* must equal cosim.native.ABI: bumped whenever a structure shared with Python changes */
-int cosim_native_abi(void) { return 5; }
+int cosim_native_abi(void) { return 6; }
 
 enum { E_F64 = 0, E_I32 = 1, E_BOOL_I32 = 2, E_BOOL_U8 = 3, E_BOOL_I8 = 4, E_I64 = 5 };
 enum { S_REAL = 0, S_INT = 1, S_BOOL = 2 };

@@ -29,8 +29,9 @@ the recording is closed: it adds the scenario's own keys to the summary dict (wr
 kept in the recording's metadata, so the plot needs only the MCAP).
 
 A component may also say ``tolerance=".."`` (the relative tolerance a model-exchange FMU
-is integrated with) and ``isolate="true"`` (host the FMU in a worker process of its own,
-as ``cosim run --isolate`` does).
+is integrated with), ``isolate="true"`` (host the FMU in a worker process of its own,
+as ``cosim run --isolate`` does) and ``sandbox="true"`` (the FMU is untrusted: confine its
+worker with the kernel, as ``cosim run --sandbox`` does; :mod:`cosim.sandbox`).
 
 Other tools' annotations are read as hints, cosim's own taking precedence:
 
@@ -91,6 +92,7 @@ class ComponentSettings:
     step_size: float | None = None
     tolerance: float | None = None
     isolate: bool = False
+    sandbox: bool = False
 
 
 COSIM_NS = "urn:cosim:ssp:1"
@@ -263,7 +265,7 @@ def _real(v: str | None, where: str, attr: str) -> float | None:
 def component_settings(annotations: tuple[Annotation, ...], where: str) -> ComponentSettings:
     """Return a component's step, tolerance and isolation from its annotations."""
     step = tol = None
-    isolate = False
+    flags = {"isolate": False, "sandbox": False}
     for e in _elements(annotations, {OSP_TYPE}):
         if local(e.tag) == "StepSizeHint" and e.get("value"):
             step = _hint(e.get("value")) or step
@@ -277,12 +279,14 @@ def component_settings(annotations: tuple[Annotation, ...], where: str) -> Compo
             step = _num(e.get("stepSize", ""), where, "stepSize")
         if e.get("tolerance"):
             tol = _num(e.get("tolerance", ""), where, "tolerance")
-        if e.get("isolate"):
-            v = e.get("isolate", "")
+        for flag in flags:
+            v = e.get(flag)
+            if v is None:
+                continue
             if v not in ("true", "false", "1", "0"):
-                raise SspError(f"{where}: cosim:Component isolate='{v}' must be true or false.")
-            isolate = v in ("true", "1")
-    return ComponentSettings(step, tol, isolate)
+                raise SspError(f"{where}: cosim:Component {flag}='{v}' must be true or false.")
+            flags[flag] = v in ("true", "1")
+    return ComponentSettings(step, tol, flags["isolate"], flags["sandbox"])
 
 
 def component_step(annotations: tuple[Annotation, ...], where: str) -> float | None:

@@ -177,6 +177,8 @@ class Component:
     tolerance: float | None = None
     #: ``cosim:Component isolate="true"``: host this FMU in a worker process of its own
     isolate: bool = False
+    #: ``cosim:Component sandbox="true"``: an untrusted FMU, confined by the kernel in its worker
+    sandbox: bool = False
     #: the folder ``source`` is relative to (the SSD's own, for a component of a referenced SSP)
     base: Path | None = None
 

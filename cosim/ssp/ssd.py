@@ -333,6 +333,7 @@ class _Reader:
             step_size=settings.step_size,
             tolerance=settings.tolerance,
             isolate=settings.isolate,
+            sandbox=settings.sandbox,
             base=self.root,
         )
 

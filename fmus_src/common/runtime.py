@@ -135,6 +135,14 @@ class ComponentFmu(Fmi2Slave):
                 setattr(cls, name, _guard(name, fn))
 
     def __init__(self, **kwargs: Any) -> None:
+        # PythonFMU's constructor draws a uuid1, whose node Python finds by opening a socket to
+        # ask for a MAC address: a random node instead (what uuid falls back to anyway), so that a
+        # sandboxed FMU (cosim --sandbox) opens no socket it does not need
+        import uuid
+
+        if getattr(uuid, "_node", None) is None:
+            uuid._node = uuid._random_getnode()  # type: ignore[attr-defined]
+        uuid._generate_time_safe = None  # type: ignore[attr-defined]  # (libuuid asks the network card)
         super().__init__(**kwargs)
         self._initializing = False
         self._dirty = False

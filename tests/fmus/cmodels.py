@@ -242,6 +242,20 @@ def spec(name: str) -> CModel:
             stop_time=2.0,
             step_size=1e-3,
         )
+    if name == "hostile":
+        return CModel(
+            name,
+            [
+                CVar("u", causality="input", start=0.0),
+                CVar("y", causality="output", depends_on=("u",), description="u + what the attack achieved"),
+                CVar("attack", "Integer", causality="parameter", variability="fixed", start=0),
+                CVar("result", causality="output", description="what the attack achieved"),
+                CVar("done", causality="local"),
+            ],
+            me=False,
+            stop_time=2.0,
+            step_size=0.5,
+        )
     raise KeyError(name)
 
 

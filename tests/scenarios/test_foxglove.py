@@ -218,7 +218,9 @@ def test_live_streams_the_scene_to_a_websocket_client(grasp_ssp, tmp_path):
 
     out = str(tmp_path / "live.mcap")
     cmd = [sys.executable, "-m", "cosim", "run", str(grasp_ssp), "--seed", "1", "-o", out,
-           "--live", "0", "--realtime", "20"]  # fmt: skip
+           "--live", "0", "--realtime", "2"]  # fmt: skip
+    # At twice real time the grasp runs for a minute or more: ample for a client on a loaded
+    # machine to connect and take five frames before the run (and its server) ends.
     env = {**os.environ, "COSIM_NO_SUPERVISE": "1"}
     p = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, env=env)
     try:

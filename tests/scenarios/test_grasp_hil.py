@@ -36,6 +36,7 @@ def hil_args(ssp, product_fmus, port, out, stop):
     return [
         "--quiet", "run", str(ssp), "--seed", "1", "-o", str(out), "--stop-time", str(stop),
         "--replace", f"thrusters={product_fmus['hil_thrusters']}", "--param", f"thrusters.port={port}",
+        "--allow-net", f"thrusters=127.0.0.1:{port}",  # the bridge is sandboxed (replaced); its board allowed
     ]  # fmt: skip
 
 
@@ -58,6 +59,8 @@ def test_the_grasp_runs_in_real_time_with_the_thrusters_on_the_board(grasp_ssp, 
     th = read_mcap(out).channels["thrusters"]
     assert not th.values["stale"][1:].any() and th.values["misses"][-1] == 0
     assert max(abs(x) for x in th.values["thrust[3]"]) > 0.1  # the board delivered thrust
+    box = s["sandbox"]["thrusters"]
+    assert box["allow_net"] == [f"127.0.0.1:{port}"] and box["denied"] == {}, box
 
 
 def test_a_board_that_dies_mid_run_stops_it_with_a_clear_message(grasp_ssp, product_fmus, tmp_path, capsys):

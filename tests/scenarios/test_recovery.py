@@ -112,6 +112,9 @@ def test_the_mission_succeeds_with_the_supplier_thrusters_and_the_fmi3_gauge(tmp
     rec = read_mcap(out)
     assert "Thruster1.Force" in rec.channels["thrusters"].values
     assert rec.metadata["fmu:pressure_sensor"]["fmi_version"] == "3.0"
+    # replaced, so sandboxed by default: both ran confined, and tried nothing they were denied
+    assert {k: v["denied"] for k, v in s["sandbox"].items() if k != "host"} == {"thrusters": {},
+                                                                              "pressure_sensor": {}}
 
 
 def test_the_seabed_phase_goes_on_from_the_checkpoint_bit_for_bit(recovery_run, tmp_path):

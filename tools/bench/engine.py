@@ -63,7 +63,8 @@ def chain_ssp(folder: Path, fmu: Path, n: int, stop: float) -> Path:
 
 
 def run_cosim(
-    ssp: Path, steps: int, h: float, out: Path | None, native: bool = True, isolate: tuple[str, ...] = ()
+    ssp: Path, steps: int, h: float, out: Path | None, native: bool = True, isolate: tuple[str, ...] = (),
+    sandbox: tuple[str, ...] = (),
 ) -> float:
     import cosim.native
 
@@ -73,7 +74,7 @@ def run_cosim(
     # the ring is an algebraic loop; FMPy breaks it by a delay, and so does cosim here (it would
     # solve it at every step otherwise: tools/bench/algorithms.py measures that)
     delay = Coupling(algebraic_loops="delay")
-    opts = RunOptions(stop_time=steps * h, step_size=h, isolate=isolate, coupling=delay)
+    opts = RunOptions(stop_time=steps * h, step_size=h, isolate=isolate, sandbox=sandbox, coupling=delay)
     with Execution(system, opts, obs) as ex:
         ex.initialize()
         t0 = time.perf_counter()
@@ -128,6 +129,16 @@ def main() -> None:
         a, b = t_in / args.steps * 1e6, t_iso / args.steps * 1e6
         print(f"  in-process {a:6.2f} µs/step   isolated {b:6.2f} µs/step")
         print(f"  isolation costs {over:.2f} µs per step of the isolated FMU (target: at most 20 µs)")
+        from cosim.sandbox import host
+
+        why_not = host().usable
+        if why_not is not None:
+            print(f"  sandboxed: not measured, this machine cannot sandbox ({why_not})")
+            return
+        t_box = best(lambda: run_cosim(ssp3, args.steps, h, None, sandbox=("c1",)), args.repeat)
+        c = t_box / args.steps * 1e6
+        print(f"  sandboxed {c:6.2f} µs/step (Landlock, seccomp-bpf, limits): the round trip {c - a:.2f} µs "
+              f"against isolated {b - a:.2f} µs, ratio {(c - a) / (b - a):.3f} (target: at most 1.10)")
 
 
 if __name__ == "__main__":
