@@ -158,7 +158,7 @@ def test_memory_is_limited(hostile, tmp_path):
 
 
 def test_a_memory_overrun_stops_the_run_naming_the_component_and_the_limit(hostile, tmp_path):
-    p, rec, s = attack(hostile, tmp_path, 11, "--sandbox", "bad", "--memory-limit", "256M")
+    p, rec, _ = attack(hostile, tmp_path, 11, "--sandbox", "bad", "--memory-limit", "256M")
     assert p.returncode == 1 and "'bad'" in p.stderr and "256 MiB" in p.stderr, p.stderr
     assert "out of memory" in p.stderr
     assert rec.channels["src"].time[-1] == pytest.approx(0.9)
