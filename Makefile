@@ -58,9 +58,12 @@ bench: fmus
 hil: fmus
 	$(PY) tools/hil_grasp.py
 
-# The recovery mission for 20 seeds (about 8 minutes on 2 cores): the success count.
+# The recovery as shipped over seeds, as a campaign (scenarios/campaigns/robustness.toml):
+# the rate with its Wilson interval, the failures by phase and code. SEEDS: a count, a range
+# or a list (SEEDS=101-200); 20 seeds take about 7 minutes on 2 cores, 100 about half an hour.
+SEEDS ?= 20
 robustness: fmus
-	$(PY) tools/bench/robustness.py --seeds 20
+	$(PY) tools/bench/robustness.py --seeds $(SEEDS)
 
 # the shipped reliability study (about 11 minutes on 2 cores); --resume: a stopped run goes
 # on where it stopped (delete runs/campaigns/recovery_conditions to start afresh)

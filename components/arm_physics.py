@@ -378,6 +378,21 @@ class ArmPhysics:
             pb.setCollisionFilterPair(self.lid, self.target, -1, -1, 1, physicsClientId=self.cid)
             self.lid_closed = True
 
+    def _in_tray(self) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+        """Return a free starfish's position and orientation in the body frame (None unless in the tray)."""
+        if self.grasped or not self.in_basket():
+            return None
+        pos, orn = pb.getBasePositionAndOrientation(self.target, physicsClientId=self.cid)
+        rel = self.r_body.T @ (np.array(pos) - self.pose[:3])
+        r_obj = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        return rel, self.r_body.T @ r_obj
+
+    def _carry(self, rel: NDArray[np.float64], r_rel: NDArray[np.float64]) -> None:
+        """Put the starfish where the vehicle's move took the tray (same place in the body frame)."""
+        pos = self.pose[:3] + self.r_body @ rel
+        orn = _quat(self.r_body @ r_rel)
+        pb.resetBasePositionAndOrientation(self.target, pos.tolist(), orn, physicsClientId=self.cid)
+
     def in_basket(self) -> bool:
         """Whether the starfish is free (not held) inside the basket's walls."""
         self._sync()
@@ -654,7 +669,10 @@ class ArmPhysics:
         self._q_des_prev = q_des.copy()
         self._settled_steps = self._settled_steps + 1 if settled else 0
         if self._settled_steps > p.settle_steps:
+            tray = self._in_tray()
             self.place(end)
+            if tray is not None:
+                self._carry(*tray)
             self._fall_asleep(q_des, raw)
             self.wrench = self._quiet_wrench()
             return
@@ -679,8 +697,15 @@ class ArmPhysics:
                 physicsClientId=c,
             )
             # the mount moves with the vehicle a substep at a time: a glued starfish follows
-            # smoothly instead of being jerked once per communication step
+            # smoothly instead of being jerked once per communication step; a starfish lying
+            # in the tray moves with it, as the arm does (the vehicle frame's fictitious forces
+            # neglected for both): a floor teleported under a resting body only pushes it by
+            # its penetration, and a vehicle heaving at 0.1 m/s as the arm folds drove the
+            # starfish through the 1 cm floor (seed 11 of c54af15: failure 103 in stow)
+            tray = self._in_tray()
             self.place(start + move * ((k + 1) / n))
+            if tray is not None:
+                self._carry(*tray)
             pos, vel = self._link_states()
             ext = self._fluid_forces(vel)
             for i in range(4):

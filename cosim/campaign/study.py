@@ -200,7 +200,37 @@ def _sandbox(path: Path, raw: Any, structure: Any) -> tuple[str, ...]:
     return tuple(names)
 
 
+def parse_seeds(spec: str, where: str = "--seeds") -> list[int]:
+    """``"20"`` (1..20), ``"101-200"``, ``"11,21-40"``: the seeds a spec names, in order, once each."""
+    out: list[int] = []
+    try:
+        parts = [p.strip() for p in str(spec).split(",") if p.strip()]
+        if len(parts) == 1 and "-" not in parts[0]:
+            n = int(parts[0])
+            if n < 1:
+                raise ValueError
+            return list(range(1, n + 1))
+        for p in parts:
+            lo, dash, hi = p.partition("-")
+            a, b = int(lo), int(hi) if dash else int(lo)
+            if b < a:
+                raise ValueError
+            out += [s for s in range(a, b + 1) if s not in out]
+    except ValueError:
+        raise InputError(f"{where} {spec!r}: give a count (20), a range (101-200) or a list "
+                         "(11,21-40).") from None  # fmt: skip
+    if not out:
+        raise InputError(f"{where} {spec!r}: names no seed.")
+    return out
+
+
 def _seeds(path: Path, raw: Any) -> list[int]:
+    if isinstance(raw, str):
+        try:
+            return parse_seeds(raw)
+        except InputError:
+            raise _err(path, "seeds", f"{raw!r}: give a list of integers, a count, or a range as a string "
+                       '("101-200", "11,21-40")') from None  # fmt: skip
     if isinstance(raw, int) and not isinstance(raw, bool):
         if raw < 1:
             raise _err(path, "seeds", "a count must be at least 1")

@@ -38,6 +38,8 @@ def register(sub: Any) -> None:
     p.add_argument("--resume", action="store_true", help="skip the cases the results folder already holds")
     p.add_argument("--keep", choices=["none", "failed", "all"], help="recordings kept (default: the file's)")
     p.add_argument("--limit", type=int, help="stop after this many new cases (a partial campaign)")
+    p.add_argument("--seeds", metavar="SPEC", help="the seeds, instead of the file's: a count (20), a range "
+                   "(101-200) or a list (11,21-40)")  # fmt: skip
     p.add_argument(
         "--report", type=Path, metavar="DIR", help="rebuild DIR/report.md from DIR/results.parquet and stop"
     )
@@ -61,6 +63,10 @@ def run(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: give at least 1.")
     c = load_campaign(args.file)
+    if args.seeds:
+        from ..campaign.study import parse_seeds
+
+        c.seeds = parse_seeds(args.seeds)
     if args.keep:
         c.keep = args.keep
     out = args.out or Path("runs") / "campaigns" / args.file.stem

@@ -287,3 +287,36 @@ def test_the_plain_float_quiescent_step_equals_the_array_one():
             np.testing.assert_allclose(w, a.wrench, rtol=1e-12, atol=1e-9)
     finally:
         a.close()
+
+
+@pytest.mark.parametrize("heave", [0.05, 0.15, 0.3])
+def test_a_starfish_in_the_basket_stays_there_as_the_vehicle_heaves_and_the_arm_stows(heave):
+    """Failure 103 of seed 11 (c54af15): the arm folds after the release, the vehicle rises at
+    0.1-0.2 m/s meanwhile, and the basket's floor, teleported with the vehicle under the resting
+    starfish, pushed it only by its penetration until it went through the 1 cm floor. The tray
+    carries what lies in it (the vehicle frame's fictitious forces neglected, as for the arm)."""
+    from components.arm_control import STOW
+
+    a = ArmPhysics(P, q0=tuple(Q_PRE))
+    try:
+        a.step(0.1, Q_PRE, np.zeros(3), False, POSE, RHO, G)
+        r = rotation(*POSE[3:])
+        drop = np.array(P.basket) - np.array([0.0, 0.0, P.target_thickness / 2 + 0.002])
+        pb.resetBasePositionAndOrientation(a.target, (POSE[:3] + r @ drop).tolist(), [0, 0, 0, 1],
+                                           physicsClientId=a.cid)  # fmt: skip
+        awake = np.full(3, 1e-9)  # (a joint rate keeps the arm out of its quiescent mode)
+        for _ in range(20):  # it settles on the tray's floor
+            a.step(0.1, Q_PRE, awake, False, POSE, RHO, G)
+        assert a.in_basket() and not a.quiescent
+        rest = a.to_body(a.object_pose())
+        pose = POSE.copy()
+        n = 40
+        for k in range(n):  # fold to the stowed pose in 4 s while the vehicle rises and pitches
+            pose = pose + np.array([0.0, 0.0, -heave * 0.1, 0.0, 0.0, 0.0])
+            pose[4] = 0.05 * math.sin(2 * math.pi * k / n)
+            q = Q_PRE + (np.array(STOW) - Q_PRE) * min(1.0, (k + 1) / (0.75 * n))
+            a.step(0.1, q, np.zeros(3), False, pose, RHO, G)
+            assert a.in_basket(), (k, a.to_body(a.object_pose()) - np.array(P.basket))
+        assert np.linalg.norm(a.to_body(a.object_pose()) - rest) < 0.02
+    finally:
+        a.close()

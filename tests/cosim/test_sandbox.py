@@ -178,10 +178,14 @@ def test_the_parent_cannot_be_killed(hostile, tmp_path):
 
 
 def test_an_unsandboxed_fmu_that_kills_its_parent_spares_the_users_process(hostile, tmp_path):
-    p, rec, _ = attack(hostile, tmp_path, 8)
-    assert p.returncode == 1 and "SIGKILL" in p.stderr, p.stderr
-    assert "--isolate" in p.stderr  # (not isolated: the advice is right here)
-    # the FMU's parent is a stand-in: the user's process lives on to recover the recording
+    # the FMU's parent is a stand-in: SIGKILL ends it (and with it the run, unless the run's
+    # last step came first: a race the kernel decides), never the user's process, which
+    # reports how the run ended, recovers the recording and writes the summary
+    p, rec, s = attack(hostile, tmp_path, 8)
+    assert p.returncode in (0, 1), (p.returncode, p.stderr)
+    if p.returncode == 1:
+        assert "SIGKILL" in p.stderr and "--isolate" in p.stderr, p.stderr
+        assert s is not None and s["success"] is False
     assert rec is not None and rec.channels["src"].time[-1] >= 0.9
 
 

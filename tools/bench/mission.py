@@ -1,16 +1,18 @@
-"""The full recovery mission, surface to basket: wall time against the 20 s target and against
-the same mission at the commit before the C-FMU work (issue 15), and where the time goes.
+"""The full recovery mission, surface to basket: wall time against the commit before the
+current performance work (issue 27: c54af15), measured side by side, and where the time goes.
 
-Runs of scenarios/recovery.ssp with seed 1, as the user runs it (``cosim run``):
+Runs of scenarios/recovery.ssp with seed 1, as the user runs it (``cosim run``, scene and
+supervisor on):
 
-- this checkout, plain (the headline figure) and profiled (each FMU's share; the profiler
-  uses the Python stepping path, so that run is slower);
-- the pre-work commit (``--baseline``, default f97ebb3): checked out into a temporary
-  worktree, its FMUs built there with its own build (fresh), then its mission run twice
-  back to back: the first run includes what that commit did on the host at run time (it
-  compiled its CasADi steps into a cache), the second runs from that cache.
+- the baseline commit (``--baseline``, default c54af15) is checked out into a temporary
+  worktree and its FMUs built there with its own build;
+- then the two are run alternately, ``--rounds`` times each (default 2: this, baseline, this,
+  baseline), after one warm-up run of each (compile caches filled, files in the page cache),
+  so that both see the same machine in the same minutes; the best of each is compared;
+- this checkout once more under ``--profile`` (each FMU's share; the profiler uses the Python
+  stepping path, so that run is slower), and the baseline too, for the cost per FMU call.
 
-Targets: at most 20 s, and at most 0.45x the pre-work commit's wall time.
+Targets: at most 0.5x the baseline's wall time (issue 27).
 """
 
 from __future__ import annotations
@@ -26,9 +28,8 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
-TARGET_S = 20.0
-TARGET_RATIO = 0.45
-BASELINE = "f97ebb3"
+TARGET_RATIO = 0.5
+BASELINE = "c54af15"
 
 
 def run(
@@ -46,8 +47,8 @@ def run(
     return wall, json.loads(out.with_name(out.stem + ".summary.json").read_text())
 
 
-def baseline(commit: str, tmp: Path) -> tuple[float, float, dict] | None:
-    """Build the pre-work commit in a worktree and run its mission twice; None if not possible."""
+def checkout(commit: str, tmp: Path) -> tuple[Path, dict[str, str]] | None:
+    """Build ``commit`` in a worktree; return it and the environment that runs it (None: cannot)."""
     tree = tmp / "baseline"
     try:
         subprocess.run(["git", "worktree", "add", "--detach", str(tree), commit], cwd=REPO, check=True,
@@ -55,24 +56,14 @@ def baseline(commit: str, tmp: Path) -> tuple[float, float, dict] | None:
     except (subprocess.CalledProcessError, FileNotFoundError) as e:
         print(f"  (no baseline: cannot check out {commit}: {e})")
         return None
-    try:
-        # its own sources on the path, this environment's packages; its run-time compile cache
-        # in the temporary folder, not the user's home
-        env = dict(
-            os.environ, PYTHONPATH=str(tree), XDG_CACHE_HOME=str(tmp / "cache"), COSIM_NO_SUPERVISE="1"
-        )
-        cosim = [sys.executable, "-m", "cosim.cli.main"]
-        t0 = time.perf_counter()
-        subprocess.run([*cosim, "build"], cwd=tree, env=env, check=True, capture_output=True)
-        print(f"  built {commit} fresh in {time.perf_counter() - t0:.0f} s")
-        ssp = tree / "scenarios" / "recovery.ssp"
-        first, s1 = run(cosim, ssp, tmp / "base1.mcap", tree, env)
-        second, s2 = run(cosim, ssp, tmp / "base2.mcap", tree, env)
-        if not (s1["success"] and s2["success"]):
-            print(f"  (the baseline mission failed: {s1.get('failure')} / {s2.get('failure')})")
-        return first, second, s2
-    finally:
-        subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=REPO, capture_output=True)
+    # its own sources on the path, this environment's packages; its caches in the temporary
+    # folder, not the user's home
+    env = dict(os.environ, PYTHONPATH=str(tree), XDG_CACHE_HOME=str(tmp / "cache"))
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "cosim.cli.main", "build"], cwd=tree, env=env, check=True,
+                   capture_output=True)  # fmt: skip
+    print(f"  built {commit} in {time.perf_counter() - t0:.0f} s")
+    return tree, env
 
 
 def libcosim(ssp: Path) -> None:
@@ -108,9 +99,22 @@ def libcosim(ssp: Path) -> None:
     print(f"  in libcosim (libcosimpy) {wall:10.2f} s wall  {outcome}")
 
 
+def profile_table(ps: dict) -> None:
+    """Print a profiled run's per-FMU cost."""
+    print(f"  {'component':<20}{'wall s':>8}{'us/call':>10}{'ms/sim-s':>10}")
+    sim = ps["sim_time_s"]
+    total = 0.0
+    for name, r in ps["profile"].items():
+        total += r["seconds"]
+        print(f"  {name:<20}{r['seconds']:>8.2f}{r['us_per_call']:>10.1f}{1e3 * r['seconds'] / sim:>10.3f}")
+    print(f"  {'(all FMUs)':<20}{total:>8.2f}   of {ps['wall_time_s']:.2f} s stepping (the rest: master, "
+          "transfer, MCAP, scene)")  # fmt: skip
+
+
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--baseline", default=BASELINE, help="the commit to compare with ('' to skip)")
+    ap.add_argument("--rounds", type=int, default=2, help="timed runs of each, alternating")
     ap.add_argument("--no-profile", action="store_true")
     ap.add_argument("--no-libcosim", action="store_true", help="skip the run in OSP's libcosim")
     args = ap.parse_args()
@@ -119,41 +123,42 @@ def main() -> None:
     ssp = REPO / "scenarios" / "recovery.ssp"
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
-        print("recovery mission (scenarios/recovery.ssp, seed 1), surface to basket")
-        base = baseline(args.baseline, tmp) if args.baseline and shutil.which("git") else None
-        wall, s = run(cosim, ssp, tmp / "plain.mcap", REPO, env)
-        ps = None
-        if not args.no_profile:
-            _, ps = run(cosim, ssp, tmp / "profiled.mcap", REPO, env, "--profile")
-    print(f"  success                  {s['success']}")
-    print(f"  simulated                {s['sim_time_s']:10.1f} s")
-    rtf = s["real_time_factor"]
-    print(f"  stepping (engine)        {s['wall_time_s']:10.2f} s wall  ({rtf:.0f}x real time)")
-    print(f"  whole command            {wall:10.2f} s wall  (start-up, FMU loading, summary included)")
-    met = "met" if wall <= TARGET_S else "MISSED"
-    print(f"  against the {TARGET_S:.0f} s target  {wall / TARGET_S:10.2f}x  ({met})")
+        print("recovery mission (scenarios/recovery.ssp, seed 1), surface to basket, scene and supervisor on")
+        base = checkout(args.baseline, tmp) if args.baseline and shutil.which("git") else None
+        try:
+            sides: list[tuple[str, list[str], Path, Path, dict[str, str]]] = [("this", cosim, ssp, REPO, env)]
+            if base is not None:
+                tree, benv = base
+                sides.append((args.baseline, cosim, tree / "scenarios" / "recovery.ssp", tree, benv))
+            walls: dict[str, list[float]] = {name: [] for name, *_ in sides}
+            summaries: dict[str, dict] = {}
+            for k in range(args.rounds + 1):  # round 0 warms up
+                for name, cmd, system, cwd, e in sides:
+                    wall, s = run(cmd, system, tmp / f"{name}.mcap", cwd, e)
+                    if k > 0:
+                        walls[name].append(wall)
+                    summaries[name] = s
+            profiles = {}
+            if not args.no_profile:
+                for name, cmd, system, cwd, e in sides:
+                    profiles[name] = run(cmd, system, tmp / f"{name}-p.mcap", cwd, e, "--profile")[1]
+        finally:
+            if base is not None:
+                subprocess.run(["git", "worktree", "remove", "--force", str(base[0])], cwd=REPO,
+                               capture_output=True)  # fmt: skip
+    for name, w in walls.items():
+        s = summaries[name]
+        print(f"  {name:<10} best {min(w):7.2f} s wall of {', '.join(f'{x:.2f}' for x in w)}; success "
+              f"{s['success']}, {s['sim_time_s']:.0f} s simulated in {s.get('steps')} steps")  # fmt: skip
     if base is not None:
-        first, second, bs = base
-        print(f"  {args.baseline} first run   {first:10.2f} s wall  (compiles its CasADi steps on the host)")
-        print(f"  {args.baseline} second run  {second:10.2f} s wall  (stepping {bs['wall_time_s']:.2f} s)")
-        for what, b in (("first", first), ("second", second)):
-            r = wall / b
-            ok = "met" if r <= TARGET_RATIO else "MISSED"
-            print(f"  ratio to its {what:<6} run   {r:10.2f}x  (target {TARGET_RATIO}x: {ok})")
+        r = min(walls["this"]) / min(walls[args.baseline])
+        ok = "met" if r <= TARGET_RATIO else "MISSED"
+        print(f"  ratio this / {args.baseline}: {r:.2f}x (target at most {TARGET_RATIO}x: {ok})")
     if not args.no_libcosim:
         libcosim(ssp)
-    if ps is not None:
-        print("profiled run: per FMU (do_step only), most expensive first")
-        print(f"  {'component':<20}{'wall s':>8}{'us/step':>10}{'ms/sim-s':>10}")
-        sim = ps["sim_time_s"]
-        total = 0.0
-        for name, r in ps["profile"].items():
-            total += r["seconds"]
-            print(
-                f"  {name:<20}{r['seconds']:>8.2f}{r['us_per_call']:>10.1f}{1e3 * r['seconds'] / sim:>10.3f}"
-            )
-        rest = "(the rest: master, transfer, MCAP)"
-        print(f"  {'(all FMUs)':<20}{total:>8.2f}   of {ps['wall_time_s']:.2f} s stepping {rest}")
+    for name, ps in profiles.items():
+        print(f"profiled run of {name}: per FMU (do_step only), most expensive first")
+        profile_table(ps)
 
 
 if __name__ == "__main__":
