@@ -700,8 +700,9 @@ class ArmPhysics:
             # smoothly instead of being jerked once per communication step; a starfish lying
             # in the tray moves with it, as the arm does (the vehicle frame's fictitious forces
             # neglected for both): a floor teleported under a resting body only pushes it by
-            # its penetration, and a vehicle heaving at 0.1 m/s as the arm folds drove the
-            # starfish through the 1 cm floor (seed 11 of c54af15: failure 103 in stow)
+            # its penetration, and a vehicle pitching nose-up as the arm folded (the tray rising
+            # at 5 cm/s) drove the starfish through the 1 cm floor (seed 11 of c54af15: failure
+            # 103 in stow; docs/robustness.md)
             tray = self._in_tray()
             self.place(start + move * ((k + 1) / n))
             if tray is not None:

@@ -4,7 +4,9 @@ For each axis ``u = Kp e + Ki integral(e) - Kd d(measurement)/dt`` with the erro
 ``e = setpoint - measurement`` (yaw error wrapped to (-pi, pi]), the derivative taken
 on the measurement (no kick when the waypoint jumps), output limits, anti-windup by
 conditional integration (the integrator does not grow while the output is saturated
-in the direction of the error, and, per axis, only within an error band), and a
+in the direction of the error, and, per axis, only within an error band; it always
+unwinds, integrating an error of the other sign than its own, so a value held from before
+cannot keep the vehicle off its setpoint), and a
 deadband: inside it, proportional and derivative action are off and the integrator is
 held, so the output is constant.
 The world-frame forces are rotated into the body frame with R(psi)^T, as in the
@@ -73,7 +75,11 @@ class Pid:
         unclamped = a.kp * e + a.ki * self.integral - a.kd * rate
         out = float(np.clip(unclamped, -a.limit, a.limit))
         saturated = out != unclamped and (unclamped > 0) == (e > 0)
-        if not (self.anti_windup and saturated) and abs(e) <= a.integral_band:
+        # an integral held from before always unwinds: frozen outside the band, it could hold
+        # the vehicle off its setpoint for good, its push and the proportional pull balanced
+        # against a current just outside the band (recovery seed 20: 0.55 m off in sway, 300 s)
+        unwinding = e * self.integral < 0.0
+        if (not (self.anti_windup and saturated) and abs(e) <= a.integral_band) or unwinding:
             self.integral = float(np.clip(self.integral + e * dt, -a.integral_limit, a.integral_limit))
         return out
 
@@ -166,8 +172,10 @@ def casadi_pid(
     unclamped = gains["kp"] * e + gains["ki"] * integral - gains["kd"] * rate
     out = ca.fmin(ca.fmax(unclamped, -lim), lim)
     saturated = ca.logic_and(out != unclamped, (unclamped > 0) == (e > 0))
-    grow = ca.logic_and(
-        ca.logic_not(ca.logic_and(anti_windup, saturated)), ca.fabs(e) <= gains["integral_band"]
+    in_band = ca.fabs(e) <= gains["integral_band"]
+    grow = ca.logic_or(
+        ca.logic_and(ca.logic_not(ca.logic_and(anti_windup, saturated)), in_band),
+        e * integral < 0,  # an integral held from before always unwinds (see Pid.step)
     )
     inside = ca.fabs(e) <= gains["deadband"]
     new_integral = ca.if_else(inside, integral, ca.if_else(grow, integral + e * dt, integral))

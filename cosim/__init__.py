@@ -8,6 +8,8 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+# first, before numpy loads: the numerical libraries' CPU choices pinned (cosim.numerics)
+from .numerics import PINNED  # noqa: F401  (isort: skip)
 from .api import SimulationResult, load, simulate
 from .campaign import campaign
 from .errors import CosimError

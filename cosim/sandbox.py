@@ -214,7 +214,8 @@ class SandboxPolicy:
     def environment(self, base: dict[str, str], fmu: Path, report_fd: int) -> dict[str, str]:
         """Return the worker's environment: scrubbed, its temporary and home folder the scratch."""
         assert self.scratch is not None
-        keep = ("PATH", "LANG", "LC_ALL", "PYTHONPATH", "LD_LIBRARY_PATH", "COSIM_NATIVE", "XDG_CACHE_HOME")
+        keep = ("PATH", "LANG", "LC_ALL", "PYTHONPATH", "LD_LIBRARY_PATH", "COSIM_NATIVE", "XDG_CACHE_HOME",
+                "OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")  # (cosim.numerics: the same bits)
         env = {k: v for k, v in base.items() if k in keep}
         from .native import native_library_path
 

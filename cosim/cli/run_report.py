@@ -79,6 +79,14 @@ def _engine_summary(res: RunResult, ex: Execution, plan: RunPlan) -> dict[str, A
         summary["algebraic_loops"] = [g.report() for g in loops]
     if ex.stepper is not None:
         summary["adaptive"] = ex.stepper.report()
+    import os
+
+    from ..numerics import PINNED
+
+    # what decides the last bits besides the seed (cosim.numerics): pinned by cosim, or the user's
+    summary["numerics"] = {k: os.environ.get(k) for k in ("OPENBLAS_CORETYPE", "OPENBLAS_NUM_THREADS",
+                                                           "NPY_DISABLE_CPU_FEATURES")}  # fmt: skip
+    summary["numerics"]["pinned_by_cosim"] = sorted(PINNED)
     if ex.sandboxes:
         summary["sandbox"] = {"host": ex.host.report() if getattr(ex, "host", None) else None, **ex.sandboxes}
     if ex.start_from is not None:

@@ -291,10 +291,11 @@ def test_the_plain_float_quiescent_step_equals_the_array_one():
 
 @pytest.mark.parametrize("heave", [0.05, 0.15, 0.3])
 def test_a_starfish_in_the_basket_stays_there_as_the_vehicle_heaves_and_the_arm_stows(heave):
-    """Failure 103 of seed 11 (c54af15): the arm folds after the release, the vehicle rises at
-    0.1-0.2 m/s meanwhile, and the basket's floor, teleported with the vehicle under the resting
-    starfish, pushed it only by its penetration until it went through the 1 cm floor. The tray
-    carries what lies in it (the vehicle frame's fictitious forces neglected, as for the arm)."""
+    """Failure 103 of seed 11 (c54af15): the arm folds after the release, the vehicle pitches
+    meanwhile (the tray rose at about 5 cm/s), and the basket's floor, teleported with the
+    vehicle under the resting starfish, pushed it only by its penetration until it went through
+    the 1 cm floor. The tray carries what lies in it (the vehicle frame's fictitious forces
+    neglected, as for the arm). Here the tray rises at 5-30 cm/s while the vehicle pitches."""
     from components.arm_control import STOW
 
     a = ArmPhysics(P, q0=tuple(Q_PRE))

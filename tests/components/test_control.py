@@ -60,3 +60,31 @@ def test_world_forces_are_rotated_into_the_body_frame():
     np.testing.assert_allclose(tau, [0.0, -50.0, 0.0, 0.0, 0.0, 0.0], atol=1e-12)  # facing east, target north
     tau = c.step(np.array([0.0, 0.0, 10.0, 0.0]), np.array([0.0, 0.0, 10.0, 0.0]), 0.1, feed_forward_z=26.0)
     assert tau[2] == pytest.approx(26.0)
+
+
+def _hold(pid, x0, push, steps=3000, dt=0.1, m=400.0, d=40.0):
+    """A sway axis held at 0 against a steady push (a current's drag), from x0 at rest."""
+    x, v = x0, 0.0
+    pid.previous = x0
+    xs = []
+    for _ in range(steps):
+        f = pid.step(0.0, x, dt)
+        v += (f + push - d * v) / m * dt
+        x += v * dt
+        xs.append(x)
+    return np.array(xs)
+
+
+def test_an_integral_held_outside_the_band_unwinds():
+    """Recovery seed 20 (failure 4, centre timed out): the sway integrator, wound up earlier to
+    +58 N and frozen by the 0.5 m band, balanced with the proportional pull (-66 N at 0.55 m)
+    and a current's 8 N: the vehicle sat 0.55 m off its waypoint for the phase's 300 s. An
+    integral that would shrink always integrates: the vehicle reaches its setpoint."""
+    axis = DEFAULT_AXES["y"]
+    pid = Pid(axis)
+    pid.integral = 58.0 / axis.ki
+    xs = _hold(pid, 0.55, push=8.0)
+    assert abs(xs[-1]) < 0.02  # within the deadband of the setpoint (was: 0.55 m for good)
+    assert np.argmax(np.abs(xs) < axis.integral_band) < 600  # inside the band within a minute
+    # and it does not wind up the other way on the way in: no overshoot past the deadband band
+    assert xs.min() > -0.1

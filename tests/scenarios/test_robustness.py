@@ -40,12 +40,19 @@ def test_the_grasp_succeeds_for_a_handful_of_seeds(ssps, tmp_path):
     assert lo > 0.5  # (4 of 4: the interval says little; the full study is make robustness)
 
 
-def test_recovery_seed_11_keeps_its_starfish_through_the_stow(ssps, tmp_path):
-    """Seed 11 failed at c54af15 with code 103 in stow: the vehicle heaved as the arm folded and
-    the starfish went through the basket's floor (tests/components/test_arm_physics.py holds
-    the mechanism; this holds the seed)."""
-    out = tmp_path / "s11.mcap"
-    assert main(["--quiet", "run", str(ssps["recovery"]), "--seed", "11", "-o", str(out)]) == 0
+#: the seeds that once failed, and how (docs/robustness.md)
+ONCE_FAILED = {
+    11: "c54af15: failure 103 in stow, the starfish through the basket's floor as the vehicle pitched",
+    20: "failure 4, centre timed out: the sway integrator frozen outside its band, 0.55 m off",
+}
+
+
+@pytest.mark.parametrize("seed", sorted(ONCE_FAILED))
+def test_a_recovery_seed_that_once_failed_succeeds(ssps, tmp_path, seed):
+    """Each seed that failed once, on the mission as shipped (the mechanisms are held by
+    tests/components/test_arm_physics.py and tests/components/test_control.py)."""
+    out = tmp_path / f"s{seed}.mcap"
+    assert main(["--quiet", "run", str(ssps["recovery"]), "--seed", str(seed), "-o", str(out)]) == 0
     s = json.loads(out.with_suffix(".summary.json").read_text())
-    assert s["success"], s["failure"]
+    assert s["success"], (ONCE_FAILED[seed], s["failure"])
     assert s["object_in_basket"] and s["object_final_position_error_m"] < 0.03

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import sys
 import tempfile
 from collections import Counter
@@ -55,8 +56,10 @@ def main() -> int:
     seeds = parse_seeds(a.seeds)
     study = REPO / "scenarios" / "campaigns" / "robustness.toml"
     with tempfile.TemporaryDirectory() as tmp:
-        ssp = json.dumps(str(REPO / "scenarios" / f"{a.scenario}.ssp"))
-        text = study.read_text().replace('"../recovery.ssp"', ssp)
+        # a copy: a rebuild of scenarios/ while this runs must not mix two builds
+        ssp = Path(tmp) / f"{a.scenario}.ssp"
+        shutil.copy(REPO / "scenarios" / f"{a.scenario}.ssp", ssp)
+        text = study.read_text().replace('"../recovery.ssp"', json.dumps(str(ssp)))
         f = Path(tmp) / "robustness.toml"
         f.write_text(text)
         c = load_campaign(f)
