@@ -4,9 +4,9 @@ For each axis ``u = Kp e + Ki integral(e) - Kd d(measurement)/dt`` with the erro
 ``e = setpoint - measurement`` (yaw error wrapped to (-pi, pi]), the derivative taken
 on the measurement (no kick when the waypoint jumps), output limits, anti-windup by
 conditional integration (the integrator does not grow while the output is saturated
-in the direction of the error, and, per axis, only within an error band; it always
+in the direction of the error, and, per axis, only within an error band; a stalled axis
 unwinds, integrating an error of the other sign than its own, so a value held from before
-cannot keep the vehicle off its setpoint), and a
+cannot keep the vehicle still off its setpoint), and a
 deadband: inside it, proportional and derivative action are off and the integrator is
 held, so the output is constant.
 The world-frame forces are rotated into the body frame with R(psi)^T, as in the
@@ -23,6 +23,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = ["PidAxis", "Pid", "VehicleController", "wrap_angle"]
+
+
+#: below this rate of the measurement (m/s, rad/s) an axis is stalled: its integral may unwind
+#: outside the integral band (see :meth:`Pid.step`)
+STALL_RATE = 0.005
 
 
 def wrap_angle(a: float) -> float:
@@ -75,10 +80,12 @@ class Pid:
         unclamped = a.kp * e + a.ki * self.integral - a.kd * rate
         out = float(np.clip(unclamped, -a.limit, a.limit))
         saturated = out != unclamped and (unclamped > 0) == (e > 0)
-        # an integral held from before always unwinds: frozen outside the band, it could hold
-        # the vehicle off its setpoint for good, its push and the proportional pull balanced
-        # against a current just outside the band (recovery seed 20: 0.55 m off in sway, 300 s)
-        unwinding = e * self.integral < 0.0
+        # a stalled axis unwinds an integral held from before: frozen outside the band, it
+        # could hold the vehicle still off its setpoint for good, its push and the proportional
+        # pull balanced against a current just outside the band (recovery seed 20: 0.55 m off
+        # in sway for 300 s). Only when stalled: while the vehicle moves (a ramp it lags, a
+        # descent), the band keeps the integral (in heave, the trim it has learned) as it was
+        unwinding = e * self.integral < 0.0 and abs(rate) < STALL_RATE
         if (not (self.anti_windup and saturated) and abs(e) <= a.integral_band) or unwinding:
             self.integral = float(np.clip(self.integral + e * dt, -a.integral_limit, a.integral_limit))
         return out
@@ -175,7 +182,8 @@ def casadi_pid(
     in_band = ca.fabs(e) <= gains["integral_band"]
     grow = ca.logic_or(
         ca.logic_and(ca.logic_not(ca.logic_and(anti_windup, saturated)), in_band),
-        e * integral < 0,  # an integral held from before always unwinds (see Pid.step)
+        # a stalled axis unwinds an integral held from before (see Pid.step)
+        ca.logic_and(e * integral < 0, ca.fabs(rate) < STALL_RATE),
     )
     inside = ca.fabs(e) <= gains["deadband"]
     new_integral = ca.if_else(inside, integral, ca.if_else(grow, integral + e * dt, integral))

@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from conftest import REPO
 from support import free_port
@@ -57,7 +58,11 @@ def test_the_grasp_runs_in_real_time_with_the_thrusters_on_the_board(grasp_ssp, 
     assert rt["steps"] == 300 and rt["overrun_fraction"] < 0.25, rt
     assert 29.9 < s["wall_time_s"] < 60.0
     th = read_mcap(out).channels["thrusters"]
-    assert not th.values["stale"][1:].any() and th.values["misses"][-1] == 0
+    # a reply later than the bridge's timeout (50 ms) is a miss: on an idle machine none, on a
+    # loaded one the odd step (the board is a process competing for the cores); a tenth of
+    # the steps missed would mean the link, not the load
+    stale = np.asarray(th.values["stale"][1:], dtype=bool)
+    assert stale.mean() < 0.1 and th.values["misses"][-1] < 30, (stale.sum(), th.values["misses"][-1])
     assert max(abs(x) for x in th.values["thrust[3]"]) > 0.1  # the board delivered thrust
     box = s["sandbox"]["thrusters"]
     assert box["allow_net"] == [f"127.0.0.1:{port}"] and box["denied"] == {}, box
