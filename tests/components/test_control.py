@@ -78,8 +78,8 @@ def _hold(pid, x0, push, steps=3000, dt=0.1, m=400.0, d=40.0):
 def test_an_integral_held_outside_the_band_unwinds():
     """Recovery seed 20 (failure 4, centre timed out): the sway integrator, wound up earlier to
     +58 N and frozen by the 0.5 m band, balanced with the proportional pull (-66 N at 0.55 m)
-    and a current's 8 N: the vehicle sat 0.55 m off its waypoint for the phase's 300 s. An
-    integral that would shrink always integrates: the vehicle reaches its setpoint."""
+    and a current's 8 N: the vehicle sat 0.55 m off its waypoint for the phase's 300 s. On a
+    stalled axis an integral that would shrink integrates: the vehicle reaches its setpoint."""
     axis = DEFAULT_AXES["y"]
     pid = Pid(axis)
     pid.integral = 58.0 / axis.ki
@@ -88,3 +88,18 @@ def test_an_integral_held_outside_the_band_unwinds():
     assert np.argmax(np.abs(xs) < axis.integral_band) < 600  # inside the band within a minute
     # and it does not wind up the other way on the way in: no overshoot past the deadband band
     assert xs.min() > -0.1
+
+
+def test_a_moving_axis_keeps_its_integral_outside_the_band():
+    """While the measurement moves (a descent the heave loop lags), the band holds the integral
+    (the trim it has learned) even where the error would shrink it: unwinding it there cost
+    the full-depth vehicle its trim over the starfish (the Challenger Deep's reach, failure 7)."""
+    axis = DEFAULT_AXES["z"]
+    pid = Pid(axis)
+    pid.integral = 30.0 / axis.ki
+    z = 0.0
+    pid.previous = z
+    for _ in range(100):  # the setpoint 0.4 m above, the vehicle rising at 0.05 m/s toward it
+        z -= 0.005
+        pid.step(z - 0.4, z, 0.1)
+        assert pid.integral == 30.0 / axis.ki
