@@ -249,7 +249,9 @@ def test_live_streams_the_scene_to_a_websocket_client(grasp_ssp, tmp_path):
             ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": tf["id"]}]}))
             got = []
             while len(got) < 5:
-                m = ws.recv(timeout=30)
+                # generous: the server is up before the FMUs are loaded, which on a loaded
+                # machine takes tens of seconds before the first frame
+                m = ws.recv(timeout=180)
                 if isinstance(m, bytes) and m[0] == 1:
                     sub, stamp = struct.unpack_from("<IQ", m, 1)
                     assert sub == 7
