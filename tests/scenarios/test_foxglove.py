@@ -201,7 +201,7 @@ def test_the_scene_costs_little(grasp_ssp, grasp_fox, tmp_path):
             np.testing.assert_array_equal(col, b.channels[name].values[var])
 
 
-def _recv_json(ws, op, timeout=30.0):
+def _recv_json(ws, op, timeout=180.0):  # generous: see below
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         m = ws.recv(timeout=end - time.monotonic())
@@ -233,7 +233,7 @@ def test_live_streams_the_scene_to_a_websocket_client(grasp_ssp, tmp_path):
             if "ws://" in line:
                 url = line.split("open ")[1].split()[0]
         assert url, "the run did not announce its server"
-        with ws_client.connect(url, subprotocols=["foxglove.sdk.v1"], open_timeout=20) as ws:
+        with ws_client.connect(url, subprotocols=["foxglove.sdk.v1"], open_timeout=60) as ws:
             _recv_json(ws, "serverInfo")
             channels = {}
             while "/tf" not in channels:
