@@ -53,6 +53,7 @@ bench: fmus
 	$(PY) tools/bench/campaign.py
 	$(PY) tools/bench/checkpoint.py
 	$(PY) tools/bench/algorithms.py
+	$(PY) tools/bench/robustness.py --seeds $(SEEDS)
 
 # The grasp scenario in real time with the thrusters on the emulated board (UDP), ~3 min.
 hil: fmus
