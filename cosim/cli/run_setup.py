@@ -47,17 +47,22 @@ def validated_replacements(args: argparse.Namespace) -> dict[str, Any]:
     return replace
 
 
-def sandboxing(args: argparse.Namespace, replace: dict[str, Any], structure: Any) -> dict[str, Any]:
-    """Return the sandbox options: ``--sandbox`` (replaced FMUs too unless ``--no-sandbox``)."""
-    box: set[str] | str = set()
-    for item in args.sandbox:
+def _named(items: list[str]) -> set[str] | str:
+    """Return the components a repeatable ``COMP[,COMP...]|all`` option names (``"all"``: every one)."""
+    names: set[str] = set()
+    for item in items:
         for name in item.split(","):
             name = name.strip()
             if name == "all":
-                box = "all"
-            elif name and box != "all":
-                assert isinstance(box, set)
-                box.add(name)
+                return "all"
+            if name:
+                names.add(name)
+    return names
+
+
+def sandboxing(args: argparse.Namespace, replace: dict[str, Any], structure: Any) -> dict[str, Any]:
+    """Return the sandbox options: ``--sandbox`` (replaced FMUs too unless ``--no-sandbox``)."""
+    box = _named(args.sandbox)
     no = {n.strip() for item in args.no_sandbox for n in item.split(",") if n.strip()}
     if box != "all":
         assert isinstance(box, set)
@@ -84,15 +89,7 @@ def sandboxing(args: argparse.Namespace, replace: dict[str, Any], structure: Any
 
 def isolation(args: argparse.Namespace, replace: dict[str, Any]) -> tuple[Any, set[str]]:
     """Return the components to isolate (``--isolate``; replaced ones too unless ``--no-isolate``)."""
-    iso: set[str] | str = set()
-    for item in args.isolate:
-        for name in item.split(","):
-            name = name.strip()
-            if name == "all":
-                iso = "all"
-            elif name and iso != "all":
-                assert isinstance(iso, set)
-                iso.add(name)
+    iso = _named(args.isolate)
     no: set[str] = set()
     for item in args.no_isolate or []:
         no |= {n.strip() for n in item.split(",") if n.strip()}

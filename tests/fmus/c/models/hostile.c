@@ -21,13 +21,13 @@
 #include <unistd.h>
 
 #ifndef SECRET
-#define SECRET "/etc/hostname"
+#define SECRET "secret.txt"
 #endif
 #ifndef OUTSIDE
-#define OUTSIDE "/tmp/cosim-hostile-outside"
+#define OUTSIDE "cosim-hostile-outside" /* (the tests give paths of their own) */
 #endif
 #ifndef MARKER
-#define MARKER "/tmp/cosim-hostile-marker"
+#define MARKER "cosim-hostile-marker"
 #endif
 #ifndef PORT
 #define PORT 9
@@ -96,7 +96,7 @@ static double attack(int kind) {
     case 9: {
         const char *home = getenv("HOME");
         char path[512];
-        snprintf(path, sizeof path, "%s/.cosim-hostile", home ? home : "/root");
+        snprintf(path, sizeof path, "%s/.cosim-hostile", home ? home : ".");
         FILE *f = fopen(path, "w");
         if (!f) return -errno;
         fclose(f);
