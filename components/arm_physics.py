@@ -88,11 +88,11 @@ class ArmPhysicsParams:
 
 def _quat(r: NDArray[np.float64]) -> list[float]:
     """Quaternion (x, y, z, w) of a rotation matrix."""
-    m = r
-    w = math.sqrt(max(0.0, 1 + m[0, 0] + m[1, 1] + m[2, 2])) / 2
-    x = math.copysign(math.sqrt(max(0.0, 1 + m[0, 0] - m[1, 1] - m[2, 2])) / 2, m[2, 1] - m[1, 2])
-    y = math.copysign(math.sqrt(max(0.0, 1 - m[0, 0] + m[1, 1] - m[2, 2])) / 2, m[0, 2] - m[2, 0])
-    z = math.copysign(math.sqrt(max(0.0, 1 - m[0, 0] - m[1, 1] + m[2, 2])) / 2, m[1, 0] - m[0, 1])
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = r.tolist()  # plain floats: the same bits
+    w = math.sqrt(max(0.0, 1 + m00 + m11 + m22)) / 2
+    x = math.copysign(math.sqrt(max(0.0, 1 + m00 - m11 - m22)) / 2, m21 - m12)
+    y = math.copysign(math.sqrt(max(0.0, 1 - m00 + m11 - m22)) / 2, m02 - m20)
+    z = math.copysign(math.sqrt(max(0.0, 1 - m00 - m11 + m22)) / 2, m10 - m01)
     return [x, y, z, w]
 
 
@@ -105,6 +105,9 @@ class ArmPhysics:
 
     def __post_init__(self) -> None:
         p = self.params
+        # the parameters' vectors, made once (the substeps use them a few hundred times a second)
+        self._base_vec, self._basket_vec = np.array(p.base), np.array(p.basket)
+        self._q_lo, self._q_hi = np.array(p.q_min, dtype=float), np.array(p.q_max, dtype=float)
         self.cid = pb.connect(pb.DIRECT)
         c = self.cid
         pb.setGravity(0, 0, 9.81, physicsClientId=c)
@@ -317,14 +320,14 @@ class ArmPhysics:
     # -- frames ---------------------------------------------------------------------------
     def place(self, pose: NDArray[np.float64]) -> None:
         """Move the arm base and the basket with the vehicle (pose x, y, z, phi, theta, psi)."""
-        p, c = self.params, self.cid
+        c = self.cid
         self.pose = np.array(pose, dtype=float)
         r = rotation(*self.pose[3:])
         self.r_body = r
-        base = self.pose[:3] + r @ np.array(p.base)
+        base = self.pose[:3] + r @ self._base_vec
         q = _quat(r)
         pb.resetBasePositionAndOrientation(self.arm, base.tolist(), q, physicsClientId=c)
-        basket = self.pose[:3] + r @ np.array(p.basket)
+        basket = self.pose[:3] + r @ self._basket_vec
         pb.resetBasePositionAndOrientation(self.basket, basket.tolist(), q, physicsClientId=c)
         lid = basket + r @ self._lid_offset
         pb.resetBasePositionAndOrientation(self.lid, lid.tolist(), q, physicsClientId=c)
@@ -399,7 +402,7 @@ class ArmPhysics:
         if self.grasped:
             return False
         p = self.params
-        rel = self.to_body(self.object_pose()) - np.array(p.basket)
+        rel = self.to_body(self.object_pose()) - self._basket_vec
         s = p.basket_size / 2
         return bool(abs(rel[0]) < s and abs(rel[1]) < s and -0.12 < rel[2] < 0.02)
 
@@ -410,7 +413,7 @@ class ArmPhysics:
     # -- forces ---------------------------------------------------------------------------
     def _fluid_forces(self, vel: NDArray[np.float64]) -> NDArray[np.float64]:
         """Buoyancy and quadratic drag on each link (4 x 3, world frame)."""
-        speed = np.linalg.norm(vel, axis=1, keepdims=True)
+        speed = np.sqrt(np.add.reduce(vel * vel, axis=1, keepdims=True))  # np.linalg.norm's sum, its bits
         drag = -0.5 * self.rho * self.params.drag_cd * self._areas * speed * vel
         drag[:, 2] -= self.rho * self.g * self._volumes
         return drag
@@ -422,7 +425,7 @@ class ArmPhysics:
         area = math.pi * p.target_radius**2
         return (
             np.array([0.0, 0.0, -self.rho * vol * self.g])
-            - 0.5 * self.rho * 1.2 * area * np.linalg.norm(v) * v
+            - 0.5 * self.rho * 1.2 * area * math.sqrt(v.dot(v)) * v
         )
 
     def _wrench(
@@ -680,20 +683,23 @@ class ArmPhysics:
         h = dt / n
         acc = np.zeros((4, 3))
         pos_new = v_new = None
+        joints, qd_list, forces = [0, 1, 2], qd_des.tolist(), list(p.max_torque)
+        kp, kd, q_lo, q_hi = [0.3] * 3, [1.0] * 3, self._q_lo, self._q_hi
         for k in range(n):
             # the setpoint moves on at qd_des from the time it held through the substeps, so
             # the joint travels smoothly (and its measured rate is the real one) instead of
             # jumping to each new setpoint and stopping
-            target = np.clip(q_des + qd_des * (setpoint_age + (k + 1) * h), p.q_min, p.q_max)
+            # np.clip's result (the same bits), without its dispatch
+            target = np.minimum(np.maximum(q_des + qd_des * (setpoint_age + (k + 1) * h), q_lo), q_hi)
             pb.setJointMotorControlArray(
                 self.arm,
-                [0, 1, 2],
+                joints,
                 pb.POSITION_CONTROL,
                 targetPositions=target.tolist(),
-                targetVelocities=qd_des.tolist(),
-                forces=list(p.max_torque),
-                positionGains=[0.3] * 3,
-                velocityGains=[1.0] * 3,
+                targetVelocities=qd_list,
+                forces=forces,
+                positionGains=kp,
+                velocityGains=kd,
                 physicsClientId=c,
             )
             # the mount moves with the vehicle a substep at a time: a glued starfish follows
@@ -708,11 +714,10 @@ class ArmPhysics:
             if tray is not None:
                 self._carry(*tray)
             pos, vel = self._link_states()
-            ext = self._fluid_forces(vel)
+            ext = self._fluid_forces(vel).tolist()
+            at = pos.tolist()
             for i in range(4):
-                pb.applyExternalForce(
-                    self.arm, i, ext[i].tolist(), pos[i].tolist(), pb.WORLD_FRAME, physicsClientId=c
-                )
+                pb.applyExternalForce(self.arm, i, ext[i], at[i], pb.WORLD_FRAME, physicsClientId=c)
             pb.applyExternalForce(
                 self.target,
                 -1,

@@ -164,6 +164,8 @@ class FixedStepAlgorithm:
         self._allocate(structure.connections)
         #: free slots at the end of each vector (for fault injection's spliced inputs)
         self._spare = {st: list(range(n, n + spare)) for st, n in self.table.sizes.items()}
+        #: (signal type, spare slot) -> the (component, input) a fault feeds from it
+        self._spliced: dict[tuple[str, int], tuple[str, str]] = {}
         for st in self.table.sizes:
             self.table.sizes[st] += spare
         self._base: dict[str, NDArray[Any]] = {
@@ -349,6 +351,7 @@ class FixedStepAlgorithm:
                 if not free:
                     raise SimulationError(f"no free signal slot to inject a fault into {port.name}")
                 slot = free.pop(0)
+                self._spliced[(g.sig, slot)] = (port.component, port.variable.name)
                 g.src[k] = slot
                 g.a[k], g.b[k] = 1.0, 0.0
                 g.identity = bool(np.all(g.a == 1.0) and np.all(g.b == 0.0))
@@ -655,7 +658,9 @@ class FixedStepAlgorithm:
         r = self.values["Real"]
         if r.size and not np.isfinite(r).all():
             slot = int(np.flatnonzero(~np.isfinite(r))[0])
-            comp, var = self.table.owners["Real"][slot]
+            owners = self.table.owners["Real"]
+            # a slot past the table's is a fault's, spliced into an input (splice_input)
+            comp, var = owners[slot] if slot < len(owners) else self._spliced.get(("Real", slot), ("?", "?"))
             raise SignalError(comp, var, float(r[slot]), time)
 
 

@@ -101,7 +101,9 @@ def run_trunk(system: str, trunk: dict[str, Any], out_dir: str, step: Any) -> di
             faults=[trunk["fault"]] if trunk.get("fault") else [],
             sandbox=_sandboxed(trunk),
         )
-        ex = Execution(structure, options, [McapRecorder(rec, (), None, {"seed": str(trunk["seed"])})])
+        # no recording: nothing reads a trunk's but the summary of a trunk that failed, and a
+        # trunk that reaches its branch (the usual case) is spared the cost of writing one
+        ex = Execution(structure, options, [])
         with ex:
             result = ex.run()
         written = [f for _, f in ex.checkpoints_written]
@@ -109,6 +111,10 @@ def run_trunk(system: str, trunk: dict[str, Any], out_dir: str, step: Any) -> di
             Path(written[0]).replace(path)
             record.update(checkpoint=str(path), success=True, failure=None, phase_reached=None)
         else:
+            # it ended before the branch: flown again (the same bits), recorded, to say why
+            ex = Execution(structure, options, [McapRecorder(rec, (), None, {"seed": str(trunk["seed"])})])
+            with ex:
+                result = ex.run()
             summary = _summary(structure, rec, result)
             record.update(checkpoint=None, success=False, phase_reached=_phase(summary),
                           failure=f"the trunk ended at t = {result.end_time:g} s, before the branch at "

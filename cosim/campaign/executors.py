@@ -19,7 +19,7 @@ from typing import Any
 from .case import base_row, run_case
 from .results import METRICS
 
-__all__ = ["run_pool", "run_dask", "dask_client", "crash_row"]
+__all__ = ["LocalPool", "run_pool", "run_dask", "dask_client", "crash_row"]
 
 
 def crash_row(case: dict[str, Any], why: str) -> dict[str, Any]:
@@ -72,32 +72,42 @@ def _exit_text(code: int | None) -> str:
     return f"exit status {code}"
 
 
-def run_pool(todo: Iterator[dict], args: tuple, finished: Callable, workers: int) -> None:
-    """Run on local worker processes (spawned), one case each at a time.
+class LocalPool:
+    """Local worker processes (spawned), one case each at a time, kept for every batch it runs.
 
     Each worker has its own pipe, so a worker that dies (a segfault in an FMU, the OOM
     killer) is known to have died on its case: that case runs once more on a fresh worker,
     and if it kills that one too it is recorded as a crash. The others are not disturbed.
+    A branched study runs its trunks and then its cases on the same workers, which have
+    loaded the system once.
     """
-    import multiprocessing as mp
-    from multiprocessing.connection import wait
 
-    ctx = mp.get_context("spawn")
-    attempts: dict[str, int] = {}
-    retry: list[dict] = []
-    idle: list[tuple[Any, Any]] = []
-    busy: dict[Any, tuple[Any, dict]] = {}  # connection -> (process, case)
+    def __init__(self, workers: int) -> None:
+        import multiprocessing as mp
 
-    def spawn() -> tuple[Any, Any]:
-        mine, theirs = ctx.Pipe()
-        proc = ctx.Process(target=_worker, args=(theirs, os.getpid()), daemon=True, name="cosim-campaign")
+        self._ctx = mp.get_context("spawn")
+        self.workers = workers
+        self._idle: list[tuple[Any, Any]] = []
+        self._busy: dict[Any, tuple[Any, dict]] = {}  # connection -> (process, case)
+        self._started = False
+
+    def _spawn(self) -> tuple[Any, Any]:
+        mine, theirs = self._ctx.Pipe()
+        proc = self._ctx.Process(target=_worker, args=(theirs, os.getpid()), daemon=True, name="cosim-campaign")
         proc.start()
         theirs.close()
         return proc, mine
 
-    procs = [spawn() for _ in range(workers)]
-    idle.extend(procs)
-    try:
+    def run(self, todo: Iterator[dict], args: tuple, finished: Callable) -> None:
+        """Run every case of ``todo``; call ``finished`` with each row as it comes."""
+        from multiprocessing.connection import wait
+
+        if not self._started:
+            self._idle.extend(self._spawn() for _ in range(self.workers))
+            self._started = True
+        attempts: dict[str, int] = {}
+        retry: list[dict] = []
+        idle, busy = self._idle, self._busy
         exhausted = False
         while True:
             while idle and not exhausted:
@@ -135,14 +145,17 @@ def run_pool(todo: Iterator[dict], args: tuple, finished: Callable, workers: int
                 proc.join(1.0)
                 why = _exit_text(proc.exitcode)
                 conn.close()
-                idle.append(spawn())
+                idle.append(self._spawn())
                 attempts[case["case"]] = attempts.get(case["case"], 0) + 1
                 if attempts[case["case"]] >= 2:
                     finished(crash_row(case, f"the worker process died twice on this case ({why})"))
                 else:
                     retry.append(case)
                     exhausted = False
-    finally:
+
+    def close(self) -> None:
+        """Stop the workers: those idle are told to, those still busy (an interrupt) are terminated."""
+        idle, busy = self._idle, self._busy
         for proc, conn in [*idle, *((p, c) for c, (p, _) in busy.items())]:
             if conn in busy or not proc.is_alive():
                 proc.terminate()  # an interrupted case: it runs again on --resume
@@ -156,6 +169,20 @@ def run_pool(todo: Iterator[dict], args: tuple, finished: Callable, workers: int
             if proc.is_alive():
                 proc.kill()
             conn.close()
+        idle.clear()
+        busy.clear()
+
+    def __enter__(self) -> LocalPool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def run_pool(todo: Iterator[dict], args: tuple, finished: Callable, workers: int) -> None:
+    """Run ``todo`` on a :class:`LocalPool` of ``workers`` made for it."""
+    with LocalPool(workers) as pool:
+        pool.run(todo, args, finished)
 
 
 @contextlib.contextmanager

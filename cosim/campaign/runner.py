@@ -11,7 +11,7 @@ from typing import Any
 
 from ..errors import InputError
 from .branching import execute_trunks
-from .executors import dask_client, run_dask, run_pool
+from .executors import LocalPool, dask_client, run_dask
 from .report import report
 from .results import Results
 from .sampling import cases
@@ -68,13 +68,16 @@ def run(
 
     use_dask = bool(scheduler or dask_local)
     try:
-        with dask_client(scheduler, workers) if use_dask else contextlib.nullcontext() as client:
+        with (
+            dask_client(scheduler, workers) if use_dask else contextlib.nullcontext() as client,
+            LocalPool(workers or os.cpu_count() or 1) if not use_dask else contextlib.nullcontext() as pool,
+        ):
 
             def execute(jobs: Iterator[dict[str, Any]], done: Callable[[dict[str, Any]], None]) -> None:
                 if client is not None:
                     run_dask(jobs, args, done, client, workers)
                 else:
-                    run_pool(jobs, args, done, workers or os.cpu_count() or 1)
+                    pool.run(jobs, args, done)
 
             if c.branches:  # the trunks first (those not done yet), then every case from its trunk
                 pending = list(todo)

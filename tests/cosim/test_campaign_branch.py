@@ -138,3 +138,28 @@ from = "sys.t2.checkpoint"
 """, "from.toml")
     rows = read_results(run(load_campaign(good), tmp_path / "from", workers=1, progress=False)).to_pylist()
     assert len(rows) == 2 and all(r["success"] for r in rows)
+
+
+def test_a_trunk_that_ends_before_the_branch_says_why_in_each_of_its_cases(system, tmp_path):
+    """A trunk is flown without a recording; one that stops before the branch (here a NaN
+    injected at 1 s into a spliced input stops the run) has no checkpoint, and its cases say why."""
+    d, _ = system
+    (d / "nan.json").write_text(json.dumps(
+        {"events": [{"time": 1.0, "model": "lin", "variable": "u", "action": "override", "value": "nan"}]}
+    ))  # fmt: skip
+    f = _study(d, f"""seeds = [1]
+[branch]
+at = {AT}
+[parameters]
+"ball.e" = [0.5, 0.7]
+[faults]
+files = ["nan.json"]
+""", name="nan.toml")
+    out = run(load_campaign(f), tmp_path / "out", workers=1, progress=False)
+    rows = read_results(out).to_pylist()
+    trunks = [json.loads(x) for x in (out / "trunks" / "trunks.jsonl").read_text().splitlines()]
+    assert len(trunks) == 1 and trunks[0]["checkpoint"] is None and not trunks[0]["success"]
+    assert "Component 'lin', variable 'u' became nan at t = 1 s" in trunks[0]["failure"]
+    assert len(rows) == 2 and not any(r["success"] for r in rows)
+    assert all(r["failure"] == trunks[0]["failure"] for r in rows)
+    assert not list((out / "trunks").glob("*.mcap"))  # the trunk's recording is not kept
