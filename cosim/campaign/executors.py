@@ -93,7 +93,9 @@ class LocalPool:
 
     def _spawn(self) -> tuple[Any, Any]:
         mine, theirs = self._ctx.Pipe()
-        proc = self._ctx.Process(target=_worker, args=(theirs, os.getpid()), daemon=True, name="cosim-campaign")
+        proc = self._ctx.Process(
+            target=_worker, args=(theirs, os.getpid()), daemon=True, name="cosim-campaign"
+        )
         proc.start()
         theirs.close()
         return proc, mine
