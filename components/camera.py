@@ -45,6 +45,9 @@ from .frames import rotation
 
 __all__ = ["CameraParams", "Camera", "Detection", "FramePart"]
 
+#: the exposure meter's pixels: every fourth row and column of the frame
+_METER = (slice(None, None, 4), slice(None, None, 4))
+
 
 @dataclass(frozen=True)
 class CameraParams:
@@ -150,6 +153,15 @@ class Camera:
         self._rays_body = np.stack([-vv, uu, np.ones_like(uu)], axis=-1).astype(np.float32)
         # TinyRenderer's colour of the seabed: the 8-bit value of its rgba
         self._seabed_albedo = (np.floor(np.array(p.seabed_rgb) * 255) / 255).astype(np.float32)
+        # the meter's pixels of the per-pixel geometry, contiguous (read every frame; the
+        # same numbers, so the same bits, without the strided reads)
+        self._meter = {
+            "rays": np.ascontiguousarray(self._rays_body[_METER]),
+            "ray_len": np.ascontiguousarray(self._ray_len[_METER]),
+            "incidence": np.ascontiguousarray(self._incidence[_METER]),
+            "beta_cone": np.ascontiguousarray(self._beta_cone[_METER]),
+        }
+        self._meter["albedo"] = np.broadcast_to(self._seabed_albedo, self._meter["rays"].shape).copy()
 
     def _starfish(self) -> int:
         """Build a five-armed starfish: a central disc and five arms, flat on its face."""
@@ -290,11 +302,16 @@ class Camera:
         sees nothing (black).
         """
         p = self.params
-        down = self._rays_body[sl] @ down_row  # world-down component of each ray
+        meter = self._meter if sl is _METER else None
+        rays = meter["rays"] if meter is not None else self._rays_body[sl]
+        down = rays @ down_row  # world-down component of each ray
         with np.errstate(divide="ignore"):
             z = np.where(down > 1e-6, (p.seafloor_depth - eye[2]) / down, p.far).astype(np.float32)
         z = np.minimum(z, np.float32(p.far))
-        albedo = np.broadcast_to(self._seabed_albedo, (*z.shape, 3)).copy()
+        if meter is not None:
+            albedo = meter["albedo"].copy()
+        else:
+            albedo = np.broadcast_to(self._seabed_albedo, (*z.shape, 3)).copy()
         albedo[z >= p.far] = 0.0
         return albedo, z
 
@@ -387,7 +404,7 @@ class Camera:
         p = self.params
         view, eye, r = self._view(pose)
         tile = self._starfish_tile(view, eye, r)
-        meter = (slice(None, None, 4), slice(None, None, 4))
+        meter = _METER
         down_row = r[2, :].astype(np.float32)
         if tile == "near":  # the starfish across the near plane: the whole frame, as rendered
             albedo, z = self.render_albedo(pose)
@@ -423,10 +440,15 @@ class Camera:
     ) -> NDArray[np.float32]:
         """Return the noisy, white-balanced sensor signal of the pixels ``sl`` of the frame."""
         p, f32 = self.params, np.float32
-        rng = (z * self._ray_len[sl])[..., None]
+        if sl is _METER:
+            m = self._meter
+            ray_len, incidence, beta_cone = m["ray_len"], m["incidence"], m["beta_cone"]
+        else:
+            ray_len, incidence, beta_cone = self._ray_len[sl], self._incidence[sl], self._beta_cone[sl]
+        rng = (z * ray_len)[..., None]
         ext = np.exp(self._minus_2c * rng)
         # sensor units: the white-balanced signal and backscatter, noise added there
-        sensor = albedo * (self._incidence[sl] / (rng * rng)) * ext + self._beta_cone[sl] * (1 - ext)
+        sensor = albedo * (incidence / (rng * rng)) * ext + beta_cone * (1 - ext)
         sensor *= self._wb
         sigma = np.sqrt(f32(p.read_noise**2) + f32(p.shot_noise**2) * sensor)
         sensor += sigma * self.rng.standard_normal(sensor.shape, dtype=f32)
