@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import math
+import operator
 import pickle
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -84,6 +85,21 @@ class Var:
         return "exact" if self.start is not None else "calculated"
 
 
+class _Access:
+    """A set of variables a master reads or writes together: their names, a getter, the tunable ones."""
+
+    __slots__ = ("names", "values", "tunable")
+
+    def __init__(self, names: tuple[str, ...], tunable: frozenset[str]) -> None:
+        self.names = names
+        self.tunable = frozenset(n for n in names if n in tunable)
+        if len(names) == 1:  # operator.itemgetter of one name returns the value, not a tuple
+            (name,) = names
+            self.values = lambda v: (v[name],)
+        else:
+            self.values = operator.itemgetter(*names) if names else (lambda v: ())
+
+
 class FmuInputError(ValueError):
     """A parameter or input value the component cannot accept (the FMU returns Error)."""
 
@@ -153,7 +169,8 @@ class ComponentFmu(Fmi2Slave):
         # value reference -> name, per type, for the vectorized get/set below
         self._names = {t: {i: v.name for i, v in enumerate(self.VARIABLES) if v.type == t} for t in _TYPES}
         self._real_inputs = [v.name for v in self.VARIABLES if v.causality == "input" and v.type == "Real"]
-        self._name_cache: dict[tuple[str, tuple[int, ...]], tuple[str, ...]] = {}
+        self._real_input_values = _Access(tuple(self._real_inputs), frozenset()).values
+        self._name_cache: dict[tuple[Any, ...], _Access] = {}
         self._tunable = frozenset(
             v.name
             for v in self.VARIABLES
@@ -194,32 +211,37 @@ class ComponentFmu(Fmi2Slave):
             self.initialize()
             self._dirty = False
 
-    def _names_of(self, kind: str, vrs: list[int]) -> tuple[str, ...]:
-        """The variable names of ``vrs`` (cached: a master asks for the same sets every step)."""
-        key = (kind, tuple(vrs))
-        names = self._name_cache.get(key)
-        if names is None:
+    def _access(self, kind: str, vrs: list[int]) -> _Access:
+        """How to reach the variables ``vrs``: made once per set (a master asks for the same every step)."""
+        key = (kind, *vrs)
+        acc = self._name_cache.get(key)
+        if acc is None:
             table = self._names[kind]
             try:
                 names = tuple(table[vr] for vr in vrs)
             except KeyError as e:
                 raise TypeError(f"value reference {e} is not a {kind} variable") from None
-            self._name_cache[key] = names
-        return names
+            acc = _Access(names, self._tunable)
+            self._name_cache[key] = acc
+        return acc
+
+    def _names_of(self, kind: str, vrs: list[int]) -> tuple[str, ...]:
+        """The variable names of ``vrs``."""
+        return self._access(kind, vrs).names
 
     def _get(self, kind: str, vrs: list[int], cast: Any) -> list[Any]:
-        self._refresh()
-        vals = self.v
-        return [cast(vals[n]) for n in self._names_of(kind, vrs)]
+        if self._initializing and self._dirty:
+            self._refresh()
+        return list(map(cast, self._access(kind, vrs).values(self.v)))
 
     def _put(self, kind: str, vrs: list[int], values: list[Any]) -> None:
-        names = self._names_of(kind, vrs)
-        if len(names) != len(values):
+        acc = self._access(kind, vrs)
+        if len(acc.names) != len(values):
             raise ValueError(f"{len(vrs)} value references but {len(values)} values")
-        self.v.update(zip(names, values, strict=True))
+        self.v.update(zip(acc.names, values))
         self._dirty = True
-        if self._stepping and self._tunable:
-            self._retuned.update(n for n in names if n in self._tunable)
+        if acc.tunable and self._stepping:
+            self._retuned.update(acc.tunable)
 
     # -- the FMU state (fmi2GetFMUstate ... fmi2DeSerializeFMUstate) ------------------------
 
@@ -396,7 +418,7 @@ class ComponentFmu(Fmi2Slave):
     def _do_step(self, current_time: float, step_size: float) -> bool:
         vals = self.v
         # the sum is finite when every input is (when it overflowed, the loop finds nothing)
-        if not math.isfinite(sum([vals[n] for n in self._real_inputs])):
+        if not math.isfinite(sum(self._real_input_values(vals))):
             for name in self._real_inputs:
                 if not math.isfinite(vals[name]):
                     raise FmuInputError(f"input '{name}' is {vals[name]!r} at t = {current_time:g} s")
