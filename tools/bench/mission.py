@@ -12,7 +12,11 @@ supervisor on):
 - this checkout once more under ``--profile`` (each FMU's share; the profiler uses the Python
   stepping path, so that run is slower), and the baseline too, for the cost per FMU call.
 
-Targets: at most 0.5x the baseline's wall time (issue 27).
+- this checkout with ``--no-scene --no-supervise`` too (alternating with the others): what the
+  3-D scene and the supervised child cost.
+
+Targets: at most 0.5x the baseline's wall time; the scene and the supervisor within 5 % of the
+bare run (issue 27).
 """
 
 from __future__ import annotations
@@ -30,6 +34,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 TARGET_RATIO = 0.5
 BASELINE = "c54af15"
+BARE = "this bare"
+SCENE_TARGET = 0.05
 
 
 def run(
@@ -126,22 +132,27 @@ def main() -> None:
         print("recovery mission (scenarios/recovery.ssp, seed 1), surface to basket, scene and supervisor on")
         base = checkout(args.baseline, tmp) if args.baseline and shutil.which("git") else None
         try:
-            sides: list[tuple[str, list[str], Path, Path, dict[str, str]]] = [("this", cosim, ssp, REPO, env)]
+            sides: list[tuple[str, list[str], Path, Path, dict[str, str], tuple[str, ...]]] = [
+                ("this", cosim, ssp, REPO, env, ()),
+                # the same without the 3-D scene and the supervisor: what those two cost (issue 27: <= 5 %)
+                (BARE, cosim, ssp, REPO, env, ("--no-scene", "--no-supervise")),
+            ]
             if base is not None:
                 tree, benv = base
-                sides.append((args.baseline, cosim, tree / "scenarios" / "recovery.ssp", tree, benv))
+                sides.append((args.baseline, cosim, tree / "scenarios" / "recovery.ssp", tree, benv, ()))
             walls: dict[str, list[float]] = {name: [] for name, *_ in sides}
             summaries: dict[str, dict] = {}
             for k in range(args.rounds + 1):  # round 0 warms up
-                for name, cmd, system, cwd, e in sides:
-                    wall, s = run(cmd, system, tmp / f"{name}.mcap", cwd, e)
+                for name, cmd, system, cwd, e, extra in sides:
+                    wall, s = run(cmd, system, tmp / f"{name.split()[0]}.mcap", cwd, e, *extra)
                     if k > 0:
                         walls[name].append(wall)
                     summaries[name] = s
             profiles = {}
             if not args.no_profile:
-                for name, cmd, system, cwd, e in sides:
-                    profiles[name] = run(cmd, system, tmp / f"{name}-p.mcap", cwd, e, "--profile")[1]
+                for name, cmd, system, cwd, e, extra in sides:
+                    if not extra:
+                        profiles[name] = run(cmd, system, tmp / f"{name}-p.mcap", cwd, e, "--profile")[1]
         finally:
             if base is not None:
                 subprocess.run(["git", "worktree", "remove", "--force", str(base[0])], cwd=REPO,
@@ -150,6 +161,10 @@ def main() -> None:
         s = summaries[name]
         print(f"  {name:<10} best {min(w):7.2f} s wall of {', '.join(f'{x:.2f}' for x in w)}; success "
               f"{s['success']}, {s['sim_time_s']:.0f} s simulated in {s.get('steps')} steps")  # fmt: skip
+    cost = min(walls["this"]) / min(walls[BARE]) - 1
+    ok = "met" if cost <= SCENE_TARGET else "MISSED"
+    print(f"  the scene and the supervisor: {100 * cost:+.1f} % of the bare run's wall time "
+          f"(target at most +{100 * SCENE_TARGET:.0f} %: {ok})")  # fmt: skip
     if base is not None:
         r = min(walls["this"]) / min(walls[args.baseline])
         ok = "met" if r <= TARGET_RATIO else "MISSED"
