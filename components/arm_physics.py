@@ -96,6 +96,39 @@ def _quat(r: NDArray[np.float64]) -> list[float]:
     return [x, y, z, w]
 
 
+class _Servo:
+    """The joints' position servo over one step's substeps: the setpoint moving on at its rate."""
+
+    __slots__ = ("q_des", "qd_des", "age", "h", "arm", "joints", "qd_list", "forces", "lo", "hi")
+
+    def __init__(
+        self, q_des: NDArray[np.float64], qd_des: NDArray[np.float64], age: float, h: float, arm: ArmPhysics
+    ) -> None:
+        self.q_des, self.qd_des, self.age, self.h, self.arm = q_des, qd_des, age, h, arm
+        self.joints, self.qd_list, self.forces = [0, 1, 2], qd_des.tolist(), list(arm.params.max_torque)
+        self.lo, self.hi = arm._q_lo, arm._q_hi
+
+    def command(self, k: int) -> None:
+        """Command the joints for substep ``k`` (np.clip's result, the same bits, without its dispatch)."""
+        q = self.q_des + self.qd_des * (self.age + (k + 1) * self.h)
+        target = np.minimum(np.maximum(q, self.lo), self.hi)
+        pb.setJointMotorControlArray(
+            self.arm.arm,
+            self.joints,
+            pb.POSITION_CONTROL,
+            targetPositions=target.tolist(),
+            targetVelocities=self.qd_list,
+            forces=self.forces,
+            positionGains=_KP,
+            velocityGains=_KD,
+            physicsClientId=self.arm.cid,
+        )
+
+
+#: the joints' servo gains (pybullet's position control)
+_KP, _KD = [0.3] * 3, [1.0] * 3
+
+
 @dataclass
 class ArmPhysics:
     """The pybullet scene of one arm."""
@@ -646,7 +679,7 @@ class ArmPhysics:
         ``setpoint_age`` is how long before the start of the step the setpoint (``q_des``,
         ``qd_des``) held; the servo tracks ``q_des + qd_des (t - t_setpoint)``.
         """
-        p, c = self.params, self.cid
+        p = self.params
         self._sync()
         self.rho, self.g = rho, g
         if self.quiescent:
@@ -660,18 +693,12 @@ class ArmPhysics:
         raw = tuple(map(float, q_des))
         q_des = np.clip(np.asarray(q_des, dtype=float), p.q_min, p.q_max)
         qd_des = np.asarray(qd_des, dtype=float)
-        braked = not suction and not self.grasped and not qd_des.any()
         start, end = self.pose.copy(), np.array(pose, dtype=float)
         move = end - start
         move[3:] = (move[3:] + math.pi) % (2 * math.pi) - math.pi
         if np.abs(move[:3]).max() > 1.0:  # a reset, not a motion: jump
             start, move = end, np.zeros(6)
-        _, qd, _ = self.joints()
-        settled = braked and self._q_des_prev is not None and np.array_equal(q_des, self._q_des_prev)
-        settled = settled and float(np.max(np.abs(qd))) < 1e-3
-        self._q_des_prev = q_des.copy()
-        self._settled_steps = self._settled_steps + 1 if settled else 0
-        if self._settled_steps > p.settle_steps:
+        if self._settles(q_des, qd_des, suction):
             tray = self._in_tray()
             self.place(end)
             if tray is not None:
@@ -681,56 +708,60 @@ class ArmPhysics:
             return
         n = max(1, round(dt / p.time_step))
         h = dt / n
+        servo = _Servo(q_des, qd_des, setpoint_age, h, self)
         acc = np.zeros((4, 3))
         pos_new = v_new = None
-        joints, qd_list, forces = [0, 1, 2], qd_des.tolist(), list(p.max_torque)
-        kp, kd, q_lo, q_hi = [0.3] * 3, [1.0] * 3, self._q_lo, self._q_hi
         for k in range(n):
-            # the setpoint moves on at qd_des from the time it held through the substeps, so
-            # the joint travels smoothly (and its measured rate is the real one) instead of
-            # jumping to each new setpoint and stopping
-            # np.clip's result (the same bits), without its dispatch
-            target = np.minimum(np.maximum(q_des + qd_des * (setpoint_age + (k + 1) * h), q_lo), q_hi)
-            pb.setJointMotorControlArray(
-                self.arm,
-                joints,
-                pb.POSITION_CONTROL,
-                targetPositions=target.tolist(),
-                targetVelocities=qd_list,
-                forces=forces,
-                positionGains=kp,
-                velocityGains=kd,
-                physicsClientId=c,
-            )
-            # the mount moves with the vehicle a substep at a time: a glued starfish follows
-            # smoothly instead of being jerked once per communication step; a starfish lying
-            # in the tray moves with it, as the arm does (the vehicle frame's fictitious forces
-            # neglected for both): a floor teleported under a resting body only pushes it by
-            # its penetration, and a vehicle pitching nose-up as the arm folded (the tray rising
-            # at 5 cm/s) drove the starfish through the 1 cm floor (seed 11 of c54af15: failure
-            # 103 in stow; docs/robustness.md)
-            tray = self._in_tray()
-            self.place(start + move * ((k + 1) / n))
-            if tray is not None:
-                self._carry(*tray)
-            pos, vel = self._link_states()
-            ext = self._fluid_forces(vel).tolist()
-            at = pos.tolist()
-            for i in range(4):
-                pb.applyExternalForce(self.arm, i, ext[i], at[i], pb.WORLD_FRAME, physicsClientId=c)
-            pb.applyExternalForce(
-                self.target,
-                -1,
-                self._object_forces().tolist(),
-                self.object_pose().tolist(),
-                pb.WORLD_FRAME,
-                physicsClientId=c,
-            )
-            pb.stepSimulation(physicsClientId=c)
-            self._suction(suction)
-            if not self.lid_closed and not self.grasped:
-                self._close_lid()
-            pos_new, v_new = self._link_states()
-            acc = (v_new - vel) / p.time_step
+            pos_new, v_new, acc = self._substep(servo, k, start + move * ((k + 1) / n), suction)
         assert pos_new is not None and v_new is not None
         self.wrench = self._wrench(pos_new, self._fluid_forces(v_new), acc)
+
+    def _settles(self, q_des: NDArray[np.float64], qd_des: NDArray[np.float64], suction: bool) -> bool:
+        """Count the steps the braked arm has held still; whether it has held long enough to sleep."""
+        braked = not suction and not self.grasped and not qd_des.any()
+        _, qd, _ = self.joints()
+        settled = braked and self._q_des_prev is not None and np.array_equal(q_des, self._q_des_prev)
+        settled = settled and float(np.max(np.abs(qd))) < 1e-3
+        self._q_des_prev = q_des.copy()
+        self._settled_steps = self._settled_steps + 1 if settled else 0
+        return self._settled_steps > self.params.settle_steps
+
+    def _substep(
+        self, servo: _Servo, k: int, pose: NDArray[np.float64], suction: bool
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """One physics substep, the mount at ``pose``; return the links' positions, rates, accelerations."""
+        p, c = self.params, self.cid
+        # the setpoint moves on at qd_des from the time it held through the substeps, so
+        # the joint travels smoothly (and its measured rate is the real one) instead of
+        # jumping to each new setpoint and stopping
+        servo.command(k)
+        # the mount moves with the vehicle a substep at a time: a glued starfish follows
+        # smoothly instead of being jerked once per communication step; a starfish lying
+        # in the tray moves with it, as the arm does (the vehicle frame's fictitious forces
+        # neglected for both): a floor teleported under a resting body only pushes it by
+        # its penetration, and a vehicle pitching nose-up as the arm folded (the tray rising
+        # at 5 cm/s) drove the starfish through the 1 cm floor (seed 11 of c54af15: failure
+        # 103 in stow; docs/robustness.md)
+        tray = self._in_tray()
+        self.place(pose)
+        if tray is not None:
+            self._carry(*tray)
+        pos, vel = self._link_states()
+        ext = self._fluid_forces(vel).tolist()
+        at = pos.tolist()
+        for i in range(4):
+            pb.applyExternalForce(self.arm, i, ext[i], at[i], pb.WORLD_FRAME, physicsClientId=c)
+        pb.applyExternalForce(
+            self.target,
+            -1,
+            self._object_forces().tolist(),
+            self.object_pose().tolist(),
+            pb.WORLD_FRAME,
+            physicsClientId=c,
+        )
+        pb.stepSimulation(physicsClientId=c)
+        self._suction(suction)
+        if not self.lid_closed and not self.grasped:
+            self._close_lid()
+        pos_new, v_new = self._link_states()
+        return pos_new, v_new, (v_new - vel) / p.time_step
