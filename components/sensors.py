@@ -1,6 +1,8 @@
 """Navigation sensors at 10 Hz: IMU (FOG grade), DVL (bottom track), quartz pressure sensor.
 
-All noise comes from a seeded ``numpy.random.Generator``. Frames: body FRD, NED world.
+The noise comes from cosim's shared generator (``components.noise``: the C FMUs draw the
+same numbers). Frames: body
+FRD, NED world.
 
 IMU: angular rate and specific force from the true motion, ``f = a - g`` in the body
 frame with the true, depth-dependent gravity; white noise given as angle/velocity
@@ -23,6 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
+
+from .noise import Noise
 
 __all__ = ["ImuParams", "Imu", "DvlParams", "Dvl", "PressureParams", "PressureSensor", "specific_force"]
 
@@ -82,11 +86,12 @@ class Imu:
             raise ValueError("IMU noise parameters must be non-negative")
         if min(p.gyro_bias_tau, p.accel_bias_tau) <= 0:
             raise ValueError("bias correlation times must be positive")
-        self.rng = np.random.default_rng(p.seed)
-        self.gyro_turn_on = self.rng.normal(0.0, p.gyro_turn_on, 3)
-        self.accel_turn_on = self.rng.normal(0.0, p.accel_turn_on, 3)
-        self.gyro_gm = self.rng.normal(0.0, p.gyro_bias_sigma, 3)
-        self.accel_gm = self.rng.normal(0.0, p.accel_bias_sigma, 3)
+        # cosim's shared generator: the C IMU (fmus_src/imu) draws the same numbers
+        self.rng = Noise(p.seed)
+        self.gyro_turn_on = np.array([p.gyro_turn_on * z for z in self.rng.normals(3)])
+        self.accel_turn_on = np.array([p.accel_turn_on * z for z in self.rng.normals(3)])
+        self.gyro_gm = np.array([p.gyro_bias_sigma * z for z in self.rng.normals(3)])
+        self.accel_gm = np.array([p.accel_bias_sigma * z for z in self.rng.normals(3)])
 
     def biases(self, temperature: float, pressure: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Total gyro and accelerometer bias now (rad/s, m/s^2)."""
@@ -147,7 +152,7 @@ class Imu:
         """Do :meth:`sample` in plain floats (the FMU's path: same draws, same numbers)."""
         p = self.params
         pg, qg, pa, qa, ng, na = self._coefficients(dt)
-        n = self.rng.standard_normal(12).tolist()
+        n = self.rng.normals(12)
         gg = [b * pg + qg * x for b, x in zip(self.gyro_gm.tolist(), n[0:3], strict=True)]
         ga = [b * pa + qa * x for b, x in zip(self.accel_gm.tolist(), n[3:6], strict=True)]
         self.gyro_gm, self.accel_gm = np.array(gg), np.array(ga)
@@ -211,13 +216,20 @@ class Dvl:
         if not (0 < p.beam_angle_deg < 60 and 0 <= p.min_range < p.max_range and p.sound_speed_assumed > 0):
             raise ValueError("DVL beam angle must be in (0, 60) deg, 0 <= min_range < max_range, c > 0")
         a = math.radians(p.beam_angle_deg)
-        az = np.radians([45.0, 135.0, 225.0, 315.0])
-        self.beams = np.stack([np.sin(a) * np.cos(az), np.sin(a) * np.sin(az), np.full(4, np.cos(a))], axis=1)
-        self.pinv = np.linalg.pinv(self.beams)
-        self.rng = np.random.default_rng(p.seed)
-        self.scale_error = (
-            self.rng.uniform(-p.scale_accuracy, p.scale_accuracy) if p.scale_accuracy > 0 else 0.0
-        )
+        s, c = math.sin(a), math.cos(a)
+        az = [math.radians(d) for d in (45.0, 135.0, 225.0, 315.0)]
+        self._b = [(s * math.cos(z), s * math.sin(z), c) for z in az]
+        # the Janus array's pseudo-inverse in closed form, (B^T B)^-1 B^T with B^T B =
+        # diag(2 s^2, 2 s^2, 4 c^2): the numbers the C DVL computes
+        self._pinv = [
+            tuple(math.cos(z) / (2 * s) for z in az),
+            tuple(math.sin(z) / (2 * s) for z in az),
+            tuple(0.25 / c for _ in az),
+        ]
+        self.beams, self.pinv = np.array(self._b), np.array(self._pinv)
+        self.rng = Noise(p.seed)  # cosim's shared generator: the C DVL draws the same
+        lo, hi = -p.scale_accuracy, p.scale_accuracy
+        self.scale_error = lo + (hi - lo) * self.rng.uniform()
 
     def measure(
         self, nu: NDArray[np.float64], euler: NDArray[np.float64], altitude: float, sound_speed: float
@@ -233,9 +245,7 @@ class Dvl:
     ) -> tuple[tuple[float, float, float], float, bool]:
         """Do :meth:`measure` in plain floats (the FMU's path)."""
         p = self.params
-        if not hasattr(self, "_b"):
-            self._b = [tuple(row) for row in self.beams.tolist()]
-            self._pinv = [tuple(row) for row in self.pinv.tolist()]
+        noise = self.rng.normals(4)  # drawn every sample, locked or not (as the C DVL draws them)
         ct = math.cos(theta)
         # the down component, in NED, of each beam: the beams dotted with R's last row
         r0, r1, r2 = -math.sin(theta), ct * math.sin(phi), ct * math.cos(phi)
@@ -246,7 +256,6 @@ class Dvl:
         if min(ranges) < p.min_range or max(ranges) > p.max_range:
             return (0.0, 0.0, 0.0), 0.0, False
         c_ratio = p.sound_speed_assumed / sound_speed
-        noise = self.rng.standard_normal(4).tolist()
         bn = p.beam_noise
         vb = [b0 * u + b1 * v + b2 * w + bn * n for (b0, b1, b2), n in zip(self._b, noise, strict=True)]
         k = c_ratio * (1.0 + self.scale_error)
@@ -276,8 +285,9 @@ class PressureSensor:
         p = self.params
         if not (p.full_scale > 0 and p.resolution >= 0 and p.accuracy >= 0 and p.noise >= 0):
             raise ValueError("pressure sensor parameters must be positive")
-        self.rng = np.random.default_rng(p.seed)
-        self.offset = self.rng.uniform(-p.accuracy, p.accuracy) * p.full_scale
+        self.rng = Noise(p.seed)  # cosim's shared generator: the C sensor draws the same
+        lo, hi = -p.accuracy, p.accuracy
+        self.offset = (lo + (hi - lo) * self.rng.uniform()) * p.full_scale
 
     def measure(self, p_abs: float, t: float) -> float:
         """Return the reading at time ``t`` (s) of absolute pressure ``p_abs`` (Pa).
@@ -287,7 +297,7 @@ class PressureSensor:
         """
         p = self.params
         drift = p.drift_per_year * p.full_scale * t / (365.25 * 86400)
-        x = p_abs + self.offset + drift + p.noise * p.full_scale * self.rng.standard_normal()
+        x = p_abs + self.offset + drift + p.noise * p.full_scale * self.rng.normal()
         q = p.resolution * p.full_scale
         x = round(x / q) * q if q > 0 else x
         return float(min(max(x, 0.0), p.full_scale))

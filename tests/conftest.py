@@ -102,7 +102,7 @@ PRODUCT_FMUS = [
 
 
 #: the mission's C FMUs generated from CasADi (fmus_src/common/casadi_fmu.py)
-C_FMUS = ["thrusters", "hydrodynamics", "ins", "vehicle_controller"]
+C_FMUS = ["thrusters", "hydrodynamics", "ins", "vehicle_controller", "imu", "dvl", "pressure_sensor"]
 
 
 def build_module(name: str):  # type: ignore[no-untyped-def]

@@ -77,6 +77,7 @@ def run(
                 if client is not None:
                     run_dask(jobs, args, done, client, workers)
                 else:
+                    assert pool is not None
                     pool.run(jobs, args, done)
 
             if c.branches:  # the trunks first (those not done yet), then every case from its trunk

@@ -75,7 +75,11 @@ class Core:
     errors: tuple[str, ...] = ()
     #: build with MX symbols (calls to sub-functions stay calls, ``if_else(..., True)`` short-circuits)
     mx: bool = False
+    #: the Integer parameter that seeds the noise streams (:meth:`noise`)
+    seed: str = "seed"
     _init: tuple[ca.SX, dict[str, ca.SX], ca.SX] | None = field(default=None, repr=False)
+    #: noise streams: (seed offset, the kinds drawn at initialization, the kinds drawn a step)
+    _noise: list[tuple[int, str, str]] = field(default_factory=list, repr=False)
     _step: tuple[ca.SX, dict[str, ca.SX], ca.SX] | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
@@ -94,8 +98,34 @@ class Core:
         self.x = self.sym.sym("x", max(self.n_states, 1))
         self.t = self.sym.sym("t")
         self.h = self.sym.sym("h")
+        self._w0: list[ca.SX] = []
+        self._w: list[ca.SX] = []
         if self.substep is not None and self.substep not in self.p:
             raise ValueError(f"{self.identifier}: substep '{self.substep}' is not a parameter")
+
+    # -- noise --------------------------------------------------------------------------
+
+    def noise(self, init: str, step: str, seed_offset: int = 0) -> tuple[ca.SX, ca.SX]:
+        """A stream of random variates: ``init`` for :meth:`initial`, ``step`` every step.
+
+        Each is a string of kinds, one letter a variate: ``n`` standard normal, ``u`` uniform
+        on [0, 1). The C layer draws them from cosim's shared generator
+        (``components.noise.Noise(seed + seed_offset)``, seed: the :attr:`seed` parameter),
+        stream by stream in the order they are declared, so a Python twin drawing the same
+        from the same generator gets the same numbers. At initialization every stream starts
+        afresh from the seed (as a Python twin's model is made again); a seed set while
+        stepping starts stream 1 of each.
+        """
+        if self.seed not in self.p:
+            raise ValueError(f"{self.identifier}: noise needs the Integer parameter '{self.seed}'")
+        if set(init + step) - {"n", "u"}:
+            raise ValueError(f"{self.identifier}: noise kinds are 'n' (normal) and 'u' (uniform)")
+        k = len(self._noise)
+        self._noise.append((seed_offset, init, step))
+        w0, w = self.sym.sym(f"w0_{k}", len(init)), self.sym.sym(f"w_{k}", len(step))
+        self._w0.append(w0)
+        self._w.append(w)
+        return w0, w
 
     # -- the model ----------------------------------------------------------------------
 
@@ -128,18 +158,21 @@ class Core:
         # dense outputs: the C layer reads every element (a structural zero would be left unwritten)
         x0, y0, e0 = (ca.densify(a) if not isinstance(a, dict) else a for a in self._init)
         x1, y1, e1 = (ca.densify(a) if not isinstance(a, dict) else a for a in self._step)
+        # the noise streams' normals, when the model draws any: one more argument of each
+        w0 = [ca.vertcat(*self._w0)] if self._noise else []
+        w = [ca.vertcat(*self._w)] if self._noise else []
         init = ca.Function(
             f"{self.identifier}_init",
-            [self._u, self._p],
+            [self._u, self._p, *w0],
             [x0, ca.densify(self._outputs(y0, "initial")), e0],
-            ["u", "p"],
+            ["u", "p", *(["w0"] if w0 else [])],
             ["x0", "y", "err"],
         )
         step = ca.Function(
             f"{self.identifier}_step",
-            [self.x, self._u, self._p, self.t, self.h],
+            [self.x, self._u, self._p, self.t, self.h, *w],
             [x1, ca.densify(self._outputs(y1, "update")), e1],
-            ["x", "u", "p", "t", "h"],
+            ["x", "u", "p", "t", "h", *(["w"] if w else [])],
             ["x1", "y", "err"],
         )
         for f in (init, step):
@@ -188,6 +221,16 @@ class Core:
             lines.append(f"#define {key} {max(getattr(init, pick)(), getattr(step, pick)())}")
         if self.substep:
             lines.append(f"#define SUBSTEP_SLOT {s[self.substep][1]}")
+        if self._noise:  # the streams: seed offset, the kinds drawn at initialization and a step
+            lines.append(f"#define CW_STREAMS {len(self._noise)}")
+            lines.append(f"#define CW0_SIZE {max(sum(len(a) for _, a, _ in self._noise), 1)}")
+            lines.append(f"#define CW_SIZE {max(sum(len(b) for _, _, b in self._noise), 1)}")
+            lines.append(f"#define SEED_SLOT {s[self.seed][1]}")
+            lines.append(f"#define SEED_TYPE {_TYPE_CODE[s[self.seed][0]]}")
+            offsets = ", ".join(str(o) for o, _, _ in self._noise)
+            lines.append(f"static const int CW_OFFSET[] = {{{offsets}}};")
+            kinds = ", ".join(f"{{{_cstr(a)}, {_cstr(b)}}}" for _, a, b in self._noise)
+            lines.append(f"static const char *const CW_KINDS[][2] = {{{kinds}}};")
 
         def table(name: str, group: list[Var]) -> None:
             types = ", ".join(str(_TYPE_CODE[v.type]) for v in group) or "0"
@@ -305,7 +348,8 @@ class Core:
         """Generate, compile and pack ``<identifier>.fmu`` into ``out_dir``."""
         with tempfile.TemporaryDirectory() as tmp:
             d = Path(tmp)
-            skeleton = [CFMU / n for n in ("casadi_model.c", "casadi_model.h", "skeleton.c", "model.h")]
+            parts = ("casadi_model.c", "casadi_model.h", "noise.h", "skeleton.c", "model.h")
+            skeleton = [CFMU / n for n in parts]
             # the GUID: a hash of everything the FMU is made of (same sources, same GUID)
             h = hashlib.sha256()
             for f in [*self.generate(d, ""), *skeleton]:

@@ -238,7 +238,7 @@ class ComponentFmu(Fmi2Slave):
         acc = self._access(kind, vrs)
         if len(acc.names) != len(values):
             raise ValueError(f"{len(vrs)} value references but {len(values)} values")
-        self.v.update(zip(acc.names, values))
+        self.v.update(zip(acc.names, values, strict=True))
         self._dirty = True
         if acc.tunable and self._stepping:
             self._retuned.update(acc.tunable)

@@ -2,10 +2,12 @@
 
 import math
 
-import numpy as np
-
+from components.noise import Noise
 from components.sensors import DEG, Imu, ImuParams
 from fmus_src.common.runtime import ComponentFmu, Var
+
+#: the AHRS's noise: its own stream, seeded seed + this
+AHRS_SEED_OFFSET = 7919
 
 _P = ImuParams()
 _NU = (("u", "m/s"), ("v", "m/s"), ("w", "m/s"), ("p", "rad/s"), ("q", "rad/s"), ("r", "rad/s"))
@@ -125,11 +127,17 @@ class ImuFmu(ComponentFmu):
                 v["accel_range"],
             )
         )
-        self.ahrs_rng = np.random.default_rng(int(v["seed"]) + 7919)
+        self._seeded = int(v["seed"])
+        self.ahrs_rng = Noise(self._seeded + AHRS_SEED_OFFSET)
         self._sample(0.1)
 
-    def generators(self):
-        return [self.model.rng, self.ahrs_rng]
+    def reseed(self, seed):
+        # another seed set while stepping (a branch of a study): other noise from here on, stream
+        # 1 of each seed (the rule of the C twin, which sees a seed that differs from its last)
+        if seed != self._seeded:
+            self.model.rng = Noise(seed, 1)
+            self.ahrs_rng = Noise(seed + AHRS_SEED_OFFSET, 1)
+            self._seeded = seed
 
     def _sample(self, dt):
         v = self.v
@@ -140,7 +148,7 @@ class ImuFmu(ComponentFmu):
         rate, force, v["valid"] = self.model.clip(rate, force)
         v["omega.x"], v["omega.y"], v["omega.z"] = rate
         v["f.x"], v["f.y"], v["f.z"] = force
-        n = self.ahrs_rng.standard_normal(3).tolist()
+        n = self.ahrs_rng.normals(3)
         s_rp, s_h = v["ahrs_roll_pitch_sigma"], v["ahrs_heading_sigma"]
         v["attitude.phi"] = phi + s_rp * n[0]
         v["attitude.theta"] = theta + s_rp * n[1]

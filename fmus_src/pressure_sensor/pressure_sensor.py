@@ -1,5 +1,6 @@
 """Pressure sensor FMU: quartz gauge, accuracy class, resolution, noise and drift."""
 
+from components.noise import Noise
 from components.sensors import PressureParams, PressureSensor
 from fmus_src.common.runtime import ComponentFmu, Var
 
@@ -46,6 +47,7 @@ class PressureSensorFmu(ComponentFmu):
 
     def initialize(self):
         v = self.v
+        self._seeded = int(v["seed"])
         self.model = PressureSensor(
             PressureParams(
                 v["full_scale"],
@@ -59,8 +61,12 @@ class PressureSensorFmu(ComponentFmu):
         v["p_meas"] = self.model.measure(v["p_abs"], 0.0)
         v["valid"] = self.model.in_range(v["p_abs"])
 
-    def generators(self):
-        return [self.model.rng]
+    def reseed(self, seed):
+        # another seed set while stepping (a branch of a study): other noise from here on, stream
+        # 1 of the seed (the rule of the C twin, which sees a seed that differs from its last)
+        if seed != self._seeded:
+            self.model.rng = Noise(seed, 1)
+            self._seeded = seed
 
     def step(self, t, dt):
         v = self.v

@@ -168,7 +168,7 @@ def test_the_float_imu_path_is_bit_identical_to_the_array_formulas():
         rate, force = a.sample(nu, nd, eu, 9.81, 2.0, 6e7, 0.1)
         # the numpy formulas: Gauss-Markov biases, turn-on, temperature and pressure terms, noise
         pg, qg, pa, qa, ng, na = b._coefficients(0.1)
-        n = b.rng.standard_normal(12)
+        n = np.array(b.rng.normals(12))
         b.gyro_gm = b.gyro_gm * pg + qg * n[0:3]
         b.accel_gm = b.accel_gm * pa + qa * n[3:6]
         bg, ba = b.biases(2.0, 6e7)

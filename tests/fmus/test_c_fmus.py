@@ -1,9 +1,10 @@
 """The C FMUs generated from CasADi equal their Python twins and carry no Python.
 
-thrusters, hydrodynamics, ins and vehicle_controller are built in C by
-fmus_src/common/casadi_fmu.py; their Python FMUs (fmus_src/<name>/<name>.py) are the
-reference. Both are run through fmpy on the same input sequences, and every output is
-compared at every step.
+thrusters, hydrodynamics, ins, vehicle_controller, imu, dvl and pressure_sensor are
+built in C by fmus_src/common/casadi_fmu.py (the sensors' noise drawn in C from cosim's
+shared generator, components/noise.py, as their Python twins draw it); their Python FMUs
+(fmus_src/<name>/<name>.py) are the reference. Both are run through fmpy on the same
+input sequences, and every output is compared at every step.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from fmpy.fmi2 import (
 from fmpy.logging import addLoggerProxy
 from fmpy.validation import validate_fmu
 
-C_FMUS = ["thrusters", "hydrodynamics", "ins", "vehicle_controller"]
+C_FMUS = ["thrusters", "hydrodynamics", "ins", "vehicle_controller", "imu", "dvl", "pressure_sensor"]
 
 
 class Slave:
@@ -169,6 +170,64 @@ def test_vehicle_controller_equals_the_python_fmu_bit_for_bit(product_fmus, pyth
         )
     a = _compare(product_fmus["vehicle_controller"], python_twins["vehicle_controller"], inputs, rtol=0.0)
     assert np.abs(a).max() == pytest.approx(415.0)  # the heave limit plus the feed-forward
+
+
+def test_imu_equals_the_python_fmu_bit_for_bit(product_fmus, python_twins):
+    """Noise, biases, the AHRS and the rated-range clip: the same bits from the same seed,
+    through a seed set while stepping (new noise from there, in both)."""
+    rng = np.random.default_rng(8)
+    names = [f"nu.{a}" for a in "uvwpqr"] + [f"nudot.{a}" for a in "uvwpqr"]
+    names += [f"eta.{a}" for a in ("phi", "theta", "psi")]
+    inputs = []
+    for k in range(1200):
+        u = {n: float(rng.normal(0, 0.5)) for n in names}
+        u.update({"eta.psi": float(rng.uniform(-3.2, 3.2)), "g": 9.78 + 0.05 * float(rng.random()),
+                  "T": 1.5 + float(rng.normal()), "p": 6e7 * float(rng.random())})  # fmt: skip
+        if k % 300 == 17:
+            u["nu.p"] = 12.0  # beyond the rated 500 deg/s: clipped, not valid
+        if k == 600:
+            u["seed"] = 9
+        inputs.append(u)
+    a = _compare(product_fmus["imu"], python_twins["imu"], inputs, {"seed": 5}, rtol=0.0)
+    md = read_model_description(str(product_fmus["imu"]))
+    outs = [v.name for v in md.modelVariables if v.causality == "output"]
+    valid = a[:, outs.index("valid")]
+    assert valid.min() == 0.0 and valid.mean() > 0.99  # the clipped samples, and only those
+    assert np.abs(a[:, outs.index("omega.x")]).max() <= 500 * math.pi / 180 + 1e-12
+    # the noise is there: the rate about x is the truth plus about 0.005 deg/sqrt(h) / sqrt(0.1 s)
+    truth = np.array([0.0] + [u["nu.p"] for u in inputs])
+    err = (a[:, outs.index("omega.x")] - truth)[1:][valid[1:] == 1.0]
+    assert 0.5 < np.std(err) / (0.005 * math.pi / 180 / 60 / math.sqrt(0.1)) < 2.0
+
+
+def test_dvl_equals_the_python_fmu_bit_for_bit(product_fmus, python_twins):
+    """Bottom lock in and out of range, the sound-speed scale error, the beams' noise."""
+    rng = np.random.default_rng(9)
+    inputs = []
+    for k in range(1200):
+        inputs.append({
+            "nu.u": float(rng.normal(0, 0.5)), "nu.v": float(rng.normal(0, 0.5)),
+            "nu.w": float(rng.normal(0, 0.2)),
+            "eta.phi": float(rng.normal(0, 0.3)), "eta.theta": float(rng.normal(0, 0.3)),
+            "altitude": float(rng.uniform(-5.0, 250.0)), "c": float(rng.uniform(1450.0, 1550.0)),
+            **({"seed": 4} if k == 600 else {}),
+        })  # fmt: skip
+    a = _compare(product_fmus["dvl"], python_twins["dvl"], inputs, {"seed": 3}, rtol=0.0)
+    md = read_model_description(str(product_fmus["dvl"]))
+    valid = a[:, [v.name for v in md.modelVariables if v.causality == "output"].index("valid")]
+    assert 0.3 < valid.mean() < 0.95  # locked within range, not beyond
+
+
+def test_pressure_sensor_equals_the_python_fmu_bit_for_bit(product_fmus, python_twins):
+    """Offset, drift, noise, quantization to the resolution and the saturation beyond full scale."""
+    rng = np.random.default_rng(10)
+    inputs = [{"p_abs": float(rng.uniform(0.0, 7.5e7))} for _ in range(1200)]
+    inputs[600]["seed"] = 2
+    c_fmu, py_fmu = product_fmus["pressure_sensor"], python_twins["pressure_sensor"]
+    a = _compare(c_fmu, py_fmu, inputs, {"seed": 1}, rtol=0.0)
+    q = 1e-8 * 70e6
+    reads = a[1:, 0]
+    assert np.allclose(np.round(reads / q) * q, reads, rtol=0, atol=1e-6) and reads.max() == 70e6
 
 
 def _ins_inputs(n):

@@ -27,6 +27,9 @@
 #include <string.h>
 
 #include "casadi_model.h"
+#ifdef CW_STREAMS
+#include "noise.h"
+#endif
 
 /* the model's memory: its state (x, and the last inputs, parameters and outputs it computed
  * with) first, then CasADi's scratch, which no call keeps anything in (not part of the FMU
@@ -38,6 +41,11 @@ typedef struct {
     double p[CP_SIZE];
     double y[CY_SIZE];
     double t, h, err;
+#ifdef CW_STREAMS
+    CosimNoise noise[CW_STREAMS]; /* the noise streams (components/noise.py's generator) */
+    double wn0[CW0_SIZE], wn[CW_SIZE];
+    double seeded; /* the seed the streams were last started from */
+#endif
     double w[SZ_W > 0 ? SZ_W : 1];
     casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
     const casadi_real *arg[SZ_ARG > 0 ? SZ_ARG : 1];
@@ -112,6 +120,25 @@ static int failed(Model *m, double err, double t) {
     return 1;
 }
 
+#ifdef CW_STREAMS
+/* start every stream from the seed parameter (stream 0; 1 for a seed set while stepping) */
+static void seed_noise(Model *m, uint64_t stream) {
+    CoreData *d = &m->data;
+    double seed = slot_value(m, SEED_TYPE, SEED_SLOT);
+    for (int k = 0; k < CW_STREAMS; k++) cosim_noise_seed(&d->noise[k], (int64_t)seed + CW_OFFSET[k], stream);
+    d->seeded = seed;
+}
+
+/* draw each stream's variates (when 0: at initialization, 1: a step; 'n' normal, 'u' uniform)
+ * into out, stream by stream */
+static void draw_noise(Model *m, int when, double *out) {
+    CoreData *d = &m->data;
+    for (int k = 0, j = 0; k < CW_STREAMS; k++)
+        for (const char *c = CW_KINDS[k][when]; *c; c++)
+            out[j++] = *c == 'u' ? cosim_noise_uniform(&d->noise[k]) : cosim_noise_normal(&d->noise[k]);
+}
+#endif
+
 static int model_calculate(Model *m) {
     CoreData *d = &m->data;
     if (m->initialized) return 0; /* stepping: the outputs change only in a step */
@@ -124,6 +151,11 @@ static int model_calculate(Model *m) {
     d->res[1] = d->y;
     d->res[2] = &d->err;
     d->err = 0.0;
+#ifdef CW_STREAMS
+    seed_noise(m, 0); /* the model made afresh, as a Python twin's initialize() makes it */
+    draw_noise(m, 0, d->wn0);
+    d->arg[2] = d->wn0;
+#endif
     if (CORE_INIT(d->arg, d->res, d->iw, d->w, 0)) return failed(m, 0.0, m->time);
     if (d->err != 0.0) return failed(m, d->err, m->time);
     publish(m);
@@ -144,6 +176,9 @@ static int model_step(Model *m, double t, double h, int *terminate) {
     }
     pack(m, U_TYPE, U_SLOT, CU_N, d->u);
     pack(m, P_TYPE, P_SLOT, CP_N, d->p);
+#ifdef CW_STREAMS
+    if (slot_value(m, SEED_TYPE, SEED_SLOT) != d->seeded) seed_noise(m, 1); /* a branch: new noise */
+#endif
     int n = 1;
 #ifdef SUBSTEP_SLOT
     {
@@ -164,6 +199,10 @@ static int model_step(Model *m, double t, double h, int *terminate) {
         d->res[1] = d->y;
         d->res[2] = &d->err;
         d->err = 0.0;
+#ifdef CW_STREAMS
+        draw_noise(m, 1, d->wn);
+        d->arg[5] = d->wn;
+#endif
         if (CORE_STEP(d->arg, d->res, d->iw, d->w, 0) || d->err != 0.0) {
             failed(m, d->err, t + h);
             return 3;
