@@ -39,9 +39,24 @@ def _splitmix64(z: int) -> tuple[int, int]:
 class Noise:
     """A seeded stream of uniform and normal variates (the same as ``fmus_src/common/cfmu/noise.h``)."""
 
-    __slots__ = ("state", "inc", "spare", "has_spare")
+    __slots__ = ("state", "inc", "spare", "has_spare", "seed", "offset")
 
-    def __init__(self, seed: int, stream: int = 0) -> None:
+    def __init__(self, seed: int, stream: int = 0, offset: int = 0) -> None:
+        """Seed the stream ``stream`` of ``seed + offset`` (``offset``: a model's second stream)."""
+        self.seed, self.offset = seed, offset
+        self._start(seed + offset, stream)
+
+    def reseed(self, seed: int) -> None:
+        """Go on with the noise of another seed: stream 1 of ``seed + offset`` (a branch of a study).
+
+        The rule of the C layer (``casadi_model.c``), which sees a seed that differs from the
+        one it last started from: the same seed set again changes nothing.
+        """
+        if seed != self.seed:
+            self.seed = seed
+            self._start(seed + self.offset, 1)
+
+    def _start(self, seed: int, stream: int) -> None:
         z = ((seed & _M64) ^ ((stream * _GOLDEN) & _M64)) & _M64
         words = []
         for _ in range(4):
@@ -82,8 +97,8 @@ class Noise:
         """Return ``n`` standard normal variates."""
         return [self.normal() for _ in range(n)]
 
-    def __getstate__(self) -> tuple[int, int, float, bool]:
-        return self.state, self.inc, self.spare, self.has_spare
+    def __getstate__(self) -> tuple[int, int, float, bool, int, int]:
+        return self.state, self.inc, self.spare, self.has_spare, self.seed, self.offset
 
-    def __setstate__(self, st: tuple[int, int, float, bool]) -> None:
-        self.state, self.inc, self.spare, self.has_spare = st
+    def __setstate__(self, st: tuple[int, int, float, bool, int, int]) -> None:
+        self.state, self.inc, self.spare, self.has_spare, self.seed, self.offset = st

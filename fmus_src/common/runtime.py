@@ -300,15 +300,26 @@ class ComponentFmu(Fmi2Slave):
             self.reseed(int(self.v["seed"]))
 
     def generators(self) -> list[Any]:
-        """Return the model's random generators (``numpy.random.Generator``), in a fixed order."""
+        """Return the model's random generators, in a fixed order.
+
+        Each a ``numpy.random.Generator`` or cosim's shared ``components.noise.Noise`` (whose
+        C twin draws the same numbers).
+        """
         return []
 
     def reseed(self, seed: int) -> None:
-        """Give every generator of :meth:`generators` a new stream, derived from ``seed``."""
+        """Give every generator of :meth:`generators` a new stream, derived from ``seed``.
+
+        A shared generator follows the C layer's rule (``Noise.reseed``: stream 1 of the new
+        seed, nothing for the same seed), so a C FMU and its Python twin branch alike.
+        """
         import numpy as np
 
         for k, g in enumerate(self.generators()):
-            g.bit_generator.state = np.random.PCG64(np.random.SeedSequence([seed, k])).state
+            if hasattr(g, "bit_generator"):
+                g.bit_generator.state = np.random.PCG64(np.random.SeedSequence([seed, k])).state
+            else:
+                g.reseed(seed)
 
     # -- the FMI calls: no exception reaches PythonFMU ---------------------------------------
     #

@@ -1,6 +1,5 @@
 """DVL FMU: bottom-track velocity and altitude, lock within range, sound-speed scale error."""
 
-from components.noise import Noise
 from components.sensors import Dvl, DvlParams
 from fmus_src.common.runtime import ComponentFmu, Var
 
@@ -56,7 +55,6 @@ class DvlFmu(ComponentFmu):
 
     def initialize(self):
         v = self.v
-        self._seeded = int(v["seed"])
         self.model = Dvl(
             DvlParams(
                 v["beam_angle"],
@@ -70,12 +68,8 @@ class DvlFmu(ComponentFmu):
         )
         self._measure()
 
-    def reseed(self, seed):
-        # another seed set while stepping (a branch of a study): other noise from here on, stream
-        # 1 of the seed (the rule of the C twin, which sees a seed that differs from its last)
-        if seed != self._seeded:
-            self.model.rng = Noise(seed, 1)
-            self._seeded = seed
+    def generators(self):
+        return [self.model.rng]
 
     def _measure(self):
         v = self.v

@@ -127,17 +127,11 @@ class ImuFmu(ComponentFmu):
                 v["accel_range"],
             )
         )
-        self._seeded = int(v["seed"])
-        self.ahrs_rng = Noise(self._seeded + AHRS_SEED_OFFSET)
+        self.ahrs_rng = Noise(int(v["seed"]), offset=AHRS_SEED_OFFSET)
         self._sample(0.1)
 
-    def reseed(self, seed):
-        # another seed set while stepping (a branch of a study): other noise from here on, stream
-        # 1 of each seed (the rule of the C twin, which sees a seed that differs from its last)
-        if seed != self._seeded:
-            self.model.rng = Noise(seed, 1)
-            self.ahrs_rng = Noise(seed + AHRS_SEED_OFFSET, 1)
-            self._seeded = seed
+    def generators(self):
+        return [self.model.rng, self.ahrs_rng]
 
     def _sample(self, dt):
         v = self.v

@@ -1,6 +1,5 @@
 """Pressure sensor FMU: quartz gauge, accuracy class, resolution, noise and drift."""
 
-from components.noise import Noise
 from components.sensors import PressureParams, PressureSensor
 from fmus_src.common.runtime import ComponentFmu, Var
 
@@ -47,7 +46,6 @@ class PressureSensorFmu(ComponentFmu):
 
     def initialize(self):
         v = self.v
-        self._seeded = int(v["seed"])
         self.model = PressureSensor(
             PressureParams(
                 v["full_scale"],
@@ -61,12 +59,8 @@ class PressureSensorFmu(ComponentFmu):
         v["p_meas"] = self.model.measure(v["p_abs"], 0.0)
         v["valid"] = self.model.in_range(v["p_abs"])
 
-    def reseed(self, seed):
-        # another seed set while stepping (a branch of a study): other noise from here on, stream
-        # 1 of the seed (the rule of the C twin, which sees a seed that differs from its last)
-        if seed != self._seeded:
-            self.model.rng = Noise(seed, 1)
-            self._seeded = seed
+    def generators(self):
+        return [self.model.rng]
 
     def step(self, t, dt):
         v = self.v

@@ -44,3 +44,13 @@ def test_a_generator_pickles_and_goes_on_where_it_was():
     g.normal()  # a spare normal is held
     h = pickle.loads(pickle.dumps(g))
     assert [g.normal() for _ in range(9)] == [h.normal() for _ in range(9)]
+
+
+def test_reseeding_goes_on_with_stream_1_of_the_new_seed_as_the_c_layer_does():
+    g, h = Noise(5, offset=7919), Noise(5 + 7919)
+    assert g.next64() == h.next64()  # the offset is part of the seed
+    g.reseed(5)  # the same seed again: nothing changes
+    assert g.next64() == h.next64()
+    g.reseed(9)
+    assert g.normals(5) == Noise(9 + 7919, 1).normals(5) and g.seed == 9
+    assert pickle.loads(pickle.dumps(g)).seed == 9
