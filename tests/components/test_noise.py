@@ -21,6 +21,16 @@ def test_pcg64_xsl_rr_steps_as_published():
     assert x == ((xored >> rot) | (xored << (64 - rot))) % 2**64
 
 
+def test_the_bits_are_numpys_pcg64_from_the_same_state():
+    """Another implementation of PCG64 (numpy's), put in the same state, gives the same bits."""
+    g = Noise(123, 1)
+    bg = np.random.PCG64()
+    st = bg.state
+    st["state"] = {"state": g.state, "inc": g.inc}
+    bg.state = st
+    assert [g.next64() for _ in range(2000)] == [int(x) for x in bg.random_raw(2000)]
+
+
 def test_the_same_seed_the_same_numbers_another_seed_or_stream_others():
     a, b = Noise(7), Noise(7)
     assert [a.normal() for _ in range(50)] == [b.normal() for _ in range(50)]
