@@ -13,18 +13,46 @@
  * a failed fmi2Instantiate) every call on the instance returns fmi2Error, with a message
  * naming the FMU and the failure, without reaching the exporter; fmi2FreeInstance frees
  * only the guard when the exporter already released the instance. So a failed FMU says why,
- * through the master's logger and on stderr, in any master, and never crashes it. */
+ * through the master's logger and on stderr, in any master, and never crashes it.
+ *
+ * The guard also serves a stepping instance's gets and sets itself, from arrays the model
+ * made for it (the bridge, fmus_src/common/runtime.py: _Bridge): the exporter calls into
+ * Python for each (about 3 us a call); the arrays answer in nanoseconds, without the GIL.
+ * fmi2DoStep calls the model's _cosim_step, which takes the inputs set since the last step,
+ * steps and writes the outputs back. What the arrays cannot serve (a String, a parameter,
+ * a value reference they do not hold, initialization mode) goes to the exporter as before.
+ * Python's functions are found in the process (dlsym): in a process without Python (where
+ * the exporter cannot run either) the guard has no bridge and still says why it failed. */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <pthread.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi2Functions.h"
 
+/* the bridge's layout: must equal _BridgeStruct in fmus_src/common/runtime.py */
+#define BRIDGE_ABI 1
+enum { K_REAL = 1, K_INTEGER = 2, K_BOOLEAN = 3, K_TYPE = 3, K_INPUT = 4 };
+typedef struct {
+    int32_t abi;
+    int32_t active; /* 1: stepping, the arrays hold every value */
+    int32_t nvr;
+    int32_t dirty;  /* bit 1 << kind: an input of that kind set since the last step */
+    const int32_t *slot;
+    const uint8_t *kind;
+    double *real;
+    int32_t *integer;
+    int32_t *boolean;
+} Bridge;
+
 typedef struct {
     fmi2Component real;
+    Bridge *br;    /* the model's arrays (NULL: no bridge) */
+    void *step;    /* PyObject*: the model's bound _cosim_step (a reference the guard holds) */
     int failed;
     /* the exporter released the instance's Python objects (an exception reached it) */
     int released;
@@ -80,6 +108,95 @@ static int load(void) {
     if (!r_fmi2Instantiate) {
         snprintf(lib_error, sizeof lib_error, "PythonFMU's exporter %s has no fmi2Instantiate", path);
         return 0;
+    }
+    return 1;
+}
+
+/* -- Python, found in the process ------------------------------------------------------ */
+
+typedef void PyObject;
+static struct {
+    int tried, ok;
+    int (*IsInitialized)(void);
+    int (*Ensure)(void);
+    void (*Release)(int);
+    PyObject *(*SysGet)(const char *);
+    PyObject *(*LongFromUL)(unsigned long);
+    PyObject *(*DictGet)(PyObject *, PyObject *);
+    int (*DictDel)(PyObject *, PyObject *);
+    PyObject *(*CallObject)(PyObject *, PyObject *);
+    PyObject *(*CallMethod)(PyObject *, const char *, const char *, ...);
+    PyObject *(*CallFunction)(PyObject *, const char *, ...);
+    PyObject *(*GetAttr)(PyObject *, const char *);
+    void *(*LongAsVoidPtr)(PyObject *);
+    long (*LongAsLong)(PyObject *);
+    void (*DecRef)(PyObject *);
+    void (*ErrClear)(void);
+    void (*ErrPrint)(void);
+    PyObject *None;
+} py;
+
+static int python(void) {
+    if (py.tried) return py.ok;
+    py.tried = 1;
+#define SYM(field, name) if (!(*(void **)&py.field = dlsym(RTLD_DEFAULT, name))) return 0
+    SYM(IsInitialized, "Py_IsInitialized"); SYM(Ensure, "PyGILState_Ensure"); SYM(Release, "PyGILState_Release");
+    SYM(SysGet, "PySys_GetObject"); SYM(LongFromUL, "PyLong_FromUnsignedLong"); SYM(DictGet, "PyDict_GetItem");
+    SYM(DictDel, "PyDict_DelItem"); SYM(CallObject, "PyObject_CallObject"); SYM(CallMethod, "PyObject_CallMethod");
+    SYM(CallFunction, "PyObject_CallFunction"); SYM(GetAttr, "PyObject_GetAttrString");
+    SYM(LongAsVoidPtr, "PyLong_AsVoidPtr"); SYM(LongAsLong, "PyLong_AsLong"); SYM(DecRef, "Py_DecRef");
+    SYM(ErrClear, "PyErr_Clear"); SYM(ErrPrint, "PyErr_Print"); SYM(None, "_Py_NoneStruct");
+#undef SYM
+    py.ok = 1;
+    return 1;
+}
+
+/* Find the instance the model announced as it was built in this thread (runtime.py:
+ * _announce) and take its arrays and its step; without them the guard forwards everything. */
+static void bind(Guard *g) {
+    if (!python() || !py.IsInitialized()) return;
+    int gil = py.Ensure();
+    PyObject *pending = py.SysGet("_cosim_bridge_pending"); /* borrowed */
+    PyObject *key = pending ? py.LongFromUL((unsigned long)pthread_self()) : NULL;
+    PyObject *ref = key ? py.DictGet(pending, key) : NULL; /* borrowed */
+    PyObject *obj = ref ? py.CallObject(ref, NULL) : NULL;
+    if (ref) py.DictDel(pending, key);
+    if (obj && obj != py.None) {
+        PyObject *addr = py.CallMethod(obj, "_cosim_bind", "is", BRIDGE_ABI, g->name);
+        Bridge *br = addr ? (Bridge *)py.LongAsVoidPtr(addr) : NULL;
+        void *step = br ? py.GetAttr(obj, "_cosim_step") : NULL;
+        if (br && step && br->abi == BRIDGE_ABI) {
+            g->br = br;
+            g->step = step;
+        } else if (step) {
+            py.DecRef(step);
+        }
+        if (addr) py.DecRef(addr);
+    }
+    if (obj) py.DecRef(obj);
+    if (key) py.DecRef(key);
+    py.ErrClear();
+    py.Release(gil);
+}
+
+static void unbind(Guard *g) {
+    if (g->step && py.IsInitialized()) {
+        int gil = py.Ensure();
+        py.DecRef(g->step);
+        py.Release(gil);
+    }
+    g->step = NULL;
+    g->br = NULL;
+}
+
+/* whether the arrays hold every one of vr[] as a `kind` (and, for a set, as an input) */
+static int served(const Guard *g, const fmi2ValueReference vr[], size_t n, int kind, int set) {
+    const Bridge *b = g->br;
+    if (!b || !b->active || g->failed || (n && !vr)) return 0;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] >= (fmi2ValueReference)b->nvr) return 0;
+        uint8_t k = b->kind[vr[i]];
+        if ((k & K_TYPE) != kind || (set && !(k & K_INPUT))) return 0;
     }
     return 1;
 }
@@ -169,6 +286,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
         fmi2Real none = 0.0;
         r_fmi2GetReal(g->real, NULL, 0, &none);
     }
+    if (g->real && !g->failed) bind(g);
     if (!g->real || g->failed) {
         /* NULL, as the standard says; every function of this binary answers NULL with fmi2Error */
         if (g->failed) /* the FMU's own message went to the master's logger: stderr only */
@@ -184,6 +302,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
 
 void fmi2FreeInstance(fmi2Component c) {
     if (!G) return;
+    unbind(G);
     if (G->real && !G->released && r_fmi2FreeInstance) r_fmi2FreeInstance(G->real);
     /* an instance whose Python objects the exporter released already: not twice */
     free(G);
@@ -202,26 +321,60 @@ fmi2Status fmi2Terminate(fmi2Component c) {
     if (G && G->failed) return fmi2Error; /* the master cleaning up: it knows already */
     FORWARD0(fmi2Terminate);
 }
-fmi2Status fmi2Reset(fmi2Component c) { FORWARD0(fmi2Reset); }
+fmi2Status fmi2Reset(fmi2Component c) {
+    if (!G || G->failed || !r_fmi2Reset) return refused(G, "fmi2Reset");
+    unbind(G); /* the exporter may build the model anew: its new arrays are taken after */
+    fmi2Status st = seen(G, "fmi2Reset", r_fmi2Reset(G->real));
+    if (st <= fmi2Warning) bind(G);
+    return st;
+}
+
+/* the arrays' values, while stepping; anything else through the exporter */
+#define SERVE_GET(kind, arr)                                                            \
+    do {                                                                                \
+        if (G && served(G, vr, n, kind, 0)) {                                           \
+            const Bridge *b = G->br;                                                    \
+            for (size_t i = 0; i < n; i++) v[i] = b->arr[b->slot[vr[i]]];               \
+            return fmi2OK;                                                              \
+        }                                                                               \
+    } while (0)
+#define SERVE_SET(kind, arr, conv)                                                      \
+    do {                                                                                \
+        if (G && served(G, vr, n, kind, 1)) {                                           \
+            Bridge *b = G->br;                                                          \
+            for (size_t i = 0; i < n; i++) b->arr[b->slot[vr[i]]] = conv(v[i]);         \
+            if (n) b->dirty |= 1 << kind;                                               \
+            return fmi2OK;                                                              \
+        }                                                                               \
+    } while (0)
+#define AS_IS(x) (x)
+#define TRUTH(x) ((x) != fmi2False)
+
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
+    SERVE_GET(K_REAL, real);
     FORWARD(fmi2GetReal, vr, n, v);
 }
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
+    SERVE_GET(K_INTEGER, integer);
     FORWARD(fmi2GetInteger, vr, n, v);
 }
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
+    SERVE_GET(K_BOOLEAN, boolean);
     FORWARD(fmi2GetBoolean, vr, n, v);
 }
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {
     FORWARD(fmi2GetString, vr, n, v);
 }
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
+    SERVE_SET(K_REAL, real, AS_IS);
     FORWARD(fmi2SetReal, vr, n, v);
 }
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]) {
+    SERVE_SET(K_INTEGER, integer, AS_IS);
     FORWARD(fmi2SetInteger, vr, n, v);
 }
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]) {
+    SERVE_SET(K_BOOLEAN, boolean, TRUTH);
     FORWARD(fmi2SetBoolean, vr, n, v);
 }
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) {
@@ -252,6 +405,26 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     FORWARD(fmi2GetRealOutputDerivatives, vr, n, o, v);
 }
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet) {
+    if (G && !G->failed && G->step && G->br && G->br->active) {
+        int gil = py.Ensure();
+        PyObject *r = py.CallFunction(G->step, "dd", t, h);
+        long code = r ? py.LongAsLong(r) : -1;
+        if (r) py.DecRef(r);
+        else py.ErrPrint(); /* cosim's own failure (never the model's: it logs those): on stderr */
+        py.Release(gil);
+        if (code < 0) {
+            G->failed = 1;
+            snprintf(G->why, sizeof G->why, "fmi2DoStep at t = %g s: cosim's bridge to the model failed "
+                     "(the traceback is on stderr)", t);
+            tell(G, fmi2Error, "%s", G->why);
+            return fmi2Error;
+        }
+        if (code & 1) { /* the model logged: the exporter delivers its messages (an error fails it) */
+            fmi2Real none = 0.0;
+            if (r_fmi2GetReal) r_fmi2GetReal(G->real, NULL, 0, &none);
+        }
+        return seen(G, "fmi2DoStep", (code & 2) ? fmi2Discard : fmi2OK);
+    }
     FORWARD(fmi2DoStep, t, h, noSet);
 }
 fmi2Status fmi2CancelStep(fmi2Component c) { FORWARD0(fmi2CancelStep); }

@@ -8,10 +8,14 @@ FMI 2.0 master that can load pythonfmu FMUs.
 
 from __future__ import annotations
 
+import ctypes
 import io
 import math
 import operator
 import pickle
+import sys
+import threading
+import weakref
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -108,6 +112,120 @@ _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String
 _DEFAULT = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
 
 
+# -- the bridge: gets and sets served by cosim's guard from memory (pyfmu_guard.c) ------------
+#
+# PythonFMU's exporter answers every fmi2Get*/fmi2Set* by calling into Python (a list of
+# value references built, a method looked up by name, the log queue read): about 3 us a
+# call, several calls a step for each FMU. While the FMU steps, its values also live in
+# the arrays below, one per type, indexed through ``slot[vr]``; the guard in front of the
+# exporter reads and writes them directly (no Python, no GIL) and calls :meth:`_cosim_step`
+# for fmi2DoStep, which moves the inputs set since the last step into ``self.v``, steps,
+# and moves the outputs back. What the arrays cannot serve (a String, a parameter set while
+# stepping, an unknown reference, anything in initialization mode) the guard forwards to
+# the exporter as before. The layout must equal ``Bridge`` in pyfmu_guard.c.
+
+_BRIDGE_ABI = 1
+_KINDS = (("Real", 1, ctypes.c_double, float), ("Integer", 2, ctypes.c_int32, int),
+          ("Boolean", 3, ctypes.c_int32, int))  # fmt: skip
+_INPUT = 4  # the kind's flag of a variable the master may set while stepping (an input)
+
+
+class _BridgeStruct(ctypes.Structure):
+    _fields_ = [
+        ("abi", ctypes.c_int32),
+        ("active", ctypes.c_int32),  # 1: the guard serves gets and sets (stepping)
+        ("nvr", ctypes.c_int32),
+        ("dirty", ctypes.c_int32),  # bit 1 << kind: an input of that kind was set since the last step
+        ("slot", ctypes.POINTER(ctypes.c_int32)),
+        ("kind", ctypes.POINTER(ctypes.c_uint8)),
+        ("real", ctypes.POINTER(ctypes.c_double)),
+        ("integer", ctypes.POINTER(ctypes.c_int32)),
+        ("boolean", ctypes.POINTER(ctypes.c_int32)),
+    ]
+
+
+class _Values:
+    """One type's array: the outputs and locals first, then the inputs, then the parameters."""
+
+    __slots__ = ("array", "n_out", "out", "inputs", "n_in", "all", "n_all", "cast", "slot")
+
+    def __init__(self, ctype: Any, cast: Any, outs: list[str], inputs: list[str], params: list[str]) -> None:
+        names = outs + inputs + params
+        self.array = (ctype * max(len(names), 1))()
+        self.n_out, self.n_in, self.n_all = len(outs), len(inputs), len(names)
+        self.out = _Access(tuple(outs), frozenset()).values
+        self.all = _Access(tuple(names), frozenset()).values
+        self.inputs = tuple(inputs)
+        self.cast = cast
+        self.slot = {name: k for k, name in enumerate(names)}
+
+
+class _Bridge:
+    """The arrays the guard serves an FMU's gets and sets from, while it steps."""
+
+    def __init__(self, variables: tuple[Var, ...]) -> None:
+        n = len(variables)
+        self.struct = s = _BridgeStruct()
+        self._slot = (ctypes.c_int32 * max(n, 1))()
+        self._kind = (ctypes.c_uint8 * max(n, 1))()
+        self.types: dict[str, _Values] = {}
+        for type_, code, ctype, cast in _KINDS:
+            mine = [(vr, v) for vr, v in enumerate(variables) if v.type == type_]
+            outs = [v.name for _, v in mine if v.causality not in ("input", "parameter")]
+            inputs = [v.name for _, v in mine if v.causality == "input"]
+            params = [v.name for _, v in mine if v.causality == "parameter"]
+            vals = _Values(ctype, cast, outs, inputs, params)
+            self.types[type_] = vals
+            for vr, v in mine:
+                self._slot[vr] = vals.slot[v.name]
+                self._kind[vr] = code | (_INPUT if v.causality == "input" else 0)
+        self.real, self.integer, self.boolean = (self.types[t] for t in ("Real", "Integer", "Boolean"))
+        s.abi, s.active, s.nvr, s.dirty = _BRIDGE_ABI, 0, n, 0
+        s.slot = ctypes.cast(self._slot, ctypes.POINTER(ctypes.c_int32))
+        s.kind = ctypes.cast(self._kind, ctypes.POINTER(ctypes.c_uint8))
+        s.real = ctypes.cast(self.real.array, ctypes.POINTER(ctypes.c_double))
+        s.integer = ctypes.cast(self.integer.array, ctypes.POINTER(ctypes.c_int32))
+        s.boolean = ctypes.cast(self.boolean.array, ctypes.POINTER(ctypes.c_int32))
+
+    def pull(self, v: dict[str, Any]) -> None:
+        """Move the inputs the master set since the last step into ``v``."""
+        dirty, self.struct.dirty = self.struct.dirty, 0
+        if dirty & 2:
+            r = self.real
+            v.update(zip(r.inputs, r.array[r.n_out : r.n_out + r.n_in], strict=True))
+        if dirty & 4:
+            i = self.integer
+            v.update(zip(i.inputs, i.array[i.n_out : i.n_out + i.n_in], strict=True))
+        if dirty & 8:
+            b = self.boolean
+            v.update(zip(b.inputs, map(bool, b.array[b.n_out : b.n_out + b.n_in]), strict=True))
+
+    def push(self, v: dict[str, Any], everything: bool = False) -> None:
+        """Write ``v``'s outputs (``everything``: all its values) into the arrays."""
+        for t in (self.real, self.integer, self.boolean):
+            if everything:
+                if t.n_all:
+                    t.array[: t.n_all] = list(map(t.cast, t.all(v)))
+            elif t.n_out:
+                t.array[: t.n_out] = list(map(t.cast, t.out(v)))
+
+    def put(self, kind: str, names: tuple[str, ...], values: list[Any]) -> None:
+        """Write values set through the exporter (while stepping) into the arrays too."""
+        t = self.types.get(kind)
+        if t is not None:
+            for name, x in zip(names, values, strict=True):
+                t.array[t.slot[name]] = t.cast(x)
+
+
+def _announce(fmu: ComponentFmu) -> None:
+    """Leave the instance where the guard finds it after fmi2Instantiate (per thread: the caller's)."""
+    pending = getattr(sys, "_cosim_bridge_pending", None)
+    if pending is None:
+        pending = {}
+        sys._cosim_bridge_pending = pending  # type: ignore[attr-defined]
+    pending[threading.get_ident()] = weakref.ref(fmu)
+
+
 def _guard(name: str, fn: Any) -> Any:
     """Wrap an FMI entry point so that its failure is logged (fmi2Error), never raised."""
 
@@ -179,8 +297,11 @@ class ComponentFmu(Fmi2Slave):
         self._stepping = False
         #: tunable parameters set while stepping, for :meth:`retune` before the next step
         self._retuned: set[str] = set()
+        #: the arrays cosim's guard serves gets and sets from (None: loaded without the guard)
+        self._bridge: _Bridge | None = None
         # what the exporter and this base class keep is not the model's state
         self._not_state = frozenset(vars(self)) - {"v", "_initializing", "_dirty", "_retuned", "_stepping"}
+        _announce(self)
 
     def _register(self, var: Var) -> None:
         name = var.name
@@ -197,8 +318,52 @@ class ComponentFmu(Fmi2Slave):
         self.v[name] = value
         self._dirty = True
 
+    # -- the guard's bridge (see _Bridge) ---------------------------------------------------
+
+    def _cosim_bind(self, abi: int, name: str) -> int:
+        """Make the arrays the guard serves gets and sets from; return their address (0: none).
+
+        Called by the guard (pyfmu_guard.c) right after fmi2Instantiate, with its layout's
+        version and the instance's name (a check that it found this instance).
+        """
+        if abi != _BRIDGE_ABI or name != self.instance_name:
+            return 0
+        self._bridge = _Bridge(self.VARIABLES)
+        self._serve(self._stepping)  # (not stepping yet: the guard forwards until initialized)
+        return ctypes.addressof(self._bridge.struct)
+
+    def _cosim_step(self, t: float, h: float) -> int:
+        """fmi2DoStep for the guard: the inputs in, the step, the outputs out.
+
+        Returns bit 1 when the step failed, bit 0 when the model logged messages (the
+        guard has the exporter deliver them).
+        """
+        b = self._bridge
+        ok = False
+        try:
+            if b is not None:
+                b.pull(self.v)
+            ok = self.do_step(t, h)
+            if b is not None:
+                b.push(self.v)
+        except Exception as e:  # an output that is no number: the step fails, saying which
+            self._failed(f"fmi2DoStep at t = {t:g} s", e)
+            ok = False
+        return (0 if ok else 2) | (1 if self.log_queue else 0)
+
+    def _serve(self, on: bool) -> None:
+        """Start (after initialization, its values written) or stop the guard's serving."""
+        b = self._bridge
+        if b is not None:
+            if on:
+                b.push(self.v, everything=True)
+            else:
+                b.pull(self.v)
+            b.struct.active = 1 if on else 0
+
     def _enter_initialization(self) -> None:
         """Compute the initial outputs from the parameters set so far."""
+        self._serve(False)
         self._initializing = True
         self._check_values()
         self.initialize()
@@ -232,12 +397,18 @@ class ComponentFmu(Fmi2Slave):
     def _get(self, kind: str, vrs: list[int], cast: Any) -> list[Any]:
         if self._initializing and self._dirty:
             self._refresh()
+        if self._bridge is not None and self._bridge.struct.dirty:
+            self._bridge.pull(self.v)
         return list(map(cast, self._access(kind, vrs).values(self.v)))
 
     def _put(self, kind: str, vrs: list[int], values: list[Any]) -> None:
         acc = self._access(kind, vrs)
         if len(acc.names) != len(values):
             raise ValueError(f"{len(vrs)} value references but {len(values)} values")
+        b = self._bridge
+        if b is not None and b.struct.active:  # a value the guard did not take (a parameter)
+            b.pull(self.v)
+            b.put(kind, acc.names, values)
         self.v.update(zip(acc.names, values, strict=True))
         self._dirty = True
         if acc.tunable and self._stepping:
@@ -266,6 +437,8 @@ class ComponentFmu(Fmi2Slave):
         try:
             if self.NO_STATE:
                 raise RuntimeError(f"this FMU's state cannot be saved: {self.NO_STATE}")
+            if self._bridge is not None:  # the inputs set since the last step are state too
+                self._bridge.pull(self.v)
             return {"cosim": pickle.dumps(self.checkpoint(), protocol=pickle.HIGHEST_PROTOCOL)}
         except Exception as e:
             self._failed("fmi2GetFMUstate", e)
@@ -276,6 +449,9 @@ class ComponentFmu(Fmi2Slave):
             if self.NO_STATE:
                 raise RuntimeError(f"this FMU's state cannot be set: {self.NO_STATE}")
             self.restore(loads_state(state["cosim"]))
+            if self._bridge is not None and self._bridge.struct.active:
+                self._bridge.struct.dirty = 0  # (inputs set before the restore: the state's replace them)
+                self._bridge.push(self.v, everything=True)
         except Exception as e:
             self._failed("fmi2SetFMUstate", e)
 
@@ -386,6 +562,7 @@ class ComponentFmu(Fmi2Slave):
             self._initializing = False
             self._stepping = True
             self._dirty = False
+            self._serve(True)
         except Exception as e:
             self._failed("fmi2ExitInitializationMode", e)
 
