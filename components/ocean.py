@@ -28,6 +28,8 @@ import gsw
 import numpy as np
 from numpy.typing import NDArray
 
+from .noise import Noise
+
 __all__ = ["OceanParams", "Ocean", "OceanState", "saunders_pressure", "temperature_profile", "M2_PERIOD"]
 
 #: Principal lunar semidiurnal tide period, s (12.42 h).
@@ -109,23 +111,26 @@ def temperature_profile(
 
 @dataclass
 class OceanState:
-    """The turbulence state (NED, m/s) and the generator that drives it."""
+    """The turbulence state (NED, m/s) and the generator that drives it.
+
+    The generator is cosim's shared one (:class:`~components.noise.Noise`), so the C ocean
+    (``fmus_src/ocean/ocean.c``) draws the same numbers from the same seed.
+    """
 
     turbulence: NDArray[np.float64]
-    rng: np.random.Generator
-    #: the generator's normals, drawn 1024 steps at a time (the same sequence as one step at a time)
-    _normals: list[list[float]] = field(default_factory=list)
+    rng: Noise
 
     def normals(self) -> list[float]:
         """Return the next three standard normals."""
-        if not self._normals:
-            self._normals = self.rng.standard_normal((1024, 3)).tolist()[::-1]
-        return self._normals.pop()
+        g = self.rng
+        return [g.normal(), g.normal(), g.normal()]
 
     def reseed(self, seed: int) -> None:
-        """Drive the turbulence from here on by a new stream (its present value is kept)."""
-        self.rng = np.random.default_rng(np.random.SeedSequence([seed, 1]))
-        self._normals = []
+        """Drive the turbulence from here on by a new stream (its present value is kept).
+
+        The shared generator's rule: stream 1 of the new seed; the same seed changes nothing.
+        """
+        self.rng.reseed(seed)
 
 
 @dataclass
@@ -200,8 +205,10 @@ class Ocean:
 
     def new_state(self) -> OceanState:
         """Return a fresh turbulence state drawn from the seeded generator."""
-        rng = np.random.default_rng(self.params.seed)
-        return OceanState(rng.normal(0.0, self.params.turbulence_sigma, 3) * np.array([1, 1, 0.3]), rng)
+        rng = Noise(self.params.seed)
+        sigma = self.params.turbulence_sigma
+        n = [rng.normal() for _ in range(3)]
+        return OceanState(np.array([sigma * n[0], sigma * n[1], sigma * n[2] * 0.3]), rng)
 
     def retune_current(self, surface: float, deep: float, direction_deg: float) -> None:
         """Change the current's profile (m/s at the surface and the seabed, its direction)."""

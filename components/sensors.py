@@ -340,16 +340,24 @@ class Usbl:
         p = self.params
         if not (p.accuracy >= 0 and p.floor > 0 and p.sound_speed > 0 and p.min_interval > 0):
             raise ValueError("USBL accuracy >= 0, floor, sound speed and ping interval > 0 are required")
-        self.rng = np.random.default_rng(p.seed)
+        self.rng = Noise(p.seed)  # cosim's shared generator: the C USBL draws the same
         self.pending: tuple[float, float, float, float] | None = None  # arrival time, n, e, sigma
         self.next_ping = 0.0
         self.in_range = True
         self.dropped = 0  # pings without a fix (out of range or lost)
 
+    def slant(self, position: NDArray[np.float64]) -> float:
+        """Return the slant range (m) from the ship's transceiver to ``position``.
+
+        In plain floats, as the C USBL computes it.
+        """
+        sx, sy, sz = self.params.ship
+        dx, dy, dz = float(position[0]) - sx, float(position[1]) - sy, float(position[2]) - sz
+        return math.sqrt(dx * dx + dy * dy + dz * dz)
+
     def sigma(self, position: NDArray[np.float64]) -> float:
         """Return the standard deviation (m, per horizontal axis) of a fix at ``position``."""
-        slant = float(np.linalg.norm(np.asarray(position[:3]) - np.array(self.params.ship)))
-        return max(self.params.floor, self.params.accuracy * slant)
+        return max(self.params.floor, self.params.accuracy * self.slant(position))
 
     def step(self, t: float, position: NDArray[np.float64]) -> tuple[float, float, float] | None:
         """Advance to time ``t`` with the true ``position``; return a fix (n, e, sigma) if one arrives."""
@@ -359,14 +367,14 @@ class Usbl:
             fix = self.pending[1:]
             self.pending = None
         if self.pending is None and t >= self.next_ping:
-            slant = float(np.linalg.norm(np.asarray(position[:3]) - np.array(p.ship)))
+            slant = self.slant(position)
             arrival = t + max(p.min_interval, 2.0 * slant / p.sound_speed)
             self.next_ping = arrival
             self.in_range = slant <= p.max_range
-            lost = p.dropout > 0 and float(self.rng.random()) < p.dropout
+            lost = p.dropout > 0 and self.rng.uniform() < p.dropout
             if self.in_range and not lost:
                 s = self.sigma(position)
-                n, e = (float(position[i]) + s * float(self.rng.standard_normal()) for i in (0, 1))
+                n, e = (float(position[i]) + s * self.rng.normal() for i in (0, 1))
                 self.pending = (arrival, n, e, s)
             else:
                 self.dropped += 1

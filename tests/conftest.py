@@ -84,25 +84,12 @@ def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     return built_once(tmp_path_factory, "fmus", build_all)
 
 
-#: the Python FMUs of the mission
-PRODUCT_FMUS = [
-    "ocean",
-    "compression",
-    "imu",
-    "dvl",
-    "pressure_sensor",
-    "usbl",
-    "hil_thrusters",
-    "allocation_pinv",
-    "arm_controller",
-    "arm",
-    "camera",
-    "mission",
-]
-
-
-#: the mission's C FMUs generated from CasADi (fmus_src/common/casadi_fmu.py)
-C_FMUS = ["thrusters", "hydrodynamics", "ins", "vehicle_controller", "imu", "dvl", "pressure_sensor"]
+#: the mission's C FMUs with a Python twin (generated from CasADi by fmus_src/common/casadi_fmu.py;
+#: the ocean and the USBL written in C on the same FMI layer)
+C_FMUS = [
+    "thrusters", "hydrodynamics", "ins", "vehicle_controller",
+    "imu", "dvl", "pressure_sensor", "ocean", "usbl",
+]  # fmt: skip
 
 
 def build_module(name: str):  # type: ignore[no-untyped-def]

@@ -1,11 +1,32 @@
-"""Build this folder's FMU with the export helper (python fmus_src/<name>/build.py --out DIR)."""
+"""Build usbl.fmu in C: components.sensors.Usbl in usbl.c on the generic FMI layer
+(fmus_src/common/c_model.py), its draws from cosim's shared generator when the model draws
+(a ping: the dropout, the fix's two errors), with the contract of the Python FMU in usbl.py,
+its reference twin (``--python`` builds that one instead): the same variables, and the same
+numbers from the same seed (tests/fmus/test_c_fmus.py).
+"""
 
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parents[1]))
 
-from fmus_src.common.python_fmu import main
+from fmus_src.common import c_model  # noqa: E402
+from fmus_src.common.casadi_fmu import Core  # noqa: E402
+from fmus_src.usbl.usbl import UsblFmu  # noqa: E402
+
+
+def build(out_dir: Path) -> Path:
+    """Compile usbl.c on the FMI layer; pack ``usbl.fmu`` into ``out_dir``."""
+    core = Core(
+        "usbl",
+        UsblFmu.VARIABLES,
+        n_states=0,
+        step_size=UsblFmu.STEP_SIZE,
+        description="The support ship's acoustic position fixes, one round trip late (C)",
+    )
+    return c_model.build(core, HERE / "usbl.c", out_dir)
+
 
 if __name__ == "__main__":
-    main(__file__)
+    c_model.main(build, __file__)

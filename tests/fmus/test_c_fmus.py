@@ -1,10 +1,13 @@
-"""The C FMUs generated from CasADi equal their Python twins and carry no Python.
+"""The C FMUs equal their Python twins and carry no Python.
 
-thrusters, hydrodynamics, ins, vehicle_controller, imu, dvl and pressure_sensor are
-built in C by fmus_src/common/casadi_fmu.py (the sensors' noise drawn in C from cosim's
-shared generator, components/noise.py, as their Python twins draw it); their Python FMUs
-(fmus_src/<name>/<name>.py) are the reference. Both are run through fmpy on the same
-input sequences, and every output is compared at every step.
+thrusters, hydrodynamics, ins, vehicle_controller, imu, dvl and pressure_sensor are built in
+C by fmus_src/common/casadi_fmu.py (the sensors' noise drawn in C from cosim's shared
+generator, components/noise.py, as their Python twins draw it); the ocean
+(fmus_src/ocean/ocean.c, TEOS-10 by the GSW C library that the gsw package binds) and the
+USBL (fmus_src/usbl/usbl.c, whose draws depend on its state) are written in C on the same
+layer (fmus_src/common/c_model.py). Their Python FMUs (fmus_src/<name>/<name>.py) are the
+reference. Both are run through fmpy on the same input sequences, and every output is
+compared at every step.
 """
 
 from __future__ import annotations
@@ -30,7 +33,17 @@ from fmpy.fmi2 import (
 from fmpy.logging import addLoggerProxy
 from fmpy.validation import validate_fmu
 
-C_FMUS = ["thrusters", "hydrodynamics", "ins", "vehicle_controller", "imu", "dvl", "pressure_sensor"]
+C_FMUS = [
+    "thrusters",
+    "hydrodynamics",
+    "ins",
+    "vehicle_controller",
+    "imu",
+    "dvl",
+    "pressure_sensor",
+    "ocean",
+    "usbl",
+]
 
 
 class Slave:
@@ -228,6 +241,104 @@ def test_pressure_sensor_equals_the_python_fmu_bit_for_bit(product_fmus, python_
     q = 1e-8 * 70e6
     reads = a[1:, 0]
     assert np.allclose(np.round(reads / q) * q, reads, rtol=0, atol=1e-6) and reads.max() == 70e6
+
+
+def _ocean_inputs(n, floor):
+    """A descent to the seabed and below it, then back above the surface, with the current
+    retuned and the turbulence re-seeded on the way."""
+    rng = np.random.default_rng(2)
+    mean = (floor + 150.0) / (0.9 * n)  # below the seabed after 90 % of the steps
+    out, z = [], -2.0
+    for k in range(n):
+        z = min(z + float(rng.uniform(-1.0, 2.0 * mean + 1.0)), floor + 190.0, 10_999.0)
+        u = {"eta.x": 0.3 * k, "eta.y": -0.1 * k, "eta.z": z}
+        events = {
+            n // 3: {"current_surface": 0.6},
+            n // 2: {"seed": 8},
+            2 * n // 3: {"current_direction": 250.0},
+        }
+        u.update(events.get(k, {}))
+        out.append(u)
+    return [*out, {"eta.z": floor - 0.5}, {"eta.z": 3.7}, {"eta.z": 0.0}, {"eta.z": -4.0}]
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        {"seed": 3},
+        {
+            "seed": 11,
+            "latitude": 11.35,
+            "longitude": 142.2,
+            "seafloor_depth": 6300.0,
+            "turbulence_sigma": 0.05,
+        },
+        {"latitude": -60.0, "seafloor_depth": 10_900.0, "turbulence_sigma": 0.0, "tide_phase": 90.0},
+    ],
+)
+def test_ocean_equals_the_python_fmu_bit_for_bit(product_fmus, python_twins, params):
+    """TEOS-10's tables (gsw's C in both), their interpolation, the current and its turbulence."""
+    inputs = _ocean_inputs(1500, params.get("seafloor_depth", 6000.0))
+    a = _compare(product_fmus["ocean"], python_twins["ocean"], inputs, params, rtol=0.0)
+    names = Slave(product_fmus["ocean"]).outputs
+    col = {n: a[:, i] for i, n in enumerate(names)}
+    assert col["p"].max() > 5.0e7 and col["p"].min() == 0.0  # the whole water column was crossed
+    assert col["altitude"].min() < 0.0  # and below the seabed
+    assert col["extrapolated"].any() == (params.get("seafloor_depth", 0.0) > 10_000.0)  # beyond 100 MPa
+
+
+@pytest.mark.parametrize(
+    "params",
+    [{"seed": 5}, {"seed": 6, "dropout": 0.3, "max_range": 4000.0, "accuracy": 5e-3, "ship.x": 300.0}],
+)
+def test_usbl_equals_the_python_fmu_bit_for_bit(product_fmus, python_twins, params):
+    """Pings, round trips, lost and out-of-range replies, the ship's tracking switched off and
+    on, a seed set while stepping."""
+    rng = np.random.default_rng(12)
+    inputs, z = [], 0.0
+    for k in range(6000):
+        z = min(z + float(rng.uniform(0.0, 2.0)), 6000.0)
+        u = {"eta.x": 0.05 * k + float(rng.normal(0, 0.1)), "eta.y": -0.02 * k, "eta.z": z}
+        u.update({1500: {"enable": False}, 1900: {"enable": True}, 3000: {"seed": 9}}.get(k, {}))
+        inputs.append(u)
+    a = _compare(product_fmus["usbl"], python_twins["usbl"], inputs, params, rtol=0.0)
+    col = {n: a[:, i] for i, n in enumerate(Slave(product_fmus["usbl"]).outputs)}
+    fixes = col["fix.valid"].sum()
+    assert 40 < fixes < 600, fixes  # a fix every round trip (1 s near the ship, 8 s at 6000 m)
+    assert col["in_range"].all() == ("max_range" not in params)
+
+
+def test_the_ocean_refuses_a_depth_beyond_its_model(product_fmus):
+    s = Slave(product_fmus["ocean"])
+    s.s.enterInitializationMode()
+    s.s.exitInitializationMode()
+    s.set("eta.z", 11_500.0)
+    with pytest.raises(FMICallException):
+        s.s.doStep(0.0, 0.1)
+    assert any("depth 11500.0 m is beyond the model's validity (11000 m)" in m for m in s.log), s.log
+
+
+def test_an_ocean_state_restored_elsewhere_remakes_its_tables(product_fmus):
+    """The FMU state leaves the tables out (they follow from the parameters): a state
+    serialized at one latitude and restored into an instance made at another gives the
+    first one's ocean."""
+    a, b = (
+        Slave(product_fmus["ocean"], {"latitude": 11.35, "seed": 4}),
+        Slave(product_fmus["ocean"], {"latitude": 60.0}),
+    )
+    for s in (a, b):
+        s.s.enterInitializationMode()
+        s.s.exitInitializationMode()
+        s.set("eta.z", 5000.0)
+        s.s.doStep(0.0, 0.1)
+    g = a.outputs.index("g")
+    assert a.get_all()[g] != b.get_all()[g]  # two oceans (gravity at 11.35 and at 60 degrees)
+    blob = a.s.serializeFMUstate(a.s.getFMUstate())
+    b.s.setFMUstate(b.s.deSerializeFMUstate(blob))
+    for s in (a, b):
+        s.set("eta.z", 5001.0)
+        s.s.doStep(0.1, 0.1)
+    assert a.get_all() == b.get_all()
 
 
 def _ins_inputs(n):

@@ -38,12 +38,12 @@ def test_grasp_runs_with_cc_unusable_and_leaves_home_and_cache_untouched(tmp_pat
     assert sorted(p.name for p in work.iterdir()) == ["g.mcap", "g.summary.json"]
     assert "compil" not in (proc.stdout + proc.stderr).lower()
     # and none of the C FMUs even contains a Python file or a resources folder to write in
-    for name in ("thrusters", "hydrodynamics", "ins", "vehicle_controller", "allocation"):
+    for name in ("thrusters", "hydrodynamics", "ins", "vehicle_controller", "allocation", "ocean"):
         with zipfile.ZipFile(product_fmus[name]) as z:
             assert not [n for n in z.namelist() if n.startswith("resources/") or n.endswith(".py")]
 
 
-@pytest.mark.parametrize(("name", "needs"), [("ocean", "gsw>=3.6,<4"), ("arm", "pybullet>=3.2.6,<3.3")])
+@pytest.mark.parametrize(("name", "needs"), [("camera", "scipy>=1.11,<2"), ("arm", "pybullet>=3.2.6,<3.3")])
 def test_a_python_fmu_declares_its_requirements(product_fmus, name, needs):
     with zipfile.ZipFile(product_fmus[name]) as z:
         reqs = z.read("resources/requirements.txt").decode()
@@ -59,11 +59,11 @@ def _base_python() -> Path:
 
 
 def test_a_missing_package_is_one_clear_message_at_instantiation(tmp_path, product_fmus):
-    # a C program loads the ocean FMU: PythonFMU embeds the host's base Python, not our
-    # virtual environment (as in libcosim), and there gsw is not installed
+    # a C program loads the arm FMU: PythonFMU embeds the host's base Python, not our
+    # virtual environment (as in libcosim), and there pybullet is not installed
     base = _base_python()
-    if subprocess.run([str(base), "-c", "import gsw"], capture_output=True).returncode == 0:
-        pytest.skip("the base interpreter has gsw installed")
+    if subprocess.run([str(base), "-c", "import pybullet"], capture_output=True).returncode == 0:
+        pytest.skip("the base interpreter has pybullet installed")
     # the host links libpython, as a Python-embedding master does (PythonFMU's binary expects
     # the interpreter's symbols in the process)
     import sysconfig
@@ -78,9 +78,9 @@ def test_a_missing_package_is_one_clear_message_at_instantiation(tmp_path, produ
         link=["-ldl", f"-L{libdir}", "-Wl,--no-as-needed", f"-lpython{ver}", f"-Wl,-rpath,{libdir}"],
         executable=True,
     )
-    unpacked = Path(fmpy.extract(str(product_fmus["ocean"])))
-    md = fmpy.read_model_description(str(product_fmus["ocean"]))
-    lib = unpacked / "binaries" / fmpy.platform / f"ocean{fmpy.sharedLibraryExtension}"
+    unpacked = Path(fmpy.extract(str(product_fmus["arm"])))
+    md = fmpy.read_model_description(str(product_fmus["arm"]))
+    lib = unpacked / "binaries" / fmpy.platform / f"arm{fmpy.sharedLibraryExtension}"
     env = {k: v for k, v in os.environ.items() if k not in ("VIRTUAL_ENV", "PYTHONPATH", "PYTHONHOME")}
     proc = subprocess.run(
         [str(harness), str(lib), md.guid, (unpacked / "resources").as_uri()],
@@ -92,5 +92,5 @@ def test_a_missing_package_is_one_clear_message_at_instantiation(tmp_path, produ
     assert proc.returncode == 4  # fmi2Instantiate returned NULL
     messages = [line for line in proc.stdout.splitlines() if "needs the Python packages" in line]
     assert len(messages) == 1, proc.stdout
-    assert "FMU 'ocean' needs the Python packages gsw>=3.6,<4" in messages[0]
+    assert "FMU 'arm' needs the Python packages pybullet>=3.2.6,<3.3" in messages[0]
     assert "requirements.txt" in messages[0]
