@@ -48,14 +48,17 @@ def ik(target: NDArray[np.float64], g: ArmGeometry) -> tuple[NDArray[np.float64]
     Unreachable targets return the nearest stretched configuration and False (never NaN).
     """
     x, y, z = (float(v) for v in target)
-    # a tool at right angles to the forearm is a longer forearm turned by delta
-    l2 = math.hypot(g.l2, g.tool)
+    # a tool at right angles to the forearm is a longer forearm turned by delta (the norms as
+    # sqrt of the sum of squares, which C computes alike: math.hypot rounds otherwise)
+    l2 = math.sqrt(g.l2 * g.l2 + g.tool * g.tool)
     delta = math.atan2(g.tool, g.l2)
     c3 = (x * x + y * y + z * z - g.l1**2 - l2**2) / (2 * g.l1 * l2)
     reachable = -1.0 <= c3 <= 1.0
     t3 = -math.acos(min(1.0, max(-1.0, c3)))  # eq. 2
     t1 = math.atan2(y, x)  # eq. 1
-    t2 = math.atan2(z, math.hypot(x, y)) - math.atan2(l2 * math.sin(t3), g.l1 + l2 * math.cos(t3))  # eq. 3
+    t2 = math.atan2(z, math.sqrt(x * x + y * y)) - math.atan2(
+        l2 * math.sin(t3), g.l1 + l2 * math.cos(t3)
+    )  # eq. 3
     q = np.array([t1, t2, t3 - delta])
     within = all(lo - 1e-12 <= v <= hi + 1e-12 for v, lo, hi in zip(q, g.q_min, g.q_max, strict=True))
     return q, bool(reachable and within)

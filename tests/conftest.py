@@ -85,10 +85,10 @@ def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
 
 #: the mission's C FMUs with a Python twin (generated from CasADi by fmus_src/common/casadi_fmu.py;
-#: the ocean and the USBL written in C on the same FMI layer)
+#: the ocean, the USBL and the arm controller written in C on the same FMI layer)
 C_FMUS = [
     "thrusters", "hydrodynamics", "ins", "vehicle_controller",
-    "imu", "dvl", "pressure_sensor", "ocean", "usbl",
+    "imu", "dvl", "pressure_sensor", "ocean", "usbl", "arm_controller",
 ]  # fmt: skip
 
 

@@ -1,11 +1,31 @@
-"""Build this folder's FMU with the export helper (python fmus_src/<name>/build.py --out DIR)."""
+"""Build arm_controller.fmu in C: components.arm_control (IK, quintic, eq. 4) in
+arm_controller.c on the generic FMI layer (fmus_src/common/c_model.py), with the contract of
+the Python FMU in arm_controller.py, its reference twin (``--python`` builds that one instead):
+the same variables, and the same numbers (tests/fmus/test_c_fmus.py).
+"""
 
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parents[1]))
 
-from fmus_src.common.python_fmu import main
+from fmus_src.arm_controller.arm_controller import ArmControllerFmu  # noqa: E402
+from fmus_src.common import c_model  # noqa: E402
+from fmus_src.common.casadi_fmu import Core  # noqa: E402
+
+
+def build(out_dir: Path) -> Path:
+    """Compile arm_controller.c on the FMI layer; pack ``arm_controller.fmu`` into ``out_dir``."""
+    core = Core(
+        "arm_controller",
+        ArmControllerFmu.VARIABLES,
+        n_states=0,
+        step_size=ArmControllerFmu.STEP_SIZE,
+        description="IK (eqs. 1-3), quintic trajectory and acceleration feed-forward (eq. 4) (C)",
+    )
+    return c_model.build(core, HERE / "arm_controller.c", out_dir)
+
 
 if __name__ == "__main__":
-    main(__file__)
+    c_model.main(build, __file__)

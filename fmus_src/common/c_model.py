@@ -38,7 +38,10 @@ def header(core: Core, extra: list[str] | None = None) -> str:
     """The model's header: its variables' slots, start values, ranges, and ``extra`` lines."""
     slots = core.slots()
     name = core.identifier
-    lines = [f"/* {name}: the tables of {name}.c (written by fmus_src/common/c_model.py) */"]
+    lines = [
+        f"/* {name}: the tables of {name}.c (written by fmus_src/common/c_model.py) */",
+        '#include "casadi_model.h" /* Range, T_REAL */',
+    ]
     seen: set[str] = set()
     for v in core.variables:
         macro = f"{_PREFIX[v.type]}_{_ident(v.name)}"
@@ -112,8 +115,10 @@ def build(
             d / f"{name}{fmpy.sharedLibraryExtension}",
             include=[d, CFMU, *(include or [])],
             defines=core.defines(guid),
-            # the FMI functions only: a library's symbols stay inside (no clash with its other users)
-            flags=["-ffp-contract=off", "-fvisibility=hidden"],
+            # the FMI functions only: a library's symbols stay inside (no clash with its other
+            # users); pow called as Python calls it (gcc makes pow(x, 2.0) x * x, which libm's
+            # pow does not always round alike: 1 ulp in 0.09 % of the squares of [0, 1))
+            flags=["-ffp-contract=off", "-fvisibility=hidden", "-fno-builtin-pow"],
         )
         return pack(out_dir / f"{name}.fmu", core.model_description(guid).encode(), lib, name)
 

@@ -4,8 +4,9 @@ thrusters, hydrodynamics, ins, vehicle_controller, imu, dvl and pressure_sensor 
 C by fmus_src/common/casadi_fmu.py (the sensors' noise drawn in C from cosim's shared
 generator, components/noise.py, as their Python twins draw it); the ocean
 (fmus_src/ocean/ocean.c, TEOS-10 by the GSW C library that the gsw package binds) and the
-USBL (fmus_src/usbl/usbl.c, whose draws depend on its state) are written in C on the same
-layer (fmus_src/common/c_model.py). Their Python FMUs (fmus_src/<name>/<name>.py) are the
+USBL (fmus_src/usbl/usbl.c, whose draws depend on its state) and the arm controller
+(fmus_src/arm_controller/arm_controller.c) are written in C on the same layer
+(fmus_src/common/c_model.py). Their Python FMUs (fmus_src/<name>/<name>.py) are the
 reference. Both are run through fmpy on the same input sequences, and every output is
 compared at every step.
 """
@@ -306,6 +307,51 @@ def test_usbl_equals_the_python_fmu_bit_for_bit(product_fmus, python_twins, para
     fixes = col["fix.valid"].sum()
     assert 40 < fixes < 600, fixes  # a fix every round trip (1 s near the ship, 8 s at 6000 m)
     assert col["in_range"].all() == ("max_range" not in params)
+
+
+def _arm_inputs():
+    """Stowed at rest, a reach to moving targets (one out of reach), hold, stow again to rest."""
+    rng = np.random.default_rng(13)
+    stow = np.array([0.0, -1.2, -2.6])
+    reach = np.array([0.2, 0.3, -1.5])
+    out = []
+    for k in range(900):
+        if k < 100:
+            mode, q, qd = 2, stow, np.zeros(3)
+        elif k < 550:
+            mode = 1 if k < 450 else 0
+            q = stow + (reach - stow) * min(1.0, (k - 100) / 150) + rng.normal(0, 1e-3, 3)
+            qd = rng.normal(0, 1e-2, 3)
+        else:
+            mode = 2
+            q = (
+                stow
+                + (reach - stow) * max(0.0, 1 - (k - 550) / 120)
+                + (rng.normal(0, 1e-4, 3) if k < 700 else 0)
+            )
+            qd = np.zeros(3) if k >= 700 else rng.normal(0, 1e-3, 3)
+        target = (0.6 + 0.1 * math.sin(0.05 * k), 0.1, 0.7) if not 400 <= k < 450 else (3.0, 0.0, 0.0)
+        if 300 <= k < 400:
+            target = (0.7, -0.2, 0.75)  # held: planned once
+        u = {"mode": mode, **{f"target.{a}": float(x) for a, x in zip("xyz", target, strict=True)}}
+        u.update({f"q[{j + 1}]": float(q[j]) for j in range(3)})
+        u.update({f"qd[{j + 1}]": float(qd[j]) for j in range(3)})
+        out.append(u)
+    return out
+
+
+@pytest.mark.parametrize(
+    "params",
+    [{}, {"measured_feedback": True, "tool": 0.12}, {"feed_forward": False, "substeps": 3, "max_speed": 0.2}],
+)
+def test_arm_controller_equals_the_python_fmu_bit_for_bit(product_fmus, python_twins, params):
+    """IK (reachable and not), the quintic, eq. 4 with its lead limit, hold, the brake and rest."""
+    c, py = product_fmus["arm_controller"], python_twins["arm_controller"]
+    a = _compare(c, py, _arm_inputs(), params, rtol=0.0)
+    col = {n: a[:, i] for i, n in enumerate(Slave(c).outputs)}
+    assert not col["reachable"][401:450].any() and col["reachable"][300:400].all()
+    assert col["done"][-1] and col["q_des[2]"][-1] == -1.2 and col["qd_des[2]"][-1] == 0.0  # braked at stow
+    assert np.ptp(col["q_des[3]"][100:450]) > 0.5  # it moved
 
 
 def test_the_ocean_refuses_a_depth_beyond_its_model(product_fmus):
