@@ -47,6 +47,7 @@ typedef struct {
 
 #define MODEL_DATA ArmData
 #include "model.h"
+#include "hand_model.h" /* start values, checks */
 
 /* the joints' variables are runs of three slots (the declarations' order) */
 #define RUN(a) _Static_assert(a##_2_ == a##_1_ + 1 && a##_3_ == a##_1_ + 2, #a " is not a run of slots")
@@ -170,40 +171,6 @@ static void publish(Model *m, const double *qdd) {
     m->b[B_DONE] = done(d);
 }
 
-static double slot_value(const Model *m, int type, int slot) {
-    if (type == T_REAL) return m->r[slot];
-    if (type == T_INT) return (double)m->i[slot];
-    return m->b[slot] ? 1.0 : 0.0;
-}
-
-/* the parameters and inputs finite and within their declared ranges (the Python FMU's check) */
-static int check_values(Model *m) {
-    char msg[512];
-    for (size_t k = 0; k < sizeof RANGES / sizeof RANGES[0]; k++) {
-        const Range *r = &RANGES[k];
-        double v = slot_value(m, r->type, r->slot);
-        if (!isfinite(v)) {
-            snprintf(msg, sizeof msg, "%s '%s' is %g; it must be finite", r->causality, r->name, v);
-            model_error(m, msg);
-            return 1;
-        }
-        if (v < r->lo || v > r->hi) {
-            snprintf(msg, sizeof msg, "%s '%s' = %.17g is outside its range [%.17g, %.17g]", r->causality,
-                     r->name, v, r->lo, r->hi);
-            model_error(m, msg);
-            return 1;
-        }
-    }
-    return 0;
-}
-
-static void model_start(Model *m) {
-    memset(&m->data, 0, sizeof m->data);
-    memcpy(m->r, R_START, sizeof R_START);
-    memcpy(m->i, I_START, sizeof I_START);
-    for (int k = 0; k < N_BOOL; k++) m->b[k] = B_START[k] != 0;
-}
-
 /* ArmControllerFmu.initialize: the controller made afresh, at rest at the measured joints */
 static int model_calculate(Model *m) {
     ArmData *d = &m->data;
@@ -230,16 +197,8 @@ static int model_calculate(Model *m) {
 static int model_step(Model *m, double t, double h, int *terminate) {
     ArmData *d = &m->data;
     const double *r = m->r;
-    char msg[256];
     (void)terminate;
-    for (int k = 0; k < N_REAL_INPUTS; k++) {
-        double v = r[REAL_INPUT_SLOTS[k]];
-        if (!isfinite(v)) {
-            snprintf(msg, sizeof msg, "input '%s' is %g at t = %g s", REAL_INPUT_NAMES[k], v, t);
-            model_error(m, msg);
-            return 3; /* Error */
-        }
-    }
+    if (check_inputs(m, t)) return 3; /* Error */
     m->r[R_T_DES] = t + h;
     double in[N_INPUTS] = {r[R_TARGET_X], r[R_TARGET_Y], r[R_TARGET_Z], (double)m->i[I_MODE],
                            r[R_Q_1_], r[R_Q_2_], r[R_Q_3_], r[R_QD_1_], r[R_QD_2_], r[R_QD_3_]};
@@ -276,14 +235,6 @@ static int model_step(Model *m, double t, double h, int *terminate) {
     memcpy(d->inputs, in, sizeof d->inputs);
     d->has_inputs = 1;
     publish(m, qdd);
-    return 0;
-}
-
-static int model_derivatives(Model *m) { (void)m; return 0; }
-static void model_indicators(Model *m, double *z) { (void)m; (void)z; }
-static int model_event(Model *m, int *changed, int *terminate, int *next_defined, double *next_time) {
-    (void)m; (void)changed; (void)terminate; (void)next_time;
-    *next_defined = 0;
     return 0;
 }
 

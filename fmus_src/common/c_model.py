@@ -2,13 +2,15 @@
 
 For a model that CasADi expressions do not fit (tables made from a C library at
 initialization, draws of noise that depend on the model's state): the model file defines
-the ``model.h`` functions and includes ``skeleton.c``, as ``cfmu/casadi_model.c`` does for
-the generated ones. The variables are the Python twin's :class:`~fmus_src.common.runtime.Var`
-declarations (through :class:`~fmus_src.common.casadi_fmu.Core`, which gives the value
-references and the modelDescription), so the contract is the twin's by construction; this
-module writes the header that names their slots (``R_<NAME>``, ``I_<NAME>``, ``B_<NAME>``:
-``eta.z`` is ``R_ETA_Z``), their start values (``R_START``, ``I_START``, ``B_START``), the
-ranges the Python twin checks (``RANGES``) and the Real inputs checked for NaN each step
+``model_calculate`` (initialization mode) and ``model_step``, takes the rest of the
+``model.h`` functions and the twin's checks from ``cfmu/hand_model.h``, and includes
+``skeleton.c``, as ``cfmu/casadi_model.c`` does for the generated ones. The variables are
+the Python twin's :class:`~fmus_src.common.runtime.Var` declarations (through
+:class:`~fmus_src.common.casadi_fmu.Core`, which gives the value references and the
+modelDescription), so the contract is the twin's by construction; this module writes the
+header that names their slots (``R_<NAME>``, ``I_<NAME>``, ``B_<NAME>``: ``eta.z`` is
+``R_ETA_Z``), their start values (``R_START``, ``I_START``, ``B_START``), the ranges the
+Python twin checks (``RANGES``) and the Real inputs checked for NaN each step
 (``REAL_INPUT_SLOTS``, ``REAL_INPUT_NAMES``), then compiles and packs the FMU.
 """
 
@@ -103,7 +105,7 @@ def build(
         for f in [
             source,
             tables,
-            *(CFMU / n for n in ("skeleton.c", "model.h", "noise.h", "casadi_model.h")),
+            *(CFMU / n for n in ("skeleton.c", "model.h", "noise.h", "casadi_model.h", "hand_model.h")),
         ]:
             h.update(f.read_bytes())
         h.update(core.model_description("").encode())

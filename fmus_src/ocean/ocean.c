@@ -66,6 +66,7 @@ typedef struct {
 #define MODEL_DATA OceanData
 #define MODEL_DATA_STATE_BYTES offsetof(OceanData, made)
 #include "model.h"
+#include "hand_model.h" /* start values, checks */
 
 /* np.interp(x, xp, fp) for one x: numpy's rule (binary search, the knot itself on a knot,
  * slope * (x - xp[j]) + fp[j] between knots, the end values outside) */
@@ -211,40 +212,6 @@ static void publish(Model *m, double t) {
     m->r[R_SEAFLOOR] = d->key.seafloor;
 }
 
-static double slot_value(const Model *m, int type, int slot) {
-    if (type == T_REAL) return m->r[slot];
-    if (type == T_INT) return (double)m->i[slot];
-    return m->b[slot] ? 1.0 : 0.0;
-}
-
-/* the parameters and inputs finite and within their declared ranges (the Python FMU's check) */
-static int check_values(Model *m) {
-    char msg[512];
-    for (size_t k = 0; k < sizeof RANGES / sizeof RANGES[0]; k++) {
-        const Range *r = &RANGES[k];
-        double v = slot_value(m, r->type, r->slot);
-        if (!isfinite(v)) {
-            snprintf(msg, sizeof msg, "%s '%s' is %g; it must be finite", r->causality, r->name, v);
-            model_error(m, msg);
-            return 1;
-        }
-        if (v < r->lo || v > r->hi) {
-            snprintf(msg, sizeof msg, "%s '%s' = %.17g is outside its range [%.17g, %.17g]", r->causality,
-                     r->name, v, r->lo, r->hi);
-            model_error(m, msg);
-            return 1;
-        }
-    }
-    return 0;
-}
-
-static void model_start(Model *m) {
-    memset(&m->data, 0, sizeof m->data);
-    memcpy(m->r, R_START, sizeof R_START);
-    memcpy(m->i, I_START, sizeof I_START);
-    for (int k = 0; k < N_BOOL; k++) m->b[k] = B_START[k] != 0;
-}
-
 /* OceanFmu.initialize: the tables, a fresh turbulence from the seed, the outputs at t = 0 */
 static int model_calculate(Model *m) {
     OceanData *d = &m->data;
@@ -274,16 +241,8 @@ static int model_calculate(Model *m) {
 /* OceanFmu.step: the turbulence a step on (Ocean.step_turbulence), the outputs at t + h */
 static int model_step(Model *m, double t, double h, int *terminate) {
     OceanData *d = &m->data;
-    char msg[256];
     (void)terminate;
-    for (int k = 0; k < N_REAL_INPUTS; k++) {
-        double v = m->r[REAL_INPUT_SLOTS[k]];
-        if (!isfinite(v)) {
-            snprintf(msg, sizeof msg, "input '%s' is %g at t = %g s", REAL_INPUT_NAMES[k], v, t);
-            model_error(m, msg);
-            return 3; /* Error */
-        }
-    }
+    if (check_inputs(m, t)) return 3; /* Error */
     if (check_depth(m, m->r[R_ETA_Z])) return 3;
     ensure_tables(d); /* a state restored into an instance made with other parameters */
     if ((double)m->i[I_SEED] != d->seeded) { /* a seed set while stepping: stream 1 of it */
@@ -302,14 +261,6 @@ static int model_step(Model *m, double t, double h, int *terminate) {
         d->w[2] = d->w[2] * phi + q * n2 * 0.3;
     }
     publish(m, t + h);
-    return 0;
-}
-
-static int model_derivatives(Model *m) { (void)m; return 0; }
-static void model_indicators(Model *m, double *z) { (void)m; (void)z; }
-static int model_event(Model *m, int *changed, int *terminate, int *next_defined, double *next_time) {
-    (void)m; (void)changed; (void)terminate; (void)next_time;
-    *next_defined = 0;
     return 0;
 }
 

@@ -34,44 +34,11 @@ typedef struct {
 
 #define MODEL_DATA UsblData
 #include "model.h"
+#include "hand_model.h" /* start values, checks */
 
 static double slant(const UsblData *d, const double *pos) {
     double dx = pos[0] - d->ship[0], dy = pos[1] - d->ship[1], dz = pos[2] - d->ship[2];
     return sqrt(dx * dx + dy * dy + dz * dz);
-}
-
-static double slot_value(const Model *m, int type, int slot) {
-    if (type == T_REAL) return m->r[slot];
-    if (type == T_INT) return (double)m->i[slot];
-    return m->b[slot] ? 1.0 : 0.0;
-}
-
-/* the parameters and inputs finite and within their declared ranges (the Python FMU's check) */
-static int check_values(Model *m) {
-    char msg[512];
-    for (size_t k = 0; k < sizeof RANGES / sizeof RANGES[0]; k++) {
-        const Range *r = &RANGES[k];
-        double v = slot_value(m, r->type, r->slot);
-        if (!isfinite(v)) {
-            snprintf(msg, sizeof msg, "%s '%s' is %g; it must be finite", r->causality, r->name, v);
-            model_error(m, msg);
-            return 1;
-        }
-        if (v < r->lo || v > r->hi) {
-            snprintf(msg, sizeof msg, "%s '%s' = %.17g is outside its range [%.17g, %.17g]", r->causality,
-                     r->name, v, r->lo, r->hi);
-            model_error(m, msg);
-            return 1;
-        }
-    }
-    return 0;
-}
-
-static void model_start(Model *m) {
-    memset(&m->data, 0, sizeof m->data);
-    memcpy(m->r, R_START, sizeof R_START);
-    memcpy(m->i, I_START, sizeof I_START);
-    for (int k = 0; k < N_BOOL; k++) m->b[k] = B_START[k] != 0;
 }
 
 /* UsblFmu.initialize: the model made afresh from the parameters */
@@ -100,16 +67,8 @@ static int model_calculate(Model *m) {
 /* UsblFmu.step and Usbl.step: a fix that arrives by t + h, a ping when none is pending */
 static int model_step(Model *m, double t, double h, int *terminate) {
     UsblData *d = &m->data;
-    char msg[256];
     (void)terminate;
-    for (int k = 0; k < N_REAL_INPUTS; k++) {
-        double v = m->r[REAL_INPUT_SLOTS[k]];
-        if (!isfinite(v)) {
-            snprintf(msg, sizeof msg, "input '%s' is %g at t = %g s", REAL_INPUT_NAMES[k], v, t);
-            model_error(m, msg);
-            return 3; /* Error */
-        }
-    }
+    if (check_inputs(m, t)) return 3; /* Error */
     if ((double)m->i[I_SEED] != d->seeded) { /* a seed set while stepping: stream 1 of it */
         d->seeded = (double)m->i[I_SEED];
         cosim_noise_seed(&d->noise, (int64_t)m->i[I_SEED], 1);
@@ -146,14 +105,6 @@ static int model_step(Model *m, double t, double h, int *terminate) {
         m->r[R_FIX_E] = fe;
         m->r[R_FIX_SIGMA] = fs;
     }
-    return 0;
-}
-
-static int model_derivatives(Model *m) { (void)m; return 0; }
-static void model_indicators(Model *m, double *z) { (void)m; (void)z; }
-static int model_event(Model *m, int *changed, int *terminate, int *next_defined, double *next_time) {
-    (void)m; (void)changed; (void)terminate; (void)next_time;
-    *next_defined = 0;
     return 0;
 }
 
