@@ -53,12 +53,14 @@ def test_dvl_dropout_the_ins_dead_reckons(ssp):
 
 def test_depth_sensor_bias_moves_the_vehicle_by_its_depth_equivalent(ssp):
     s = ssp("station_keeping")
-    nominal = cosim.simulate(s, seed=2, stop_time=90.0)
-    faulty = cosim.simulate(s, seed=2, stop_time=90.0, faults=[FAULTS / "depth_bias.json"])
+    nominal = cosim.simulate(s, seed=2, stop_time=130.0)
+    faulty = cosim.simulate(s, seed=2, stop_time=130.0, faults=[FAULTS / "depth_bias.json"])
     bias_pa = 10_000.0
     rho, g = faulty["ocean.rho"][-1], faulty["ocean.g"][-1]
     dz = bias_pa / (rho * g)  # the pressure bias as metres of this water column
-    late = faulty["hydrodynamics.time"] > 80.0
+    # the two runs' station-keeping errors differ by a few cm from second to second: the
+    # shift is their mean difference over 40 s, long after the bias (at 20 s) has settled
+    late = faulty["hydrodynamics.time"] > 90.0
     true_shift = np.mean(faulty["hydrodynamics.eta.z"][late]) - np.mean(nominal["hydrodynamics.eta.z"][late])
     assert true_shift == pytest.approx(-dz, abs=0.03)  # the depth loop holds the biased estimate
     ins_err = faulty["ins.eta_hat.z"][-1] - faulty["hydrodynamics.eta.z"][-1]
