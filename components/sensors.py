@@ -373,7 +373,7 @@ class Usbl:
             self.in_range = slant <= p.max_range
             lost = p.dropout > 0 and self.rng.uniform() < p.dropout
             if self.in_range and not lost:
-                s = self.sigma(position)
+                s = max(p.floor, p.accuracy * slant)  # self.sigma(position)
                 n, e = (float(position[i]) + s * self.rng.normal() for i in (0, 1))
                 self.pending = (arrival, n, e, s)
             else:

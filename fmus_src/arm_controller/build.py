@@ -12,17 +12,14 @@ sys.path.insert(0, str(HERE.parents[1]))
 
 from fmus_src.arm_controller.arm_controller import ArmControllerFmu  # noqa: E402
 from fmus_src.common import c_model  # noqa: E402
-from fmus_src.common.casadi_fmu import Core  # noqa: E402
 
 
 def build(out_dir: Path) -> Path:
     """Compile arm_controller.c on the FMI layer; pack ``arm_controller.fmu`` into ``out_dir``."""
-    core = Core(
+    core = c_model.core_of(
         "arm_controller",
-        ArmControllerFmu.VARIABLES,
-        n_states=0,
-        step_size=ArmControllerFmu.STEP_SIZE,
-        description="IK (eqs. 1-3), quintic trajectory and acceleration feed-forward (eq. 4) (C)",
+        ArmControllerFmu,
+        "IK (eqs. 1-3), quintic trajectory and acceleration feed-forward (eq. 4) (C)",
     )
     return c_model.build(core, HERE / "arm_controller.c", out_dir)
 

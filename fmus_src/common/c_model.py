@@ -21,15 +21,18 @@ import hashlib
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import fmpy
 
 from .c_fmu import compile_shared, pack
 from .casadi_fmu import CFMU, Core, _c, _cstr
 
-__all__ = ["header", "build", "main"]
+__all__ = ["core_of", "header", "build", "main"]
 
 _PREFIX = {"Real": "R", "Integer": "I", "Boolean": "B"}
+#: the FMI layer's files a hand-written model is compiled with (they go into its GUID)
+_LAYER = ("skeleton.c", "model.h", "noise.h", "casadi_model.h", "checks.h", "hand_model.h")
 
 
 def _ident(name: str) -> str:
@@ -105,7 +108,7 @@ def build(
         for f in [
             source,
             tables,
-            *(CFMU / n for n in ("skeleton.c", "model.h", "noise.h", "casadi_model.h", "hand_model.h")),
+            *(CFMU / n for n in _LAYER),
         ]:
             h.update(f.read_bytes())
         h.update(core.model_description("").encode())
@@ -125,8 +128,15 @@ def build(
         return pack(out_dir / f"{name}.fmu", core.model_description(guid).encode(), lib, name)
 
 
+def core_of(identifier: str, twin: Any, description: str) -> Core:
+    """The variables, value references and modelDescription of a C FMU with a Python twin
+    (``twin``: its :class:`~fmus_src.common.runtime.ComponentFmu` class); the numbers are C's."""
+    return Core(identifier, twin.VARIABLES, n_states=0, step_size=twin.STEP_SIZE, description=description)
+
+
 def main(make: Callable[[Path], Path], script_file: str) -> None:
-    """Command-line entry of a hand-written C FMU's ``build.py`` (``--python``: build the Python twin)."""
+    """Command-line entry of a C FMU folder's ``build.py``: ``make(out_dir)`` builds the FMU
+    (``--python``: build the Python twin instead)."""
     folder = Path(script_file).resolve().parent
     ap = argparse.ArgumentParser(description=f"Build the C FMU {folder.name}")
     ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[2] / "build" / "fmus")

@@ -25,7 +25,6 @@ Error).
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import tempfile
 from collections.abc import Callable
@@ -348,7 +347,7 @@ class Core:
         """Generate, compile and pack ``<identifier>.fmu`` into ``out_dir``."""
         with tempfile.TemporaryDirectory() as tmp:
             d = Path(tmp)
-            parts = ("casadi_model.c", "casadi_model.h", "noise.h", "skeleton.c", "model.h")
+            parts = ("casadi_model.c", "casadi_model.h", "checks.h", "noise.h", "skeleton.c", "model.h")
             skeleton = [CFMU / n for n in parts]
             # the GUID: a hash of everything the FMU is made of (same sources, same GUID)
             h = hashlib.sha256()
@@ -375,18 +374,6 @@ class Core:
 
 def main(core: Callable[[], Core], script_file: str) -> None:
     """Command-line entry of a C FMU folder's ``build.py`` (``--python``: build the Python twin)."""
-    folder = Path(script_file).resolve().parent
-    ap = argparse.ArgumentParser(description=f"Build the C FMU {folder.name}")
-    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[2] / "build" / "fmus")
-    ap.add_argument(
-        "--python",
-        action="store_true",
-        help=f"build the Python FMU of {folder.name}/{folder.name}.py instead (the reference twin)",
-    )
-    args = ap.parse_args()
-    if args.python:
-        from .python_fmu import build as build_python
+    from .c_model import main as build_main
 
-        print(build_python(folder / f"{folder.name}.py", args.out))
-    else:
-        print(core().build(args.out))
+    build_main(lambda out: core().build(out), script_file)

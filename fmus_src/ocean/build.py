@@ -89,12 +89,10 @@ def gsw_sources(cache: Path = REPO / "build" / "cache") -> Path:
 
 def core() -> Core:
     """The FMU's variables, slots and description (the numbers are ocean.c's, not CasADi's)."""
-    return Core(
+    return c_model.core_of(
         "ocean",
-        OceanFmu.VARIABLES,
-        n_states=0,
-        step_size=OceanFmu.STEP_SIZE,
-        description="Sea pressure, density, temperature, salinity, sound speed, gravity and current "
+        OceanFmu,
+        "Sea pressure, density, temperature, salinity, sound speed, gravity and current "
         "(C: TEOS-10 by the GSW C library)",
     )
 

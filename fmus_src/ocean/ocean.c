@@ -60,7 +60,7 @@ typedef struct {
     /* not the FMU state: the tables, of the parameters `made` (remade when they are not key's) */
     Key made;
     int n, valid;
-    double z[MAX_POINTS], col[N_COLS][MAX_POINTS], scratch[4][MAX_POINTS];
+    double z[MAX_POINTS], col[N_COLS][MAX_POINTS], scratch[3][MAX_POINTS];
 } OceanData;
 
 #define MODEL_DATA OceanData
@@ -127,12 +127,10 @@ static void make_tables(OceanData *d) {
             sa[i] = gsw_sa_from_sp(sp[i], dbar[i], k->longitude, k->latitude);
             f[i] = gsw_rho_t_exact(sa[i], t[i], dbar[i]) * gsw_grav(k->latitude, dbar[i]);
         }
-        press[0] = 0.0;
-        double sum = 0.0;
+        press[0] = 0.0; /* then np.cumsum of the trapezoids, in its order */
         for (int i = 1; i < n; i++) {
             double x = 0.5 * (f[i] + f[i - 1]) * (z[i] - z[i - 1]);
-            sum = i == 1 ? x : sum + x; /* np.cumsum */
-            press[i] = sum;
+            press[i] = i == 1 ? x : press[i - 1] + x;
         }
     }
     for (int i = 0; i < n; i++) dbar[i] = press[i] / 1e4;

@@ -12,18 +12,13 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))
 
 from fmus_src.common import c_model  # noqa: E402
-from fmus_src.common.casadi_fmu import Core  # noqa: E402
 from fmus_src.usbl.usbl import UsblFmu  # noqa: E402
 
 
 def build(out_dir: Path) -> Path:
     """Compile usbl.c on the FMI layer; pack ``usbl.fmu`` into ``out_dir``."""
-    core = Core(
-        "usbl",
-        UsblFmu.VARIABLES,
-        n_states=0,
-        step_size=UsblFmu.STEP_SIZE,
-        description="The support ship's acoustic position fixes, one round trip late (C)",
+    core = c_model.core_of(
+        "usbl", UsblFmu, "The support ship's acoustic position fixes, one round trip late (C)"
     )
     return c_model.build(core, HERE / "usbl.c", out_dir)
 

@@ -92,7 +92,7 @@ static int model_step(Model *m, double t, double h, int *terminate) {
         m->b[B_IN_RANGE] = r <= d->max_range;
         int lost = d->dropout > 0 && cosim_noise_uniform(&d->noise) < d->dropout;
         if (m->b[B_IN_RANGE] && !lost) {
-            double s = PYMAX(d->floor, d->accuracy * slant(d, pos));
+            double s = PYMAX(d->floor, d->accuracy * r);
             double n = pos[0] + s * cosim_noise_normal(&d->noise);
             double e = pos[1] + s * cosim_noise_normal(&d->noise);
             d->pending = 1;

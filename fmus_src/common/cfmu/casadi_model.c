@@ -55,12 +55,7 @@ typedef struct {
 #define MODEL_DATA CoreData
 #define MODEL_DATA_STATE_BYTES offsetof(CoreData, w)
 #include "model.h"
-
-static double slot_value(const Model *m, int type, int slot) {
-    if (type == T_REAL) return m->r[slot];
-    if (type == T_INT) return (double)m->i[slot];
-    return m->b[slot] ? 1.0 : 0.0;
-}
+#include "checks.h" /* slot_value, check_values, check_inputs: the Python twins' checks */
 
 static void pack(const Model *m, const signed char *type, const short *slot, int n, double *out) {
     for (int k = 0; k < n; k++) out[k] = slot_value(m, type[k], slot[k]);
@@ -87,28 +82,6 @@ static void model_start(Model *m) {
 #if N_BOOL > 0
     for (int k = 0; k < N_BOOL; k++) m->b[k] = B_START[k] != 0;
 #endif
-}
-
-/* parameters and inputs finite and within their declared ranges (the Python FMUs' check) */
-static int check_values(Model *m) {
-    char msg[512];
-    for (size_t k = 0; k < sizeof RANGES / sizeof RANGES[0]; k++) {
-        const Range *r = &RANGES[k];
-        if (r->slot < 0) continue;
-        double v = slot_value(m, r->type, r->slot);
-        if (!isfinite(v)) {
-            snprintf(msg, sizeof msg, "%s '%s' is %g; it must be finite", r->causality, r->name, v);
-            model_error(m, msg);
-            return 1;
-        }
-        if (v < r->lo || v > r->hi) {
-            snprintf(msg, sizeof msg, "%s '%s' = %.17g is outside its range [%.17g, %.17g]", r->causality,
-                     r->name, v, r->lo, r->hi);
-            model_error(m, msg);
-            return 1;
-        }
-    }
-    return 0;
 }
 
 static int failed(Model *m, double err, double t) {
@@ -164,16 +137,8 @@ static int model_calculate(Model *m) {
 
 static int model_step(Model *m, double t, double h, int *terminate) {
     CoreData *d = &m->data;
-    char msg[512];
     (void)terminate;
-    for (int k = 0; k < N_REAL_INPUTS; k++) {
-        double v = m->r[REAL_INPUT_SLOTS[k]];
-        if (!isfinite(v)) {
-            snprintf(msg, sizeof msg, "input '%s' is %g at t = %g s", REAL_INPUT_NAMES[k], v, t);
-            model_error(m, msg);
-            return 3; /* Error */
-        }
-    }
+    if (check_inputs(m, t)) return 3; /* Error */
     pack(m, U_TYPE, U_SLOT, CU_N, d->u);
     pack(m, P_TYPE, P_SLOT, CP_N, d->p);
 #ifdef CW_STREAMS
