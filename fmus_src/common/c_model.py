@@ -16,10 +16,8 @@ Python twin checks (``RANGES``) and the Real inputs checked for NaN each step
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import tempfile
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -27,8 +25,12 @@ import fmpy
 
 from .c_fmu import compile_shared, pack
 from .casadi_fmu import CFMU, Core, _c, _cstr
+from .python_fmu import main_with_twin
 
 __all__ = ["core_of", "header", "build", "main"]
+
+#: the command-line entry of a build.py (``main(make, __file__)``)
+main = main_with_twin
 
 _PREFIX = {"Real": "R", "Integer": "I", "Boolean": "B"}
 #: the FMI layer's files a hand-written model is compiled with (they go into its GUID)
@@ -132,23 +134,3 @@ def core_of(identifier: str, twin: Any, description: str) -> Core:
     """The variables, value references and modelDescription of a C FMU with a Python twin
     (``twin``: its :class:`~fmus_src.common.runtime.ComponentFmu` class); the numbers are C's."""
     return Core(identifier, twin.VARIABLES, n_states=0, step_size=twin.STEP_SIZE, description=description)
-
-
-def main(make: Callable[[Path], Path], script_file: str) -> None:
-    """Command-line entry of a C FMU folder's ``build.py``: ``make(out_dir)`` builds the FMU
-    (``--python``: build the Python twin instead)."""
-    folder = Path(script_file).resolve().parent
-    ap = argparse.ArgumentParser(description=f"Build the C FMU {folder.name}")
-    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[2] / "build" / "fmus")
-    ap.add_argument(
-        "--python",
-        action="store_true",
-        help=f"build the Python FMU of {folder.name}/{folder.name}.py instead (the reference twin)",
-    )
-    args = ap.parse_args()
-    if args.python:
-        from .python_fmu import build as build_python
-
-        print(build_python(folder / f"{folder.name}.py", args.out))
-    else:
-        print(make(args.out))

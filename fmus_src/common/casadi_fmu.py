@@ -37,7 +37,7 @@ import fmpy
 from cosim.units import BUILTIN_UNITS
 
 from .c_fmu import compile_shared, pack
-from .python_fmu import describe
+from .python_fmu import describe, main_with_twin
 from .runtime import Var
 
 __all__ = ["Core", "CFMU"]
@@ -374,6 +374,4 @@ class Core:
 
 def main(core: Callable[[], Core], script_file: str) -> None:
     """Command-line entry of a C FMU folder's ``build.py`` (``--python``: build the Python twin)."""
-    from .c_model import main as build_main
-
-    build_main(lambda out: core().build(out), script_file)
+    main_with_twin(lambda out: core().build(out), script_file)

@@ -20,6 +20,7 @@ import inspect
 import io
 import sys
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -417,3 +418,21 @@ def main(script_file: str, model_identifier: str | None = None) -> None:
     script = Path(script_file).resolve().parent / f"{Path(script_file).resolve().parent.name}.py"
     path = build(script, args.out, model_identifier)
     print(path)
+
+
+def main_with_twin(make: Callable[[Path], Path], script_file: str) -> None:
+    """Command-line entry of a C FMU folder's ``build.py``: ``make(out_dir)`` builds the FMU
+    (``--python``: build the Python twin instead)."""
+    folder = Path(script_file).resolve().parent
+    ap = argparse.ArgumentParser(description=f"Build the C FMU {folder.name}")
+    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[2] / "build" / "fmus")
+    ap.add_argument(
+        "--python",
+        action="store_true",
+        help=f"build the Python FMU of {folder.name}/{folder.name}.py instead (the reference twin)",
+    )
+    args = ap.parse_args()
+    if args.python:
+        print(build(folder / f"{folder.name}.py", args.out))
+    else:
+        print(make(args.out))
