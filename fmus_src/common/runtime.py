@@ -201,8 +201,18 @@ class _Bridge:
             v.update(zip(b.inputs, map(bool, b.array[b.n_out : b.n_out + b.n_in]), strict=True))
 
     def push(self, v: dict[str, Any], everything: bool = False) -> None:
-        """Write ``v``'s outputs (``everything``: all its values) into the arrays."""
-        for t in (self.real, self.integer, self.boolean):
+        """Write ``v``'s outputs (``everything``: all its values) into the arrays.
+
+        A c_double takes what ``float()`` takes (a numpy scalar, a bool), so the Reals go in as
+        they are; Integers and Booleans are cast (a numpy integer or bool is no C int).
+        """
+        r = self.real
+        if everything:
+            if r.n_all:
+                r.array[: r.n_all] = r.all(v)
+        elif r.n_out:
+            r.array[: r.n_out] = r.out(v)
+        for t in (self.integer, self.boolean):
             if everything:
                 if t.n_all:
                     t.array[: t.n_all] = list(map(t.cast, t.all(v)))

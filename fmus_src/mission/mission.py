@@ -1,11 +1,19 @@
 """Mission FMU: the recovery's phase state machine and planner."""
 
+import operator
+
 import numpy as np
 
 from components.mission import FAILURES, Mission, MissionInputs, MissionParams, Phase
 from fmus_src.common.runtime import ComponentFmu, Var
 
 _P = MissionParams()
+# the names the adapter moves every step, resolved once
+_WP = ("wp.x", "wp.y", "wp.z", "wp.psi")
+_ARM_TARGET = ("arm_target.x", "arm_target.y", "arm_target.z")
+_POSE = operator.itemgetter("eta_hat.x", "eta_hat.y", "eta_hat.z", "eta_hat.psi")
+_TARGET = operator.itemgetter("target.x", "target.y", "target.z")
+_EE = operator.itemgetter("ee.x", "ee.y", "ee.z")
 _SCALARS = (
     ("release_altitude", "m"),
     ("survey_altitude", "m"),
@@ -168,10 +176,8 @@ class MissionFmu(ComponentFmu):
 
     def _publish(self):
         v, o = self.v, self.model.out
-        for a, x in zip(("x", "y", "z", "psi"), o.waypoint, strict=True):
-            v[f"wp.{a}"] = float(x)
-        for a, x in zip("xyz", o.arm_target, strict=True):
-            v[f"arm_target.{a}"] = float(x)
+        v.update(zip(_WP, o.waypoint.tolist(), strict=True))
+        v.update(zip(_ARM_TARGET, o.arm_target.tolist(), strict=True))
         v["release_weight"], v["arm_mode"], v["suction"] = o.release_weight, int(o.arm_mode), o.suction
         v["free_xy"], v["free_z"], v["usbl"] = o.free_xy, o.free_z, o.usbl
         v["phase"], v["done"], v["failed"], v["failure"] = int(o.phase), o.done, o.failed, int(o.failure)
@@ -181,14 +187,14 @@ class MissionFmu(ComponentFmu):
         v = self.v
         i = MissionInputs(
             t + dt,
-            np.array([v["eta_hat.x"], v["eta_hat.y"], v["eta_hat.z"], v["eta_hat.psi"]]),
+            np.array(_POSE(v)),
             v["altitude"] * v["c"] / v["dvl_sound_speed_assumed"],  # ranged at the true sound speed
             bool(v["altitude_valid"]),
             bool(v["detected"]),
-            np.array([v[f"target.{a}"] for a in "xyz"]),
+            np.array(_TARGET(v)),
             bool(v["arm_done"]),
             bool(v["arm_reachable"]),
-            np.array([v[f"ee.{a}"] for a in "xyz"]),
+            np.array(_EE(v)),
             bool(v["grasped"]),
             bool(v["in_basket"]),
             bool(v["seabed_contact"]),
