@@ -45,6 +45,24 @@ from .frames import rotation
 
 __all__ = ["CameraParams", "Camera", "Detection", "FramePart"]
 
+
+def _sum3(rgb: NDArray[np.float32]) -> NDArray[np.float32]:
+    """Return the sum over the last axis of three, (r + g) + b: ``rgb.sum(axis=2)``'s order, its bits."""
+    total = rgb[..., 0] + rgb[..., 1]
+    total += rgb[..., 2]
+    return total
+
+
+def _median(x: NDArray[np.float32]) -> float:
+    """Return ``float(np.median(x))`` from one partition (the mean of the middle two, in x's type)."""
+    flat = x.ravel()
+    k = flat.size // 2
+    if flat.size % 2:
+        return float(np.partition(flat, k)[k])
+    part = np.partition(flat, (k - 1, k))
+    return float((part[k - 1] + part[k]) / flat.dtype.type(2))
+
+
 #: the exposure meter's pixels: every fourth row and column of the frame
 _METER = (slice(None, None, 4), slice(None, None, 4))
 
@@ -305,13 +323,15 @@ class Camera:
         meter = self._meter if sl is _METER else None
         rays = meter["rays"] if meter is not None else self._rays_body[sl]
         down = rays @ down_row  # world-down component of each ray
-        with np.errstate(divide="ignore"):
-            z = np.where(down > 1e-6, (p.seafloor_depth - eye[2]) / down, p.far).astype(np.float32)
-        z = np.minimum(z, np.float32(p.far))
+        # (where down <= 1e-6 the quotient is not used: its divisor only kept away from 0)
+        reach = (p.seafloor_depth - eye[2]) / np.maximum(down, 1e-6)
+        z = np.where(down > 1e-6, reach, p.far).astype(np.float32)
+        np.minimum(z, np.float32(p.far), out=z)
         if meter is not None:
             albedo = meter["albedo"].copy()
         else:
-            albedo = np.broadcast_to(self._seabed_albedo, (*z.shape, 3)).copy()
+            albedo = np.empty((*z.shape, 3), dtype=np.float32)
+            albedo[...] = self._seabed_albedo
         albedo[z >= p.far] = 0.0
         return albedo, z
 
@@ -482,8 +502,10 @@ class Camera:
         """Apply the gain and quantize to 8 bits."""
         f32 = np.float32
         sensor = sensor * f32(self.gain * 255)
-        np.clip(sensor, 0, 255, out=sensor)
-        return (sensor + f32(0.5)).astype(np.uint8)
+        np.maximum(sensor, f32(0), out=sensor)
+        np.minimum(sensor, f32(255), out=sensor)
+        sensor += f32(0.5)
+        return sensor.astype(np.uint8)
 
     def detect(
         self, image: NDArray[np.uint8] | FramePart | None, altitude: float, roll: float, pitch: float
@@ -503,14 +525,14 @@ class Camera:
         if isinstance(image, FramePart):
             v_off, u_off = image.origin
             meter = image.meter.astype(np.float32) * np.float32(1 / 255)
-            background = float(np.median(meter[..., 0] / np.maximum(meter.sum(axis=2), 1e-6)))
+            background = _median(meter[..., 0] / np.maximum(_sum3(meter), 1e-6))
             image = image.tile
         img = image.astype(np.float32) * np.float32(1 / 255)
-        total = img.sum(axis=2)
+        total = _sum3(img)
         # red chromaticity, averaged over 3 x 3 pixels against single-pixel noise
         chroma = ndimage.uniform_filter(img[..., 0] / np.maximum(total, 1e-6), 3, mode="nearest")
         if not part:
-            background = float(np.median(chroma[::4, ::4]))
+            background = _median(chroma[::4, ::4])
         mask = (chroma > background + p.chroma_margin) & (total > 3 * p.min_signal)
         labels, n = ndimage.label(mask)
         if n == 0:
@@ -520,11 +542,14 @@ class Camera:
         area = int(areas[best - 1])
         if area < p.min_area_px:
             return Detection()
-        vs, us = np.nonzero(labels == best)
-        vs, us = vs + v_off, us + u_off
-        if vs.min() == 0 or us.min() == 0 or vs.max() == p.height - 1 or us.max() == p.width - 1:
+        blob = labels == best
+        vs, us = np.nonzero(blob)
+        v_lo, v_hi = int(vs.min()) + v_off, int(vs.max()) + v_off
+        u_lo, u_hi = int(us.min()) + u_off, int(us.max()) + u_off
+        if v_lo == 0 or u_lo == 0 or v_hi == p.height - 1 or u_hi == p.width - 1:
             return Detection()  # cut by the frame's edge: its centroid would be biased
-        u, v = float(us.mean()) + 0.5, float(vs.mean()) + 0.5
+        # the mean of whole numbers: their sum is exact, so this is numpy's mean
+        u, v = (int(us.sum()) + area * u_off) / area + 0.5, (int(vs.sum()) + area * v_off) / area + 0.5
         f = p.focal_px
         ray_cam = np.array([(u - p.width / 2) / f, (v - p.height / 2) / f, 1.0])  # right, down, axis
         ray_body = np.array([-ray_cam[1], ray_cam[0], 1.0])  # image up is forward, right is starboard
@@ -538,7 +563,7 @@ class Camera:
         if position is None:
             return Detection()
         expected = math.pi * (0.8 * p.target_radius * f / max(height, 1e-3)) ** 2  # the star fills ~64 %
-        contrast = float(chroma[labels == best].mean() - background)
+        contrast = float(chroma[blob].mean() - background)
         confidence = min(1.0, area / expected) * min(1.0, contrast / (2 * p.chroma_margin))
         return Detection(True, position, (u, v), confidence, area)
 

@@ -97,6 +97,24 @@ class _ChannelPlan:
         self.extra_kinds = [p.variable.signal_type for p in extra_ports]
         self.read_extra = readers_extra(extra_ports) if extra_ports else None
         self.extra_rows: list[NDArray[np.float64]] = []
+        # the columns read from the signal vectors, as a slice when they are all of a kind's
+        # in order (a plain copy instead of a scatter)
+        self.all_direct = {
+            k: len(c) == self.n[k] and bool(np.array_equal(c, np.arange(len(c))))
+            for k, (c, _) in self.direct.items()
+        }
+        self._records = np.zeros(0, dtype=self.dtype)
+
+    def records(self, m: int) -> NDArray[Any]:
+        """Return the first ``m`` records of a reused buffer, their constant fields filled."""
+        if len(self._records) < m:
+            rec = np.zeros(max(m, 2 * len(self._records)), dtype=self.dtype)
+            rec["op"] = 0x05
+            rec["len"] = self.content_len
+            rec["chan"] = self.cid
+            rec["enc"] = (0, 1, 0, 0)  # CDR, little endian
+            self._records = rec
+        return self._records[:m]
 
 
 class McapRecorder(RecorderBase):
@@ -374,20 +392,21 @@ class McapRecorder(RecorderBase):
             for hook in self._hooks:
                 hook(ticks, times, snap)
         parts = []
+        logs = np.rint(times * 1e9).astype(np.int64)
         for p in self._plans:
-            rows = np.flatnonzero(ticks % p.period == 0)
-            m = len(rows)
+            # the steps this channel samples: all of them (a slice, no copies), or every period-th
+            rows: slice | NDArray[np.intp] = slice(0, n)
+            m = n
+            if p.period != 1:
+                rows = np.flatnonzero(ticks % p.period == 0)
+                m = len(rows)
             if m == 0:
                 continue
-            rec = np.zeros(m, dtype=p.dtype)
-            log = np.rint(times[rows] * 1e9).astype(np.int64)
-            rec["op"] = 0x05
-            rec["len"] = p.content_len
-            rec["chan"] = p.cid
+            rec = p.records(m)
+            log = logs[rows]
             rec["seq"] = ticks[rows]
             rec["log"] = log
             rec["pub"] = log
-            rec["enc"] = (0, 1, 0, 0)  # CDR, little endian
             rec["time"] = times[rows]
             extra = np.array(p.extra_rows, dtype=np.float64).reshape(m, -1) if p.read_extra else None
             pos = 0
@@ -396,8 +415,13 @@ class McapRecorder(RecorderBase):
                     continue
                 out = rec[kind]
                 cols, slots = p.direct[kind]
+                vectors = self._snap[kind]
                 if len(cols):
-                    out[:, cols] = self._snap[kind][rows][:, slots]
+                    got = vectors[rows, slots] if isinstance(rows, slice) else vectors[rows][:, slots]
+                    if p.all_direct[kind]:
+                        out[...] = got
+                    else:
+                        out[:, cols] = got
                 ecols = p.extra_cols[kind]
                 if ecols:
                     assert extra is not None
