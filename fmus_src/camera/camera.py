@@ -1,6 +1,7 @@
 """Camera FMU: the down-looking view rendered with pybullet's TinyRenderer, the spot light,
 water attenuation, backscatter and noise, and the starfish detector."""
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -146,6 +147,9 @@ class CameraFmu(ComponentFmu):
             self.camera = self.camera.with_params(self._params())
         super().retune(names)
 
+    def slept(self, steps):
+        self.frame += steps  # each skipped step was a frame with nothing in view
+
     def generators(self):
         return [self.camera.rng]
 
@@ -169,6 +173,10 @@ class CameraFmu(ComponentFmu):
             if v["detected"]:
                 v["detected"], v["confidence"], v["area_px"] = False, 0.0, 0
             self.frame += 1
+            # and none while the vehicle stays higher than the far plane and the mount's
+            # length above the seabed, whatever its attitude (the guard skips those steps)
+            p = cam.params
+            self.sleep_while_below("eta.z", p.seafloor_depth - p.far - math.hypot(*p.mount) - 1e-6)
             return
         pose = np.array(pose)
         cam.set_target(np.array([v["target.x"], v["target.y"], v["target.z"]]), v["target_yaw"])

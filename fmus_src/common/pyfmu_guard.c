@@ -35,7 +35,7 @@
 #include "fmi2Functions.h"
 
 /* the bridge's layout: must equal _BridgeStruct in fmus_src/common/runtime.py */
-#define BRIDGE_ABI 1
+#define BRIDGE_ABI 2
 enum { K_REAL = 1, K_INTEGER = 2, K_BOOLEAN = 3, K_TYPE = 3, K_INPUT = 4 };
 typedef struct {
     int32_t abi;
@@ -47,6 +47,13 @@ typedef struct {
     double *real;
     int32_t *integer;
     int32_t *boolean;
+    /* the model's quiescence: while real[wake_slot] < wake_below (an input), a step would
+     * change nothing (the model said so after its last step), and fmi2DoStep only counts it
+     * in skipped, for the model to account for when it next runs; -1: the model steps */
+    int32_t wake_slot;
+    int32_t reserved;
+    double wake_below;
+    int64_t skipped;
 } Bridge;
 
 typedef struct {
@@ -406,6 +413,11 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 }
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet) {
     if (G && !G->failed && G->step && G->br && G->br->active) {
+        Bridge *b = G->br;
+        if (b->wake_slot >= 0 && b->real[b->wake_slot] < b->wake_below) { /* (NaN: it steps) */
+            b->skipped++;
+            return fmi2OK;
+        }
         int gil = py.Ensure();
         PyObject *r = py.CallFunction(G->step, "dd", t, h);
         long code = r ? py.LongAsLong(r) : -1;

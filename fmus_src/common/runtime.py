@@ -124,7 +124,7 @@ _DEFAULT = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
 # stepping, an unknown reference, anything in initialization mode) the guard forwards to
 # the exporter as before. The layout must equal ``Bridge`` in pyfmu_guard.c.
 
-_BRIDGE_ABI = 1
+_BRIDGE_ABI = 2
 _KINDS = (("Real", 1, ctypes.c_double, float), ("Integer", 2, ctypes.c_int32, int),
           ("Boolean", 3, ctypes.c_int32, int))  # fmt: skip
 _INPUT = 4  # the kind's flag of a variable the master may set while stepping (an input)
@@ -141,6 +141,12 @@ class _BridgeStruct(ctypes.Structure):
         ("real", ctypes.POINTER(ctypes.c_double)),
         ("integer", ctypes.POINTER(ctypes.c_int32)),
         ("boolean", ctypes.POINTER(ctypes.c_int32)),
+        # quiescence (ComponentFmu.sleep_while_below): the guard skips the steps while the Real
+        # at wake_slot is below wake_below, counting them in skipped; -1: every step runs
+        ("wake_slot", ctypes.c_int32),
+        ("reserved", ctypes.c_int32),
+        ("wake_below", ctypes.c_double),
+        ("skipped", ctypes.c_int64),
     ]
 
 
@@ -181,6 +187,7 @@ class _Bridge:
                 self._kind[vr] = code | (_INPUT if v.causality == "input" else 0)
         self.real, self.integer, self.boolean = (self.types[t] for t in ("Real", "Integer", "Boolean"))
         s.abi, s.active, s.nvr, s.dirty = _BRIDGE_ABI, 0, n, 0
+        s.wake_slot, s.wake_below, s.skipped = -1, 0.0, 0
         s.slot = ctypes.cast(self._slot, ctypes.POINTER(ctypes.c_int32))
         s.kind = ctypes.cast(self._kind, ctypes.POINTER(ctypes.c_uint8))
         s.real = ctypes.cast(self.real.array, ctypes.POINTER(ctypes.c_double))
@@ -352,6 +359,8 @@ class ComponentFmu(Fmi2Slave):
         ok = False
         try:
             if b is not None:
+                if b.struct.wake_slot >= 0 or b.struct.skipped:
+                    self._wake()
                 b.pull(self.v)
             ok = self.do_step(t, h)
             if b is not None:
@@ -361,10 +370,43 @@ class ComponentFmu(Fmi2Slave):
             ok = False
         return (0 if ok else 2) | (1 if self.log_queue else 0)
 
+    # -- quiescence: steps that would change nothing, skipped by the guard --------------------
+
+    def sleep_while_below(self, name: str, bound: float) -> None:
+        """Have the guard skip this model's steps while the Real input ``name`` is below ``bound``.
+
+        Call it from :meth:`step`, after a step, when no step of the model changes anything
+        (state, outputs) while that input stays below the bound, whatever the other inputs do;
+        the guard then answers fmi2DoStep itself, and the model next runs (its inputs then the
+        latest) at the first step where the input is not below the bound (or is NaN), after
+        :meth:`slept` has been told how many steps it skipped. A saved state counts them too.
+        Without the guard's bridge (not stepping yet) every step runs.
+        """
+        b = self._bridge
+        if b is None or not b.struct.active:
+            return
+        b.struct.wake_slot = b.real.slot[name]
+        b.struct.wake_below = bound
+
+    def slept(self, steps: int) -> None:
+        """Account for ``steps`` steps the guard skipped (:meth:`sleep_while_below`; override as needed)."""
+
+    def _wake(self, keep_sleeping: bool = False) -> None:
+        """Take over the steps the guard skipped; end the quiescence unless ``keep_sleeping``."""
+        b = self._bridge
+        if b is None:
+            return
+        n, b.struct.skipped = int(b.struct.skipped), 0
+        if not keep_sleeping:
+            b.struct.wake_slot = -1
+        if n:
+            self.slept(n)
+
     def _serve(self, on: bool) -> None:
         """Start (after initialization, its values written) or stop the guard's serving."""
         b = self._bridge
         if b is not None:
+            self._wake()
             if on:
                 b.push(self.v, everything=True)
             else:
@@ -423,6 +465,7 @@ class ComponentFmu(Fmi2Slave):
         self._dirty = True
         if acc.tunable and self._stepping:
             self._retuned.update(acc.tunable)
+            self._wake()  # a retuned model runs its next step (the change may wake it)
 
     # -- the FMU state (fmi2GetFMUstate ... fmi2DeSerializeFMUstate) ------------------------
 
@@ -448,6 +491,7 @@ class ComponentFmu(Fmi2Slave):
             if self.NO_STATE:
                 raise RuntimeError(f"this FMU's state cannot be saved: {self.NO_STATE}")
             if self._bridge is not None:  # the inputs set since the last step are state too
+                self._wake(keep_sleeping=True)  # (the steps skipped so far are in the state)
                 self._bridge.pull(self.v)
             return {"cosim": pickle.dumps(self.checkpoint(), protocol=pickle.HIGHEST_PROTOCOL)}
         except Exception as e:
@@ -459,6 +503,8 @@ class ComponentFmu(Fmi2Slave):
             if self.NO_STATE:
                 raise RuntimeError(f"this FMU's state cannot be set: {self.NO_STATE}")
             self.restore(loads_state(state["cosim"]))
+            if self._bridge is not None:  # the restored model decides at its next step
+                self._bridge.struct.wake_slot, self._bridge.struct.skipped = -1, 0
             if self._bridge is not None and self._bridge.struct.active:
                 self._bridge.struct.dirty = 0  # (inputs set before the restore: the state's replace them)
                 self._bridge.push(self.v, everything=True)

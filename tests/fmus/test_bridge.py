@@ -165,3 +165,84 @@ def test_a_failing_step_is_reported_and_the_instance_refuses_after(fmus, capfd):
             f.getReal(c.refs("y"))
     finally:
         c.close()
+
+
+# -- quiescence: the steps a model says would change nothing, answered by the guard --------
+
+
+@pytest.fixture
+def camera(product_fmus, request, tmp_path):
+    c = Loaded(product_fmus["camera"], f"quiet_{request.node.name}")
+    f = c.fmu
+    f.setupExperiment(startTime=0.0)
+    f.enterInitializationMode()
+    f.setBoolean(c.refs("save_frames"), [True])
+    f.setInteger(c.refs("save_every"), [10])
+    f.setString(c.refs("frame_dir"), [str(tmp_path)])
+    f.exitInitializationMode()
+    c.frames = tmp_path
+    yield c
+    c.close()
+
+
+def _count_steps(c):
+    """Count the steps that reach the model's Python (the rest the guard answered)."""
+    inner, n = c.model.step, []
+
+    def step(t, dt):
+        n.append(t)
+        return inner(t, dt)
+
+    c.model.step = step
+    c.model._not_state |= {"step"}
+    return n
+
+
+def _dive(c, t, steps, z):
+    f = c.fmu
+    for _ in range(steps):
+        f.setReal(c.refs("eta.z"), [z])
+        f.doStep(t, 0.1)
+        t += 0.1
+    return t
+
+
+def test_a_camera_far_above_the_seabed_sleeps_through_its_steps_and_counts_them(camera):
+    c = camera
+    ran = _count_steps(c)
+    seabed, far = 6000.0, 30.0  # the camera's defaults (CameraParams)
+    t = _dive(c, 0.0, 25, 100.0)  # 5.9 km above the seabed: nothing in view
+    assert len(ran) == 1  # the first step found nothing within the far plane; the guard took the rest
+    # within the far plane (and the mount's length) of the seabed: each step runs again
+    t = _dive(c, t, 10, seabed - far + 1.0)
+    assert len(ran) == 11
+    _dive(c, t, 10, seabed - 2.5)
+    # the frames the skipped steps stood for are counted: every tenth frame is saved, and the
+    # 25 steps in the water column were frames 0-24 (uncounted, the saved ones would be 10, 20)
+    names = sorted(p.name for p in c.frames.iterdir())
+    assert names == [f"{c.model.instance_name}_{k:06d}.png" for k in (30, 40)]
+
+
+def test_a_saved_state_of_a_sleeping_camera_holds_its_skipped_steps(camera):
+    c, f = camera, camera.fmu
+    t = _dive(c, 0.0, 12, 100.0)
+    saved = f.getFMUstate()
+    assert c.model.frame == 12  # the 11 the guard answered are the model's frames now
+    t = _dive(c, t, 5, 100.0)
+    f.setFMUstate(saved)
+    assert c.model.frame == 12 and c.model._bridge.struct.wake_slot == -1
+    ran = _count_steps(c)
+    _dive(c, t, 3, 100.0)
+    # the restored model ran its first step (frame 13), fell asleep again; two steps pending
+    assert len(ran) == 1 and c.model.frame == 13 and c.model._bridge.struct.skipped == 2
+    f.freeFMUstate(saved)
+
+
+def test_a_nan_wakes_a_sleeping_camera_which_refuses_it(camera):
+    from fmpy.fmi2 import fmi2Error, fmi2OK
+
+    c, f = camera, camera.fmu
+    t = _dive(c, 0.0, 3, 100.0)
+    assert c.model._bridge.struct.wake_slot >= 0
+    f.setReal(c.refs("eta.z"), [float("nan")])
+    assert f._functions["fmi2DoStep"](f.component, t, 0.1, fmi2OK) == fmi2Error
