@@ -9,9 +9,13 @@ Mixed into :class:`~cosim.execution.Execution`.
 
 from __future__ import annotations
 
+import functools
 import logging
 import time as _time
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from .adaptive import AdaptiveStepper
 from .extrapolation import Extrapolation, extrapolated_inputs
@@ -29,6 +33,41 @@ __all__ = ["Stepping", "Pacer"]
 log = logging.getLogger(__name__)
 
 
+def _scanner(alg: FixedStepAlgorithm, check: bool, ranges: RangeMonitor | None) -> Callable[[], int] | None:
+    """Return the native kernel's look at the Real signals after a step (None: look in Python).
+
+    It tells, in one pass and one call, whether the finite check (``check``) or the range
+    monitor has anything to say; only then do they run in Python, which names the signal.
+    """
+    from .native import load_kernel
+
+    k = load_kernel()
+    r = alg.values["Real"]
+    if k is None or not (check or ranges is not None) or not r.size:
+        return None
+    if r.dtype != np.float64 or not r.flags.c_contiguous:
+        return None
+    none = np.zeros(0)
+    idx, lo, hi = np.zeros(0, dtype=np.int64), none, none
+    if ranges is not None:
+        if ranges.values.ctypes.data != r.ctypes.data:  # (another vector than the algorithm's)
+            return None
+        idx = np.ascontiguousarray(ranges.idx, dtype=np.int64)
+        lo = np.ascontiguousarray(ranges.lo, dtype=np.float64)
+        hi = np.ascontiguousarray(ranges.hi, dtype=np.float64)
+    scan = functools.partial(
+        k.cosim_scan,
+        r.ctypes.data,
+        r.size if check else 0,
+        idx.ctypes.data,
+        lo.ctypes.data,
+        hi.ctypes.data,
+        len(idx),
+    )
+    scan.arrays = (r, idx, lo, hi)  # type: ignore[attr-defined]  # (alive as long as the scan)
+    return scan
+
+
 def _sample_final(ob: Any, tick: int, time: float) -> None:
     """Give an observer the state at the stop time when it is not on the grid."""
     fn = getattr(ob, "sample_final", None)
@@ -36,7 +75,6 @@ def _sample_final(ob: Any, tick: int, time: float) -> None:
         fn(tick, time)
     else:
         ob.sample(tick, time)
-
 
 
 class Stepping:
@@ -101,6 +139,7 @@ class Stepping:
         grid = self.grid
         beacon = self.options.beacon
         ranges = self.range_monitor
+        scan = _scanner(alg, check, ranges)
         every = max(1, n_end // 200)
         at, rolling = self._checkpoint_ticks(n_end)
         due = set(at)
@@ -122,10 +161,11 @@ class Stepping:
                 if beacon is not None:
                     beacon.tick = tick
                     beacon.time = t
-                if check:
-                    alg.check_finite(t)
-                if ranges is not None:
-                    ranges.check(t)
+                if scan is None or scan():  # (the kernel's look found something, or there is none)
+                    if check:
+                        alg.check_finite(t)
+                    if ranges is not None:
+                        ranges.check(t)
                 if tick in due or (rolling and tick % rolling == 0):  # after the step, before the observers
                     self._checkpoint_due(t, tick in due, bool(rolling and tick % rolling == 0))
                 for ob in observers:  # a stopping violation leaves the last good sample last
@@ -210,7 +250,6 @@ class Stepping:
             )
             log.warning("%s", notes[-1])
         return reason, end_time
-
 
 
 class Pacer:

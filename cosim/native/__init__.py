@@ -90,7 +90,7 @@ class Result(Structure):
 _KERNEL: ctypes.CDLL | bool | None = None
 
 #: bumped whenever a structure shared with Python changes; the library must agree
-ABI = 6
+ABI = 7
 _SOURCES = ("kernel.c", "isolate.c", "sandbox.c")
 
 
@@ -182,6 +182,8 @@ def _declare(k: ctypes.CDLL) -> None:
         POINTER(Result),
         c_void_p,
     ]
+    k.cosim_scan.restype = c_int32
+    k.cosim_scan.argtypes = [c_void_p, c_int64, c_void_p, c_void_p, c_void_p, c_int64]
 
 
 _ = c_uint8

@@ -16,7 +16,7 @@
 #include <stdbool.h>
 
 /* must equal cosim.native.ABI: bumped whenever a structure shared with Python changes */
-int cosim_native_abi(void) { return 6; }
+int cosim_native_abi(void) { return 7; }
 
 enum { E_F64 = 0, E_I32 = 1, E_BOOL_I32 = 2, E_BOOL_U8 = 3, E_BOOL_I8 = 4, E_I64 = 5 };
 enum { S_REAL = 0, S_INT = 1, S_BOOL = 2 };
@@ -195,4 +195,18 @@ int cosim_tick(const slave_t* s, int32_t ns, int64_t tick, double t0, double h0,
     }
     AT(-1, -1);
     return 1;
+}
+
+/* What the master looks at after each step, in one pass: whether any of the n Real signals
+ * is NaN or infinite (n = 0: not checked), or any of the m monitored ones (R[idx[k]]) lies
+ * outside [lo[k], hi[k]] (a NaN is in no range: the finite check finds it). 0: nothing to
+ * look at; 1: Python looks (and names the signal, or counts the range's violation). */
+int cosim_scan(const double* R, int64_t n, const int64_t* idx, const double* lo, const double* hi, int64_t m) {
+    for (int64_t i = 0; i < n; i++)
+        if (!isfinite(R[i])) return 1;
+    for (int64_t k = 0; k < m; k++) {
+        double x = R[idx[k]];
+        if (x < lo[k] || x > hi[k]) return 1;
+    }
+    return 0;
 }

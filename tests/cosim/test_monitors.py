@@ -54,3 +54,34 @@ def test_realtime_paces_to_the_wall_clock(fmus, tmp_path):
     assert main([*args, "--realtime", "10", "-o", str(fast)]) == 0
     # ten times faster: at least 0.15 s, and (far) below the 1.5 s that pacing at 1x takes
     assert 0.149 < json.loads((tmp_path / "f.summary.json").read_text())["wall_time_s"] < 1.5
+
+
+def test_the_kernels_look_after_a_step_flags_exactly_what_the_python_checks_find():
+    """cosim_scan (cosim/native/kernel.c) against numpy: a NaN or an infinity anywhere (when
+    checked), or a monitored value outside its range (a NaN is in none), and nothing else."""
+    import numpy as np
+    import pytest
+
+    from cosim.native import load_kernel
+
+    k = load_kernel()
+    if k is None:
+        pytest.skip("no native kernel")
+    rng = np.random.default_rng(5)
+    flagged = 0
+    for trial in range(2000):
+        r = rng.normal(0.0, 1.0, int(rng.integers(1, 60)))
+        if trial % 5 == 0:
+            r[rng.integers(len(r))] = rng.choice([np.nan, np.inf, -np.inf])
+        m = int(rng.integers(0, len(r) + 1))
+        idx = rng.choice(len(r), m, replace=False).astype(np.int64)
+        lo, hi = rng.uniform(-3.5, -1.0, m), rng.uniform(1.0, 3.5, m)
+        check = bool(trial % 3)
+        x = r[idx]
+        expected = (check and not np.isfinite(r).all()) or bool(((x < lo) | (x > hi)).any())
+        got = k.cosim_scan(
+            r.ctypes.data, len(r) if check else 0, idx.ctypes.data, lo.ctypes.data, hi.ctypes.data, m
+        )
+        assert bool(got) == expected, trial
+        flagged += expected
+    assert 300 < flagged < 1700  # both answers were put to the test
