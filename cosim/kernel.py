@@ -193,19 +193,50 @@ class NativeStepper:
             terminated = True
             alg.terminated_by = alg.plans[r.terminated - 1].name
         if not ok:
-            p = alg.plans[r.index]
-            slave = p.slave
-            slave.time = alg.grid.time(tick)
-            if r.what == 1:
-                name = slave._fname("DoStep")
-                if r.status == 2 and slave.major < 3 and slave._terminated():
-                    alg.terminated_by = p.name
-                    return True
-            else:
-                io = p.inputs[r.group].io if r.what == 0 else p.outputs[r.group].io
-                name = io._sname if r.what == 0 else io._gname
-            slave._check(name, r.status)
+            return self.failed(tick) or terminated
         return terminated
+
+    def run(self, tick: int, n: int, loop: Any, why: Any) -> int:
+        """Up to ``n`` base steps in C from ``tick`` (:func:`cosim_run`); return the steps completed.
+
+        ``why`` (a c_int32) tells why it returned (:data:`cosim.native.RUN_ALL` ...); a failed
+        step is left for :meth:`failed`, a slave's request to terminate in ``terminated_by``.
+        """
+        alg = self.alg
+        done = self.kernel.cosim_run(
+            self.entries,
+            len(alg.plans),
+            tick,
+            n,
+            alg.grid.t0,
+            alg.grid.h0,
+            self.jacobi,
+            *self.vectors,
+            ctypes.byref(self.result),
+            alg.where_address,
+            ctypes.byref(loop),
+            ctypes.byref(why),
+        )
+        if self.result.terminated:
+            alg.terminated_by = alg.plans[self.result.terminated - 1].name
+        return int(done)
+
+    def failed(self, tick: int) -> bool:
+        """Raise the error of the step from ``tick`` that failed in C (True: the FMU terminated instead)."""
+        alg, r = self.alg, self.result
+        p = alg.plans[r.index]
+        slave = p.slave
+        slave.time = alg.grid.time(tick)
+        if r.what == 1:
+            name = slave._fname("DoStep")
+            if r.status == 2 and slave.major < 3 and slave._terminated():
+                alg.terminated_by = p.name
+                return True
+        else:
+            io = p.inputs[r.group].io if r.what == 0 else p.outputs[r.group].io
+            name = io._sname if r.what == 0 else io._gname
+        slave._check(name, r.status)
+        return False
 
 
 def _elem_code(io: IoGroup) -> int:

@@ -19,6 +19,7 @@ import numpy as np
 
 from .adaptive import AdaptiveStepper
 from .extrapolation import Extrapolation, extrapolated_inputs
+from .native_loop import RUN_ALL, RUN_FAILED, RUN_LOOK, RUN_TERMINATED, NativeLoop
 
 if TYPE_CHECKING:
     from .algorithm import FixedStepAlgorithm
@@ -147,20 +148,54 @@ class Stepping:
         # last, shorter step; before that the (native) loop runs undisturbed
         n_safe = max(0, n_end - alg.max_decimation + 1)
         tick = self.tick
+        # runs of steps in C where nothing in Python needs each one (after the first step,
+        # which builds the native stepper): the same steps, rows and bits (cosim.native_loop)
+        loop: NativeLoop | None = None
+        try_loop = not pacer.factor
+        stop = (self._stop_slot[0], self._stop_slot[1]) if self._stop_slot else None
         try:
             while tick < n_end:
-                if tick < n_safe:
-                    terminated = alg.step(tick)
-                else:
-                    if tick == n_safe:
-                        alg.sync_done(tick)
-                    terminated = alg.step_near_end(tick, n_end)
-                tick += 1
-                self.tick = tick
+                terminated = None
+                if try_loop and tick < n_safe and alg._native is not None:
+                    if loop is None:
+                        needs = bool(check or ranges is not None)
+                        loop = NativeLoop.build(alg, observers, scan, needs, stop, beacon)
+                        try_loop = loop is not None
+                    if loop is not None:
+                        n = loop.limit(tick, n_safe, at, rolling, every if progress is not None else None)
+                        if n > 0:
+                            done, why = loop.run(tick, n)
+                            tick += done
+                            self.tick = tick
+                            if why == RUN_LOOK:  # the last step's look found something: checked below
+                                terminated = bool(loop.stepper.result.terminated)
+                            elif why == RUN_FAILED:  # the next step failed: its error (or its end)
+                                terminated = loop.stepper.failed(tick)
+                                tick += 1
+                                self.tick = tick
+                                if beacon is not None:
+                                    beacon.tick, beacon.time = tick, grid.time(tick)
+                            else:  # every step done and recorded (the last maybe the run's end)
+                                if progress is not None and tick % every == 0:
+                                    progress(grid.time(tick), self.stop_time)
+                                if why == RUN_TERMINATED:
+                                    return f"terminated by component '{alg.terminated_by}'"
+                                if why != RUN_ALL:
+                                    return f"stop-when {self.stop_when}"
+                                continue
+                if terminated is None:
+                    if tick < n_safe:
+                        terminated = alg.step(tick)
+                    else:
+                        if tick == n_safe:
+                            alg.sync_done(tick)
+                        terminated = alg.step_near_end(tick, n_end)
+                    tick += 1
+                    self.tick = tick
+                    if beacon is not None:
+                        beacon.tick = tick
+                        beacon.time = grid.time(tick)
                 t = grid.time(tick)
-                if beacon is not None:
-                    beacon.tick = tick
-                    beacon.time = t
                 if scan is None or scan():  # (the kernel's look found something, or there is none)
                     if check:
                         alg.check_finite(t)

@@ -357,6 +357,9 @@ class Announce:
         """Send the step order (the supervisor names a crashing component by its index)."""
         self.reporter.send(event="order", order=execution.step_order)
 
+    #: its sample does nothing (the native loop need not stop for it)
+    quiet_sample = True
+
     def sample(self, tick: int, time: float) -> None:
         """Nothing to see per step."""
 

@@ -23,6 +23,12 @@ __all__ = [
     "Group",
     "SlaveEntry",
     "Result",
+    "Loop",
+    "RUN_ALL",
+    "RUN_FAILED",
+    "RUN_TERMINATED",
+    "RUN_LOOK",
+    "RUN_STOP",
     "load_kernel",
     "native_library_path",
     "E_F64",
@@ -74,6 +80,35 @@ class SlaveEntry(Structure):
     ]
 
 
+class Loop(Structure):
+    """``loop_t`` of kernel.c: what :func:`cosim_run` does after each base step."""
+
+    _fields_ = [
+        ("n_checked", c_int64),
+        ("idx", c_void_p),
+        ("lo", c_void_p),
+        ("hi", c_void_p),
+        ("m", c_int64),
+        ("ticks", c_void_p),
+        ("times", c_void_p),
+        ("snap_r", c_void_p),
+        ("n_r", c_int64),
+        ("snap_i", c_void_p),
+        ("n_i", c_int64),
+        ("snap_b", c_void_p),
+        ("n_b", c_int64),
+        ("stop_sig", c_int32),
+        ("pad", c_int32),
+        ("stop_slot", c_int64),
+        ("beacon_tick", c_void_p),
+        ("beacon_time", c_void_p),
+    ]
+
+
+#: why :func:`cosim_run` returned (kernel.c)
+RUN_ALL, RUN_FAILED, RUN_TERMINATED, RUN_LOOK, RUN_STOP = range(5)
+
+
 class Result(Structure):
     """``result_t`` of kernel.c."""
 
@@ -90,7 +125,7 @@ class Result(Structure):
 _KERNEL: ctypes.CDLL | bool | None = None
 
 #: bumped whenever a structure shared with Python changes; the library must agree
-ABI = 7
+ABI = 8
 _SOURCES = ("kernel.c", "isolate.c", "sandbox.c")
 
 
@@ -181,6 +216,23 @@ def _declare(k: ctypes.CDLL) -> None:
         c_void_p,
         POINTER(Result),
         c_void_p,
+    ]
+    k.cosim_run.restype = c_int64
+    k.cosim_run.argtypes = [
+        POINTER(SlaveEntry),
+        c_int32,
+        c_int64,
+        c_int64,
+        c_double,
+        c_double,
+        c_int32,
+        c_void_p,
+        c_void_p,
+        c_void_p,
+        POINTER(Result),
+        c_void_p,
+        POINTER(Loop),
+        POINTER(c_int32),
     ]
     k.cosim_scan.restype = c_int32
     k.cosim_scan.argtypes = [c_void_p, c_int64, c_void_p, c_void_p, c_void_p, c_int64]

@@ -16,7 +16,7 @@
 #include <stdbool.h>
 
 /* must equal cosim.native.ABI: bumped whenever a structure shared with Python changes */
-int cosim_native_abi(void) { return 7; }
+int cosim_native_abi(void) { return 8; }
 
 enum { E_F64 = 0, E_I32 = 1, E_BOOL_I32 = 2, E_BOOL_U8 = 3, E_BOOL_I8 = 4, E_I64 = 5 };
 enum { S_REAL = 0, S_INT = 1, S_BOOL = 2 };
@@ -209,4 +209,82 @@ int cosim_scan(const double* R, int64_t n, const int64_t* idx, const double* lo,
         if (x < lo[k] || x > hi[k]) return 1;
     }
     return 0;
+}
+
+/* The master's loop over many base steps, when nothing in Python needs each one (no hooks,
+ * no pacing, observers that only read the recorder's snapshot): what Python's loop does
+ * after each step, done here, and the rest left to it. */
+typedef struct {
+    /* the look after each step (cosim_scan's arguments) */
+    int64_t n_checked;
+    const int64_t* idx;
+    const double* lo;
+    const double* hi;
+    int64_t m;
+    /* the recorder's snapshot: row k of the batch at ticks[k], times[k] and, per signal
+     * vector, its n values at snap + k * n (NULL: nothing of that type) */
+    int64_t* ticks;
+    double* times;
+    double* snap_r;
+    int64_t n_r;
+    int64_t* snap_i;
+    int64_t n_i;
+    uint8_t* snap_b;
+    int64_t n_b;
+    /* the stop condition: its vector (-1: none, S_REAL, S_INT, S_BOOL) and slot */
+    int32_t stop_sig;
+    int32_t pad;
+    int64_t stop_slot;
+    /* the supervisor's beacon (NULL: none): the ticks done and their time */
+    int64_t* beacon_tick;
+    double* beacon_time;
+} loop_t;
+
+enum { RUN_ALL = 0, RUN_FAILED = 1, RUN_TERMINATED = 2, RUN_LOOK = 3, RUN_STOP = 4 };
+
+/* From tick, at most n base steps; returns the steps completed, and in *why why it stopped:
+ * RUN_ALL (n done, each recorded), RUN_FAILED (the next step failed: see res; the ones
+ * before recorded), RUN_TERMINATED or RUN_STOP (the last step recorded, then a slave asked
+ * to terminate or the stop condition held), RUN_LOOK (the look found something after the
+ * last step, which is not recorded: Python checks it, then records it). */
+int64_t cosim_run(const slave_t* s, int32_t ns, int64_t tick, int64_t n, double t0, double h0, int32_t jacobi,
+                  double* R, int64_t* I, uint8_t* B, result_t* res, volatile int32_t* where, const loop_t* L,
+                  int32_t* why) {
+    for (int64_t k = 0; k < n; k++) {
+        if (!cosim_tick(s, ns, tick + k, t0, h0, jacobi, R, I, B, res, where)) {
+            *why = RUN_FAILED;
+            return k;
+        }
+        int64_t done = tick + k + 1;
+        double t = t0 + (double)done * h0;
+        if (L->beacon_tick) {
+            *L->beacon_tick = done;
+            *L->beacon_time = t;
+        }
+        if (cosim_scan(R, L->n_checked, L->idx, L->lo, L->hi, L->m)) {
+            *why = RUN_LOOK;
+            return k + 1;
+        }
+        if (L->ticks) {
+            L->ticks[k] = done;
+            L->times[k] = t;
+            if (L->n_r) memcpy(L->snap_r + k * L->n_r, R, (size_t)L->n_r * sizeof(double));
+            if (L->n_i) memcpy(L->snap_i + k * L->n_i, I, (size_t)L->n_i * sizeof(int64_t));
+            if (L->n_b) memcpy(L->snap_b + k * L->n_b, B, (size_t)L->n_b);
+        }
+        if (res->terminated) {
+            *why = RUN_TERMINATED;
+            return k + 1;
+        }
+        if (L->stop_sig >= 0) {
+            int hit = L->stop_sig == S_REAL ? R[L->stop_slot] != 0.0
+                      : L->stop_sig == S_INT ? I[L->stop_slot] != 0 : B[L->stop_slot] != 0;
+            if (hit) {
+                *why = RUN_STOP;
+                return k + 1;
+            }
+        }
+    }
+    *why = RUN_ALL;
+    return n;
 }

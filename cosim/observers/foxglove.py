@@ -256,6 +256,11 @@ class SceneObserver:
         self._values = np.empty((self.batch, len(scene.signals)))
         self._times = np.empty(self.batch)
 
+    @property
+    def quiet_sample(self) -> bool:
+        """Whether :meth:`sample` does nothing (the scene reads the recorder's snapshot, or has stopped)."""
+        return self.scene is None or self._recorder is not None
+
     def sample(self, tick: int, t: float) -> None:
         """Buffer this step's row; hand a full buffer to the scene."""
         if self.scene is None or self._recorder is not None:

@@ -368,6 +368,45 @@ class McapRecorder(RecorderBase):
             self.flush()
             self._next_flush = time + self._every
 
+    # -- rows written by the native loop (cosim.native_loop) ---------------------------------
+
+    def rows_free(self) -> int | None:
+        """Return how many steps' rows the native loop may write before a flush (None: it may not).
+
+        It may not when a channel reads variables through its FMU (not in the signal vectors).
+        """
+        if self._writer is None or any(p.read_extra is not None for p in self._plans):
+            return None
+        return self.capacity - self._k
+
+    @property
+    def next_flush(self) -> float:
+        """The simulated time from which the next sample flushes."""
+        return self._next_flush
+
+    def same_vectors(self, base: Mapping[str, NDArray[Any]]) -> bool:
+        """Tell whether the snapshot copies the starts of these vectors (the kernel's)."""
+        return all(v.ctypes.data == base[st].ctypes.data for st, v in self._vectors.items() if v.size)
+
+    def row_pointers(self) -> tuple[int, int, list[tuple[int | None, int]]]:
+        """Return where the next row goes: its tick, its time, and per signal vector (address, size)."""
+        k = self._k
+        out: list[tuple[int | None, int]] = []
+        for st in ("Real", "Integer", "Boolean"):
+            buf = self._snap.get(st)
+            out.append((buf[k:].ctypes.data, buf.shape[1]) if buf is not None else (None, 0))
+        return self._ticks[k:].ctypes.data, self._times[k:].ctypes.data, out
+
+    def took(self, rows: int) -> None:
+        """Count ``rows`` rows the native loop wrote (none of them but the last at a flush)."""
+        if rows <= 0:
+            return
+        self._k += rows
+        time = float(self._times[self._k - 1])
+        if self._k == self.capacity or time >= self._next_flush:
+            self.flush()
+            self._next_flush = time + self._every
+
     def add_flush_hook(
         self, hook: Callable[[NDArray[np.int64], NDArray[np.float64], dict[str, NDArray[Any]]], None]
     ) -> None:
