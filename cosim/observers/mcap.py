@@ -349,7 +349,7 @@ class McapRecorder(RecorderBase):
             offsets = np.zeros(len(sizes), dtype=np.int64)
             np.cumsum(sizes[:-1], out=offsets[1:])
             out.append((cid, b"".join(recs), np.array(times, dtype=np.int64), offsets))
-        w.add_chunks(out, level=6)
+        w.add_chunks(out)
 
     def sample(self, tick: int, time: float) -> None:
         """Buffer the state after this step."""
@@ -470,12 +470,13 @@ class McapRecorder(RecorderBase):
             parts.append((p.cid, rec.tobytes(), log, p.dtype.itemsize))
         w.add_chunks(parts + self._fault_parts() + self._step_parts())
         # the other channels' messages (a 3-D scene: small protobuf messages, whose doubles
-        # compress poorly) go in chunks of their own, larger and compressed harder: at most
-        # FOREIGN_SECONDS of them are lost with a process that dies
+        # compress poorly) go in chunks of their own, larger, at the same level (zstd's level 6
+        # made them 1.7 % smaller in 4 times the time): at most FOREIGN_SECONDS of them are
+        # lost with a process that dies
         pending = sum(q.count for q in self._foreign.values())
         if pending >= 500 or (pending and times[-1] >= self._foreign_due):
             t0 = _time.perf_counter()
-            w.add_chunks(self._foreign_parts(), level=6)
+            w.add_chunks(self._foreign_parts())
             self.foreign_seconds += _time.perf_counter() - t0
             self._foreign_due = float(times[-1]) + self.FOREIGN_SECONDS
         self._k = 0
@@ -508,7 +509,7 @@ class McapRecorder(RecorderBase):
         """Write everything so far to the file (a crash now loses nothing); return the position."""
         assert self._writer is not None and self._stream is not None
         self.flush()
-        self._writer.add_chunks(self._foreign_parts(), level=6)
+        self._writer.add_chunks(self._foreign_parts())
         self._stream.flush()
         topics = {c.id: c.topic for c in self._writer.channels}
         return {
@@ -587,7 +588,7 @@ class McapRecorder(RecorderBase):
             return
         try:
             self.flush()
-            self._writer.add_chunks(self._foreign_parts(), level=6)  # the rest
+            self._writer.add_chunks(self._foreign_parts())  # the rest
             if self._steps_cid is not None:
                 self._writer.add_chunks(self._step_parts())
             if self._faults_cid is not None:
