@@ -106,7 +106,6 @@ class LoopSlave:
         return False
 
 
-
 class NativeStepper:
     """Drives :func:`cosim_tick` of the native kernel over the plans of an algorithm."""
 
@@ -173,21 +172,17 @@ class NativeStepper:
         kernel = load_kernel()
         return cls(alg, kernel) if kernel is not None else None
 
+    def _args(self, tick: int) -> tuple[Any, ...]:
+        """cosim_tick's arguments (cosim_run's first ones) for the step from ``tick``."""
+        alg = self.alg
+        return (self.entries, len(alg.plans), tick, alg.grid.t0, alg.grid.h0, self.jacobi, *self.vectors,
+                ctypes.byref(self.result), alg.where_address)  # fmt: skip
+
     def step(self, tick: int) -> bool:
         """One base step in C; raise the FMU's error on failure."""
         alg = self.alg
         r = self.result
-        ok = self.kernel.cosim_tick(
-            self.entries,
-            len(alg.plans),
-            tick,
-            alg.grid.t0,
-            alg.grid.h0,
-            self.jacobi,
-            *self.vectors,
-            ctypes.byref(r),
-            alg.where_address,
-        )
+        ok = self.kernel.cosim_tick(*self._args(tick))
         terminated = False
         if r.terminated:
             terminated = True
@@ -203,20 +198,7 @@ class NativeStepper:
         step is left for :meth:`failed`, a slave's request to terminate in ``terminated_by``.
         """
         alg = self.alg
-        done = self.kernel.cosim_run(
-            self.entries,
-            len(alg.plans),
-            tick,
-            n,
-            alg.grid.t0,
-            alg.grid.h0,
-            self.jacobi,
-            *self.vectors,
-            ctypes.byref(self.result),
-            alg.where_address,
-            ctypes.byref(loop),
-            ctypes.byref(why),
-        )
+        done = self.kernel.cosim_run(*self._args(tick), n, ctypes.byref(loop), ctypes.byref(why))
         if self.result.terminated:
             alg.terminated_by = alg.plans[self.result.terminated - 1].name
         return int(done)
@@ -257,5 +239,3 @@ def _elem_code(io: IoGroup) -> int:
     if ct is ctypes.c_int64 and io.fmi_type in ("Int64", "Enumeration"):
         return native.E_I64
     return -1
-
-

@@ -18,6 +18,7 @@ import subprocess
 import tempfile
 from ctypes import POINTER, Structure, c_double, c_int32, c_int64, c_uint8, c_void_p
 from pathlib import Path
+from typing import Any
 
 __all__ = [
     "Group",
@@ -125,7 +126,7 @@ class Result(Structure):
 _KERNEL: ctypes.CDLL | bool | None = None
 
 #: bumped whenever a structure shared with Python changes; the library must agree
-ABI = 8
+ABI = 9
 _SOURCES = ("kernel.c", "isolate.c", "sandbox.c")
 
 
@@ -203,37 +204,13 @@ def _compiled() -> ctypes.CDLL | None:
 
 def _declare(k: ctypes.CDLL) -> None:
     """Declare the signatures of the library's functions."""
+    # the slaves and their count, the tick, t0, h0, jacobi, the three vectors, the result, where
+    tick: list[Any] = [POINTER(SlaveEntry), c_int32, c_int64, c_double, c_double, c_int32,
+                       c_void_p, c_void_p, c_void_p, POINTER(Result), c_void_p]  # fmt: skip
     k.cosim_tick.restype = c_int32
-    k.cosim_tick.argtypes = [
-        POINTER(SlaveEntry),
-        c_int32,
-        c_int64,
-        c_double,
-        c_double,
-        c_int32,
-        c_void_p,
-        c_void_p,
-        c_void_p,
-        POINTER(Result),
-        c_void_p,
-    ]
+    k.cosim_tick.argtypes = tick
     k.cosim_run.restype = c_int64
-    k.cosim_run.argtypes = [
-        POINTER(SlaveEntry),
-        c_int32,
-        c_int64,
-        c_int64,
-        c_double,
-        c_double,
-        c_int32,
-        c_void_p,
-        c_void_p,
-        c_void_p,
-        POINTER(Result),
-        c_void_p,
-        POINTER(Loop),
-        POINTER(c_int32),
-    ]
+    k.cosim_run.argtypes = [*tick, c_int64, POINTER(Loop), POINTER(c_int32)]
     k.cosim_scan.restype = c_int32
     k.cosim_scan.argtypes = [c_void_p, c_int64, c_void_p, c_void_p, c_void_p, c_int64]
 

@@ -16,7 +16,7 @@
 #include <stdbool.h>
 
 /* must equal cosim.native.ABI: bumped whenever a structure shared with Python changes */
-int cosim_native_abi(void) { return 8; }
+int cosim_native_abi(void) { return 9; }
 
 enum { E_F64 = 0, E_I32 = 1, E_BOOL_I32 = 2, E_BOOL_U8 = 3, E_BOOL_I8 = 4, E_I64 = 5 };
 enum { S_REAL = 0, S_INT = 1, S_BOOL = 2 };
@@ -242,13 +242,13 @@ typedef struct {
 
 enum { RUN_ALL = 0, RUN_FAILED = 1, RUN_TERMINATED = 2, RUN_LOOK = 3, RUN_STOP = 4 };
 
-/* From tick, at most n base steps; returns the steps completed, and in *why why it stopped:
+/* From tick, at most n base steps (cosim_tick's arguments, then n); returns the steps completed, and in *why why it stopped:
  * RUN_ALL (n done, each recorded), RUN_FAILED (the next step failed: see res; the ones
  * before recorded), RUN_TERMINATED or RUN_STOP (the last step recorded, then a slave asked
  * to terminate or the stop condition held), RUN_LOOK (the look found something after the
  * last step, which is not recorded: Python checks it, then records it). */
-int64_t cosim_run(const slave_t* s, int32_t ns, int64_t tick, int64_t n, double t0, double h0, int32_t jacobi,
-                  double* R, int64_t* I, uint8_t* B, result_t* res, volatile int32_t* where, const loop_t* L,
+int64_t cosim_run(const slave_t* s, int32_t ns, int64_t tick, double t0, double h0, int32_t jacobi, double* R,
+                  int64_t* I, uint8_t* B, result_t* res, volatile int32_t* where, int64_t n, const loop_t* L,
                   int32_t* why) {
     for (int64_t k = 0; k < n; k++) {
         if (!cosim_tick(s, ns, tick + k, t0, h0, jacobi, R, I, B, res, where)) {
