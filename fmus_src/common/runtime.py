@@ -193,19 +193,33 @@ class _Bridge:
         s.real = ctypes.cast(self.real.array, ctypes.POINTER(ctypes.c_double))
         s.integer = ctypes.cast(self.integer.array, ctypes.POINTER(ctypes.c_int32))
         s.boolean = ctypes.cast(self.boolean.array, ctypes.POINTER(ctypes.c_int32))
+        self._plan()
+
+    def _plan(self) -> None:
+        """Lay out what a step moves: each type's inputs and outputs that there are.
+
+        Inputs: (the type's dirty bit, its array, their slice, their names, a cast or None);
+        outputs: (the array, their slice, their getter, a cast or None).
+        """
+        self._ins, self._outs = [], []
+        for type_, code, _, _ in _KINDS:
+            t = self.types[type_]
+            if t.n_in:
+                self._ins.append((1 << code, t.array, slice(t.n_out, t.n_out + t.n_in), t.inputs,
+                                  bool if type_ == "Boolean" else None))  # fmt: skip
+            if t.n_out:
+                self._outs.append((t.array, slice(0, t.n_out), t.out, None if type_ == "Real" else t.cast))
 
     def pull(self, v: dict[str, Any]) -> None:
         """Move the inputs the master set since the last step into ``v``."""
-        dirty, self.struct.dirty = self.struct.dirty, 0
-        if dirty & 2:
-            r = self.real
-            v.update(zip(r.inputs, r.array[r.n_out : r.n_out + r.n_in], strict=True))
-        if dirty & 4:
-            i = self.integer
-            v.update(zip(i.inputs, i.array[i.n_out : i.n_out + i.n_in], strict=True))
-        if dirty & 8:
-            b = self.boolean
-            v.update(zip(b.inputs, map(bool, b.array[b.n_out : b.n_out + b.n_in]), strict=True))
+        s = self.struct
+        dirty = s.dirty
+        if not dirty:
+            return
+        s.dirty = 0
+        for bit, array, sl, names, cast in self._ins:
+            if dirty & bit:  # (the names and the slice are of one length: zip need not check)
+                v.update(zip(names, array[sl] if cast is None else map(cast, array[sl])))  # noqa: B905
 
     def push(self, v: dict[str, Any], everything: bool = False) -> None:
         """Write ``v``'s outputs (``everything``: all its values) into the arrays.
@@ -213,18 +227,16 @@ class _Bridge:
         A c_double takes what ``float()`` takes (a numpy scalar, a bool), so the Reals go in as
         they are; Integers and Booleans are cast (a numpy integer or bool is no C int).
         """
+        if not everything:
+            for array, sl, get, cast in self._outs:
+                array[sl] = get(v) if cast is None else list(map(cast, get(v)))
+            return
         r = self.real
-        if everything:
-            if r.n_all:
-                r.array[: r.n_all] = r.all(v)
-        elif r.n_out:
-            r.array[: r.n_out] = r.out(v)
+        if r.n_all:
+            r.array[: r.n_all] = r.all(v)
         for t in (self.integer, self.boolean):
-            if everything:
-                if t.n_all:
-                    t.array[: t.n_all] = list(map(t.cast, t.all(v)))
-            elif t.n_out:
-                t.array[: t.n_out] = list(map(t.cast, t.out(v)))
+            if t.n_all:
+                t.array[: t.n_all] = list(map(t.cast, t.all(v)))
 
     def put(self, kind: str, names: tuple[str, ...], values: list[Any]) -> None:
         """Write values set through the exporter (while stepping) into the arrays too."""
