@@ -139,7 +139,7 @@ class Camera:
             pb.GEOM_BOX, halfExtents=[200, 200, 0.5], rgbaColor=[*p.seabed_rgb, 1], physicsClientId=c
         )
         self.seabed = pb.createMultiBody(
-            0, -1, bed, basePosition=[0, 0, p.seafloor_depth + 0.5], physicsClientId=c
+            0, -1, bed, basePosition=[0.0, 0.0, self._bed_depth()], physicsClientId=c
         )
         self._bed_centre = np.zeros(2)
         self.target = self._starfish()
@@ -180,6 +180,21 @@ class Camera:
             "beta_cone": np.ascontiguousarray(self._beta_cone[_METER]),
         }
         self._meter["albedo"] = np.broadcast_to(self._seabed_albedo, self._meter["rays"].shape).copy()
+
+    #: how far below its place the seabed's box waits while TinyRenderer draws the starfish alone
+    PARKED = 1e7
+
+    def _bed_depth(self, parked: bool | None = None) -> float:
+        """Return the depth of the seabed box's centre: at the seabed, or parked out of every view.
+
+        With tile rendering TinyRenderer draws the starfish alone (the box parked), over the
+        closed-form seabed: rasterizing the 400 m box cost about four times a tile's starfish
+        (1.7 ms against 0.4 ms for a 68 x 68 tile). ``parked``: None for the camera's mode.
+        """
+        p = self.params
+        if parked is None:
+            parked = p.tile_rendering
+        return p.seafloor_depth + 0.5 + (self.PARKED if parked else 0.0)
 
     def _starfish(self) -> int:
         """Build a five-armed starfish: a central disc and five arms, flat on its face."""
@@ -225,7 +240,7 @@ class Camera:
                 setattr(self, k, state[k])
         pos, orn = state["target_pose"]
         pb.resetBasePositionAndOrientation(self.target, list(pos), list(orn), physicsClientId=self.cid)
-        bed = [*map(float, self._bed_centre), self.params.seafloor_depth + 0.5]
+        bed = [*map(float, self._bed_centre), self._bed_depth()]
         pb.resetBasePositionAndOrientation(self.seabed, bed, [0, 0, 0, 1], physicsClientId=self.cid)
 
     def with_params(self, params: CameraParams) -> Camera:
@@ -254,7 +269,7 @@ class Camera:
         if np.max(np.abs(position[:2] - self._bed_centre)) > 100.0:
             # the seabed's 400 m square follows the starfish (the vehicle may land km away)
             self._bed_centre = np.array(position[:2], dtype=float)
-            bed = [*map(float, self._bed_centre), self.params.seafloor_depth + 0.5]
+            bed = [*map(float, self._bed_centre), self._bed_depth()]
             pb.resetBasePositionAndOrientation(self.seabed, bed, [0, 0, 0, 1], physicsClientId=self.cid)
 
     def sees_seabed(self, pose: NDArray[np.float64]) -> bool:
@@ -286,8 +301,15 @@ class Camera:
 
     def _tiny(self, width: int, height: int, view: list[float], proj: list[float]) -> tuple[NDArray, NDArray]:
         """Albedo (flat ambient light) and distance along the axis, from TinyRenderer."""
+        albedo, z, _ = self._tiny_drawn(width, height, view, proj, mask=False)
+        return albedo, z
+
+    def _tiny_drawn(
+        self, width: int, height: int, view: list[float], proj: list[float], mask: bool = True
+    ) -> tuple[NDArray, NDArray, NDArray[np.bool_] | None]:
+        """Albedo and distance from TinyRenderer, and (``mask``) where it drew a body (its segmentation)."""
         p = self.params
-        _, _, rgba, depth, _ = pb.getCameraImage(
+        _, _, rgba, depth, seg = pb.getCameraImage(
             width,
             height,
             view,
@@ -297,19 +319,54 @@ class Camera:
             lightDiffuseCoeff=0.0,
             lightSpecularCoeff=0.0,
             shadow=0,
-            flags=pb.ER_NO_SEGMENTATION_MASK,
+            flags=0 if mask else pb.ER_NO_SEGMENTATION_MASK,
             physicsClientId=self.cid,
         )
         f32 = np.float32
         albedo = np.asarray(rgba).reshape(height, width, 4)[..., :3].astype(f32) * f32(1 / 255)
         d = np.asarray(depth, dtype=f32).reshape(height, width)
-        return albedo, f32(p.far * p.near) / (f32(p.far) - f32(p.far - p.near) * d)
+        drawn = np.asarray(seg).reshape(height, width) >= 0 if mask else None
+        return albedo, f32(p.far * p.near) / (f32(p.far) - f32(p.far - p.near) * d), drawn
 
     def render_albedo(self, pose: NDArray[np.float64]) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-        """Render the whole frame with TinyRenderer: albedo (H, W, 3), distance along the axis (H, W)."""
+        """Render the whole frame with TinyRenderer, the seabed's box too: albedo (H, W, 3), distance."""
         p = self.params
         view, _, _ = self._view(pose)
-        return self._tiny(p.width, p.height, view, self._proj)
+        if not p.tile_rendering:
+            return self._tiny(p.width, p.height, view, self._proj)
+        bed = [*map(float, self._bed_centre)]
+        pb.resetBasePositionAndOrientation(self.seabed, [*bed, self._bed_depth(False)], [0, 0, 0, 1],
+                                           physicsClientId=self.cid)  # fmt: skip
+        try:
+            return self._tiny(p.width, p.height, view, self._proj)
+        finally:
+            pb.resetBasePositionAndOrientation(self.seabed, [*bed, self._bed_depth()], [0, 0, 0, 1],
+                                               physicsClientId=self.cid)  # fmt: skip
+
+    def _over_seabed(
+        self,
+        width: int,
+        height: int,
+        view: list[float],
+        proj: list[float],
+        eye: NDArray[np.float64],
+        down_row: NDArray[np.float32],
+        sl: tuple[slice, slice],
+    ) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        """Return the starfish as TinyRenderer draws it (the box parked) over the seabed of ``sl``."""
+        albedo, z, drawn = self._tiny_drawn(width, height, view, proj)
+        assert drawn is not None
+        bed_albedo, bed_z = self._seabed(eye, down_row, sl)
+        bed_albedo[drawn] = albedo[drawn]
+        bed_z[drawn] = z[drawn]
+        return bed_albedo, bed_z
+
+    def _render_near(self, pose: NDArray[np.float64]) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        """Render the whole frame, the starfish across the near plane: TinyRenderer's over the seabed."""
+        p = self.params
+        view, eye, r = self._view(pose)
+        full = (slice(None), slice(None))
+        return self._over_seabed(p.width, p.height, view, self._proj, eye, r[2, :].astype(np.float32), full)
 
     def _seabed(
         self, eye: NDArray[np.float64], down_row: NDArray[np.float32], sl: tuple[slice, slice]
@@ -361,9 +418,19 @@ class Camera:
         return (v0, v1, u0, u1)
 
     def _tile_albedo(
-        self, view: list[float], tile: tuple[int, int, int, int]
+        self,
+        view: list[float],
+        tile: tuple[int, int, int, int],
+        eye: NDArray[np.float64],
+        down_row: NDArray[np.float32],
     ) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-        """Return TinyRenderer's albedo and distance on the tile (an off-axis frustum of this camera)."""
+        """Return the tile's albedo and distance: TinyRenderer's starfish over the closed-form seabed."""
+        v0, v1, u0, u1 = tile
+        sl = (slice(v0, v1), slice(u0, u1))
+        return self._over_seabed(u1 - u0, v1 - v0, view, self._tile_proj(tile), eye, down_row, sl)
+
+    def _tile_proj(self, tile: tuple[int, int, int, int]) -> list[float]:
+        """Return the projection of the tile: an off-axis frustum of this camera."""
         p = self.params
         v0, v1, u0, u1 = tile
         f, n, fa = p.focal_px, p.near, p.far
@@ -387,30 +454,31 @@ class Camera:
             -2 * fa * n / (fa - n),
             0,
         ]
-        return self._tiny(u1 - u0, v1 - v0, view, proj)
+        return proj
 
     def _render_tiled(self, pose: NDArray[np.float64]) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-        """Render the same frame, TinyRenderer drawing only the tile the starfish can cover.
+        """Render the same frame, TinyRenderer drawing only the starfish, on the tile it can cover.
 
-        The rest of the view is the flat, uniform seabed, whose albedo and distance are
-        exact in closed form (the ray meets the plane z = seafloor_depth); the tile comes
-        from TinyRenderer through an off-axis frustum of the same camera. ``in_view`` tells
-        afterwards whether the starfish's tile was in the frame.
+        The seabed is flat and uniform, its albedo and distance exact in closed form (the ray
+        meets the plane z = seafloor_depth); the starfish comes from TinyRenderer through an
+        off-axis frustum of the same camera, drawn over it. ``in_view`` tells afterwards
+        whether the starfish's tile was in the frame.
         """
         p = self.params
         view, eye, r = self._view(pose)
         full = (slice(None), slice(None))
-        albedo, z = self._seabed(eye, r[2, :].astype(np.float32), full)
+        down_row = r[2, :].astype(np.float32)
+        albedo, z = self._seabed(eye, down_row, full)
         tile = self._starfish_tile(view, eye, r)
         self.in_view = tile is not None
         self._tile = (0, p.height, 0, p.width)
         if tile == "near":
-            return self.render_albedo(pose)
+            return self._render_near(pose)
         if tile is None or isinstance(tile, str):
             return albedo, z
         self._tile = tile
         v0, v1, u0, u1 = tile
-        albedo[v0:v1, u0:u1], z[v0:v1, u0:u1] = self._tile_albedo(view, tile)
+        albedo[v0:v1, u0:u1], z[v0:v1, u0:u1] = self._tile_albedo(view, tile, eye, down_row)
         return albedo, z
 
     def _render_part(self, pose: NDArray[np.float64]) -> FramePart | None:
@@ -427,33 +495,36 @@ class Camera:
         meter = _METER
         down_row = r[2, :].astype(np.float32)
         if tile == "near":  # the starfish across the near plane: the whole frame, as rendered
-            albedo, z = self.render_albedo(pose)
+            albedo, z = self._render_near(pose)
             self.in_view, self._tile = True, (0, p.height, 0, p.width)
             metered = self._sensor(albedo[meter], z[meter], meter)
+            v0, v1, u0, u1 = self._tile
+            sl = (slice(0, p.height), slice(0, p.width))
+            a, zz = albedo, z
         else:
             m_albedo, m_z = self._seabed(eye, down_row, meter)
             self.in_view = isinstance(tile, tuple)
-            if isinstance(tile, tuple):  # the starfish's tile, in the meter's pixels it covers
+            if isinstance(tile, tuple):  # the starfish over the seabed of its tile and 2 px around
                 self._tile = tile
                 v0, v1, u0, u1 = tile
-                t_albedo, t_z = self._tile_albedo(view, tile)
+                w0, w1, x0, x1 = max(0, v0 - 2), min(p.height, v1 + 2), max(0, u0 - 2), min(p.width, u1 + 2)
+                sl = (slice(w0, w1), slice(x0, x1))
+                a, zz = self._seabed(eye, down_row, sl)
+                t_albedo, t_z, drawn = self._tiny_drawn(u1 - u0, v1 - v0, view, self._tile_proj(tile))
+                assert drawn is not None
+                inner = (slice(v0 - w0, v1 - w0), slice(u0 - x0, u1 - x0))
+                a_in, z_in = a[inner], zz[inner]
+                a_in[drawn], z_in[drawn] = t_albedo[drawn], t_z[drawn]
+                # the tile's pixels among the meter's
                 rows, cols = slice(-(-v0 // 4), -(-v1 // 4)), slice(-(-u0 // 4), -(-u1 // 4))
-                m_albedo[rows, cols] = t_albedo[(-v0) % 4 :: 4, (-u0) % 4 :: 4]
-                m_z[rows, cols] = t_z[(-v0) % 4 :: 4, (-u0) % 4 :: 4]
+                m_albedo[rows, cols] = a_in[(-v0) % 4 :: 4, (-u0) % 4 :: 4]
+                m_z[rows, cols] = z_in[(-v0) % 4 :: 4, (-u0) % 4 :: 4]
             metered = self._sensor(m_albedo, m_z, meter)
         self._expose(metered)
         if not self.in_view:
             return None
-        v0, v1, u0, u1 = self._tile
-        w0, w1, x0, x1 = max(0, v0 - 2), min(p.height, v1 + 2), max(0, u0 - 2), min(p.width, u1 + 2)
-        sl = (slice(w0, w1), slice(x0, x1))
-        if tile == "near":
-            a, zz = albedo[sl], z[sl]
-        else:
-            a, zz = self._seabed(eye, down_row, sl)
-            a[v0 - w0 : v1 - w0, u0 - x0 : u1 - x0] = t_albedo
-            zz[v0 - w0 : v1 - w0, u0 - x0 : u1 - x0] = t_z
-        return FramePart(self._quantize(self._sensor(a, zz, sl)), (w0, x0), self._quantize(metered))
+        origin = (sl[0].start or 0, sl[1].start or 0)
+        return FramePart(self._quantize(self._sensor(a, zz, sl)), origin, self._quantize(metered))
 
     def _sensor(
         self, albedo: NDArray[np.float32], z: NDArray[np.float32], sl: tuple[slice, slice]

@@ -131,8 +131,9 @@ def test_frames_are_deterministic_per_seed_and_instances_independent(tmp_path):
 
 
 def test_tiled_rendering_equals_the_full_tinyrenderer_frame():
-    # the closed-form flat seabed plus a TinyRenderer tile around the starfish is the frame
-    # TinyRenderer draws whole: same albedo, same distance up to its depth-buffer precision
+    # the closed-form flat seabed, TinyRenderer's starfish drawn over it on a tile around it
+    # (the seabed's box parked out of its view), is the frame TinyRenderer draws whole with the
+    # box: same albedo, same distance up to its depth-buffer precision
     from dataclasses import replace
 
     full, tiled = Camera(replace(P, tile_rendering=False)), Camera(P)
@@ -146,6 +147,22 @@ def test_tiled_rendering_equals_the_full_tinyrenderer_frame():
             )
             for cam in (full, tiled):
                 cam.set_target(world, 0.7)
+            a_full, z_full = full.render_albedo(pose)
+            a_tile, z_tile = tiled._render_tiled(pose)
+            np.testing.assert_allclose(a_tile, a_full, atol=1e-6)
+            np.testing.assert_allclose(z_tile, z_full, rtol=2e-3)
+        # the starfish held across the near plane (lifted to the basket): the whole frame is
+        # TinyRenderer's starfish over the closed-form seabed, as the frame drawn whole
+        for _ in range(10):
+            pose = vehicle_pose(rng, rng.uniform(1.0, 2.0))
+            eye, r = tiled.camera_pose(pose)
+            world = eye + r @ np.array(
+                [rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05), rng.uniform(0.06, 0.15)]
+            )
+            for cam in (full, tiled):
+                cam.set_target(world, 0.7)
+            view, eye, r = tiled._view(pose)
+            assert tiled._starfish_tile(view, eye, r) == "near"
             a_full, z_full = full.render_albedo(pose)
             a_tile, z_tile = tiled._render_tiled(pose)
             np.testing.assert_allclose(a_tile, a_full, atol=1e-6)
