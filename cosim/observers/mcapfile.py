@@ -21,7 +21,6 @@ from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import (
     Channel,
-    Chunk,
     ChunkIndex,
     DataEnd,
     Footer,
@@ -37,6 +36,10 @@ from numpy.typing import NDArray
 __all__ = ["BatchWriter", "MESSAGE_HEADER"]
 
 MAGIC = struct.pack("<8B", 137, 77, 67, 65, 80, 48, 13, 10)
+#: A Chunk record up to its records: opcode, length, start and end time, uncompressed size and
+#: CRC, the compression (its length and "zstd"), the records' length; what the length counts of it.
+_CHUNK_HEAD = struct.Struct("<BQQQQII4sQ")
+_CHUNK_FIXED = _CHUNK_HEAD.size - 9
 #: Bytes of a Message record before its data: opcode, length, channel, sequence, log, publish.
 MESSAGE_HEADER = 1 + 8 + 2 + 4 + 8 + 8
 
@@ -55,6 +58,7 @@ class BatchWriter:
         self.message_count = 0
         self.start_time: int | None = None
         self.end_time = 0
+        self._offsets: dict[tuple[int, int], NDArray[np.uint64]] = {}
 
     def _write(self, record: object) -> tuple[int, int]:
         b = RecordBuilder()
@@ -115,40 +119,41 @@ class BatchWriter:
         records = b"".join(p[1] for p in parts)
         zstd = self.zstd if level is None else zstandard.ZstdCompressor(level=level)
         compressed = zstd.compress(records)
-        start = min(int(p[2].min()) for p in parts)
-        end = max(int(p[2].max()) for p in parts)
-        chunk = Chunk(
-            compression="zstd",
-            data=compressed,
-            message_start_time=start,
-            message_end_time=end,
-            uncompressed_crc=zlib.crc32(records),
-            uncompressed_size=len(records),
-        )
-        chunk_offset, chunk_length = self._write(chunk)
-        # one message index per channel (parts of one channel are merged)
+        times = np.concatenate([p[2] for p in parts]) if len(parts) > 1 else parts[0][2]
+        start, end = int(times.min()), int(times.max())
+        # the Chunk record (as mcap's Chunk.write makes it), its data written without a copy
+        head = _CHUNK_HEAD.pack(Opcode.CHUNK, _CHUNK_FIXED + len(compressed), start, end, len(records),
+                                zlib.crc32(records), 4, b"zstd", len(compressed))  # fmt: skip
+        chunk_offset = self.stream.tell()
+        self.stream.write(head)
+        self.stream.write(compressed)
+        chunk_length = len(head) + len(compressed)
+        # one message index per channel (parts of one channel are merged), written at once
         by: dict[int, list[NDArray[Any]]] = {}
         pos = 0
         for cid, recs, log_times, record_size in parts:
             n = len(log_times)
-            index = np.empty(n, dtype=[("t", "<u8"), ("o", "<u8")])
-            index["t"] = log_times
+            index = np.empty((n, 2), dtype="<u8")
+            index[:, 0] = log_times
             if isinstance(record_size, np.ndarray):
-                index["o"] = np.uint64(pos) + record_size.astype(np.uint64)
+                index[:, 1] = record_size
             else:
-                index["o"] = np.uint64(pos) + np.arange(n, dtype=np.uint64) * np.uint64(record_size)
+                index[:, 1] = self._steps(n, record_size)
+            index[:, 1] += np.uint64(pos)
             by.setdefault(cid, []).append(index)
             pos += len(recs)
             self.counts[cid] += n
             self.message_count += n
         offsets: dict[int, int] = {}
         first = self.stream.tell()
+        out, at = [], first
         for cid, pieces in by.items():
-            body = np.concatenate(pieces).tobytes()
-            offsets[cid] = self.stream.tell()
-            self.stream.write(
-                struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 2 + 4 + len(body), cid, len(body)) + body
-            )
+            body = (pieces[0] if len(pieces) == 1 else np.concatenate(pieces)).tobytes()
+            offsets[cid] = at
+            out.append(struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 2 + 4 + len(body), cid, len(body)))
+            out.append(body)
+            at += 15 + len(body)
+        self.stream.write(b"".join(out))
         self.chunk_indexes.append(
             ChunkIndex(
                 message_start_time=start,
@@ -156,7 +161,7 @@ class BatchWriter:
                 chunk_start_offset=chunk_offset,
                 chunk_length=chunk_length,
                 message_index_offsets=offsets,
-                message_index_length=self.stream.tell() - first,
+                message_index_length=at - first,
                 compression="zstd",
                 compressed_size=len(compressed),
                 uncompressed_size=len(records),
@@ -165,6 +170,16 @@ class BatchWriter:
         self.start_time = start if self.start_time is None else min(self.start_time, start)
         self.end_time = max(self.end_time, end)
         self.stream.flush()
+
+    def _steps(self, n: int, size: int) -> NDArray[np.uint64]:
+        """Return the offsets 0, size, 2 size, ... of ``n`` records of one size (cached)."""
+        key = (n, size)
+        got = self._offsets.get(key)
+        if got is None:
+            if len(self._offsets) > 64:
+                self._offsets.clear()
+            got = self._offsets[key] = np.arange(n, dtype=np.uint64) * np.uint64(size)
+        return got
 
     def finish(self) -> None:
         """Write the data end, the summary section and the footer."""
