@@ -27,6 +27,10 @@ _SIG = {"Real": 0, "Integer": 1, "Boolean": 2}
 class NativeLoop:
     """The kernel's loop over runs of base steps, for one stepping loop (see the module)."""
 
+    #: the longest run of steps in C: Python regains control at least this often (a Ctrl-C is
+    #: seen between runs, which a run with no recorder would otherwise leave to its end)
+    MAX_RUN = 1000
+
     def __init__(
         self, stepper: Any, recorder: Any, scan: Any, stop: tuple[str, int] | None, beacon: Any
     ) -> None:
@@ -79,7 +83,7 @@ class NativeLoop:
         None of them may need Python afterwards, but the last may be the recorder's flush or
         the progress shown; a checkpoint's step is left to Python.
         """
-        n = n_safe - tick
+        n = min(n_safe - tick, self.MAX_RUN)
         for d in due:  # (sorted) a checkpoint after the step, before the observers: in Python
             if d > tick:
                 n = min(n, d - 1 - tick)

@@ -97,3 +97,24 @@ def test_a_step_that_fails_in_a_run_of_steps_is_reported_as_in_python(fmus, tmp_
     assert code_c == code_py != 0
     assert s_c["failure"] == s_py["failure"] and "12.3" in json.dumps(s_c["failure"])
     assert all(d.same for d in compare_recordings(out_c, out_py))
+
+
+def test_a_run_without_observers_goes_in_bounded_runs_of_steps(fmus, monkeypatch):
+    """With nothing to record, Python still regains control every MAX_RUN steps (a Ctrl-C is seen)."""
+    import cosim
+    from cosim.execution import Execution
+
+    runs = []
+    real = cosim.native_loop.NativeLoop.run
+
+    def counted(self, tick, n):
+        done, why = real(self, tick, n)
+        runs.append(done)
+        return done, why
+
+    monkeypatch.setattr(cosim.native_loop.NativeLoop, "run", counted)
+    with Execution(cosim.load(fmus["counter"]), cosim.RunOptions(stop_time=300.0)) as ex:
+        ex.run()
+        n = ex.reader([ex.structure.port("counter.n")])()
+    assert max(runs) == cosim.native_loop.NativeLoop.MAX_RUN and sum(runs) >= 2990
+    assert list(n) == [3000]  # every step taken, one by one in C
