@@ -1,6 +1,8 @@
 """Arm physics FMU: the pybullet arm on the moving vehicle, its suction cup, the starfish,
 the seabed and the sample basket; the arm's reaction wrench on the vehicle."""
 
+import operator
+
 import numpy as np
 
 from components.arm_control import STOW
@@ -11,6 +13,12 @@ _P = ArmPhysicsParams()
 _J = (1, 2, 3)
 _ETA = (("x", "m"), ("y", "m"), ("z", "m"), ("phi", "rad"), ("theta", "rad"), ("psi", "rad"))
 _TAU = (("X", "N"), ("Y", "N"), ("Z", "N"), ("K", "N.m"), ("M", "N.m"), ("N", "N.m"))
+# what a quiescent step reads and writes, by name once
+_Q_DES = operator.itemgetter(*(f"q_des[{j}]" for j in _J))
+_QD_DES = operator.itemgetter(*(f"qd_des[{j}]" for j in _J))
+_POSE = operator.itemgetter(*(f"eta.{n}" for n, _ in _ETA))
+_QUIET_OUT = (*(f"{k}.{a}" for k in ("ee", "object", "object_body") for a in "xyz"),
+              *(f"tau_arm.{n}" for n, _ in _TAU))  # fmt: skip
 
 
 class ArmFmu(ComponentFmu):
@@ -224,23 +232,10 @@ class ArmFmu(ComponentFmu):
             self.arm.place_target(v["eta.x"] + v["target.n"], v["eta.y"] + v["target.e"])
             self._target_placed = True
         a = self.arm
-        q_des = (v["q_des[1]"], v["q_des[2]"], v["q_des[3]"])
-        qd_des = (v["qd_des[1]"], v["qd_des[2]"], v["qd_des[3]"])
-        if self._asleep and a.sleeping_through(q_des, qd_des, bool(v["suction"])):
+        if self._asleep and a.sleeping_through(_Q_DES(v), _QD_DES(v), bool(v["suction"])):
             # stowed and braked: the outputs follow the vehicle in plain floats (quiescent mode)
-            pose = (v["eta.x"], v["eta.y"], v["eta.z"], v["eta.phi"], v["eta.theta"], v["eta.psi"])
-            ee, obj, ob, wrench = a.quiet_step(pose, v["rho"], v["g"])
-            v["ee.x"], v["ee.y"], v["ee.z"] = ee
-            v["object.x"], v["object.y"], v["object.z"] = obj
-            v["object_body.x"], v["object_body.y"], v["object_body.z"] = ob
-            (
-                v["tau_arm.X"],
-                v["tau_arm.Y"],
-                v["tau_arm.Z"],
-                v["tau_arm.K"],
-                v["tau_arm.M"],
-                v["tau_arm.N"],
-            ) = wrench
+            ee, obj, ob, wrench = a.quiet_step(_POSE(v), v["rho"], v["g"])
+            v.update(zip(_QUIET_OUT, (*ee, *obj, *ob, *wrench), strict=True))
             return
         # the setpoint's age at the start of this step: the servo tracks it at its own time,
         # q_des + qd_des (t - t_des): -dt when the controller has just stepped over the same
