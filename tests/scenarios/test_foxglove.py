@@ -10,6 +10,7 @@ import os
 import struct
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -215,6 +216,7 @@ def _recv_json(ws, op, timeout=180.0):  # generous: see below
 def test_live_streams_the_scene_to_a_websocket_client(grasp_ssp, tmp_path):
     ws_client = pytest.importorskip("websockets.sync.client")
     from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+    from websockets.exceptions import ConnectionClosed
 
     out = str(tmp_path / "live.mcap")
     cmd = [sys.executable, "-m", "cosim", "run", str(grasp_ssp), "--seed", "1", "-o", out,
@@ -233,6 +235,10 @@ def test_live_streams_the_scene_to_a_websocket_client(grasp_ssp, tmp_path):
             if "ws://" in line:
                 url = line.split("open ")[1].split()[0]
         assert url, "the run did not announce its server"
+        # the rest of the run's stderr is read as it comes (a full pipe would stall the run)
+        # and kept: if the run ends before the client has its frames, it says why
+        said: list[str] = []
+        threading.Thread(target=lambda: said.extend(p.stderr), daemon=True).start()
         with ws_client.connect(url, subprotocols=["foxglove.sdk.v1"], open_timeout=60) as ws:
             _recv_json(ws, "serverInfo")
             channels = {}
@@ -251,7 +257,11 @@ def test_live_streams_the_scene_to_a_websocket_client(grasp_ssp, tmp_path):
             while len(got) < 5:
                 # generous: the server is up before the FMUs are loaded, which on a loaded
                 # machine takes tens of seconds before the first frame
-                m = ws.recv(timeout=180)
+                try:
+                    m = ws.recv(timeout=180)
+                except ConnectionClosed as e:
+                    raise AssertionError(f"{e} after {len(got)} frames; the run exited {p.poll()}, "
+                                         f"saying: {''.join(said)[-2000:]}") from e  # fmt: skip
                 if isinstance(m, bytes) and m[0] == 1:
                     sub, stamp = struct.unpack_from("<IQ", m, 1)
                     assert sub == 7
