@@ -196,6 +196,32 @@ class McapRecorder(RecorderBase):
         w = BatchWriter(self._stream)
         self._writer = w
         w.start("ros2", f"cosim {__version__}")
+        self._write_metadata(w, execution)
+        self._plan_channels(w, execution, k)
+        self._vectors = {st: execution.signals.values[st] for st in ("Real", "Integer", "Boolean")}
+        cap = self.capacity
+        self._snap = {st: np.empty((cap, v.size), dtype=v.dtype) for st, v in self._vectors.items() if v.size}
+        self._ticks = np.empty(cap, dtype=np.int64)
+        self._times = np.empty(cap, dtype=np.float64)
+        self._k = 0
+        self._event_channels(w, execution)
+        # a short run flushes more often: a twentieth of its duration, at most flush_seconds
+        span = max(execution.stop_time - execution.start_time, 0.0)
+        self._every = min(self.flush_seconds, span / 20) if span > 0 else self.flush_seconds
+        self._next_flush = execution.start_time + self._every
+        if self.continues is not None:
+            assert earlier is not None
+            self._copy_before(Path(earlier), self.continues[1])
+            self._stream.flush()
+            if Path(earlier).name.endswith(".part"):
+                Path(earlier).unlink()
+        self._stream.flush()  # the header, schemas and channels reach the file before any step
+
+    def _write_metadata(self, w: BatchWriter, execution) -> None:  # type: ignore[no-untyped-def]
+        """Write the run's metadata: the system and run, each FMU, the parameters it started with."""
+        from .. import __version__
+
+        grid = execution.grid
         s = execution.structure
         meta = {
             "system": s.name,
@@ -234,6 +260,9 @@ class McapRecorder(RecorderBase):
         if ports:
             values = execution.reader(ports)()
             w.add_metadata("parameters", {p.name: repr(float(x)) for p, x in zip(ports, values, strict=True)})
+
+    def _plan_channels(self, w: BatchWriter, execution, k: int) -> None:  # type: ignore[no-untyped-def]
+        """Make each component's schema and channel, and its plan (``k``: ticks between samples)."""
         signals = execution.signals
         self._plans: list[_ChannelPlan] = []
         for name, ports in self.ports.items():
@@ -267,12 +296,9 @@ class McapRecorder(RecorderBase):
             dec = execution.decimations[name]
             period = max(dec, -(-k // dec) * dec)
             self._plans.append(_ChannelPlan(cid, ordered, signals, execution.reader, period))
-        self._vectors = {st: signals.values[st] for st in ("Real", "Integer", "Boolean")}
-        cap = self.capacity
-        self._snap = {st: np.empty((cap, v.size), dtype=v.dtype) for st, v in self._vectors.items() if v.size}
-        self._ticks = np.empty(cap, dtype=np.int64)
-        self._times = np.empty(cap, dtype=np.float64)
-        self._k = 0
+
+    def _event_channels(self, w: BatchWriter, execution) -> None:  # type: ignore[no-untyped-def]
+        """Make the channels of fault events and of the adaptive master's steps, when the run has them."""
         self._faults_cid: int | None = None
         self._faults_done = 0
         if getattr(execution, "manipulators", None):
@@ -304,17 +330,6 @@ class McapRecorder(RecorderBase):
             }
             sid = w.add_schema("cosim.Step", "jsonschema", json.dumps(step_schema).encode())
             self._steps_cid = w.add_channel("/cosim/steps", "json", sid, {"kind": "adaptive steps"})
-        # a short run flushes more often: a twentieth of its duration, at most flush_seconds
-        span = max(execution.stop_time - execution.start_time, 0.0)
-        self._every = min(self.flush_seconds, span / 20) if span > 0 else self.flush_seconds
-        self._next_flush = execution.start_time + self._every
-        if self.continues is not None:
-            assert earlier is not None
-            self._copy_before(Path(earlier), self.continues[1])
-            self._stream.flush()
-            if Path(earlier).name.endswith(".part"):
-                Path(earlier).unlink()
-        self._stream.flush()  # the header, schemas and channels reach the file before any step
 
     def _copy_before(self, old: Path, before_ns: int) -> None:
         """Write the messages of ``old`` logged before ``before_ns`` (its fault events: up to it)."""
