@@ -47,7 +47,7 @@ CASES = {
     ),
     "terminated": ("linear3", [*STOP, "--param", "linear3.terminate_at=17.35"], "terminated by"),
     "ranges": ("ranged", ["--stop-time", "20", "--step-size", "0.1"], "stop time"),
-    "checkpoints": ("counter", [*STOP, "--checkpoint-at", "0.1,7.3,7.4,19.95"], "stop time"),
+    "checkpoints": ("counter", [*STOP, "--checkpoint-at", "7.4,0.1,19.95,7.3"], "stop time"),
 }
 
 
